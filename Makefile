@@ -1,0 +1,51 @@
+# The two entry points of the README. Both set up what they need first and are quick when it is there.
+#   make demo   set up, then check, format-check and compile every example into out/
+#   make test   set up, then ruff, mypy and the whole test suite
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+# The stamp names the hash of pyproject.toml, so a changed dependency list reinstalls by itself.
+STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
+EXAMPLES := $(sort $(wildcard examples/*.pcg))
+
+.PHONY: setup demo test lint typecheck docs bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[dev]'
+	@rm -f $(VENV)/.installed-* && touch $@
+
+demo: setup
+	$(BIN)/pcgc check $(EXAMPLES)
+	$(BIN)/pcgc fmt --check $(EXAMPLES)
+	@mkdir -p out
+	@for f in $(EXAMPLES); do \
+	  n=$$(basename $$f .pcg); \
+	  $(BIN)/pcgc params $$f --json > out/$$n.params.json && \
+	  $(BIN)/pcgc ir $$f > out/$$n.pcgir && \
+	  $(BIN)/pcgc $$f --target ir -o out/$$n.baked.pcgir || exit 1; \
+	done
+	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/ (params JSON, IR, baked IR)"
+	$(BIN)/pcgc params examples/table.pcg
+
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: setup
+	$(BIN)/mypy
+
+test: lint typecheck
+	$(BIN)/python -m pytest
+
+docs: setup
+	$(BIN)/python tools/gen_docs.py
+
+bench: setup
+	$(BIN)/python tools/bench_compile.py
+
+clean:
+	rm -rf out .pytest_cache .mypy_cache .ruff_cache

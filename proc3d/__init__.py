@@ -1,0 +1,65 @@
+"""proc3d: a compiler toolkit for procedural 3D shapes written in PCG.
+
+    import proc3d
+    program = proc3d.check(open("table.pcg").read(), filename="table.pcg")
+    [p.name for p in program.params]
+    proc3d.compile(text, "ir", params={"leg_height": 2.0})
+
+Errors are raised as `proc3d.PCGError`, which carries structured `Diagnostic`s.
+Attributes are imported lazily so that `pcgc --help` stays fast.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from proc3d.diagnostics import Diagnostic, PCGError
+    from proc3d.ir.core import Program
+    from proc3d.lang.ast import Module
+
+_LAZY = {
+    "PCGError": ("proc3d.diagnostics", "PCGError"),
+    "Diagnostic": ("proc3d.diagnostics", "Diagnostic"),
+    "Program": ("proc3d.ir.core", "Program"),
+}
+
+
+def parse(source: str, filename: str = "<input>") -> Module:
+    """Parse PCG text into its syntax tree (raises PCGError on syntax errors)."""
+    from proc3d.driver import parse as _parse
+
+    return _parse(source, filename)
+
+
+def check(source: str, filename: str = "<input>") -> Program:
+    """Parse, lower and verify; returns the typed, folded IR program. Warnings are on `.warnings`."""
+    from proc3d.diagnostics import Source
+    from proc3d.driver import check_source
+
+    return check_source(Source(source, filename))
+
+
+def compile(  # noqa: A001 - the public name the issue asks for
+    source: str, target: str, params: Mapping[str, object] | None = None, filename: str = "<input>"
+) -> str | bytes:
+    """Compile PCG text to a target's output. `params` override parameter values (checked)."""
+    from proc3d.driver import compile as _compile
+
+    return _compile(source, target, params, filename)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        return getattr(importlib.import_module(module), attr)
+    raise AttributeError(f"module 'proc3d' has no attribute {name!r}")
+
+
+__all__ = ["Diagnostic", "PCGError", "Program", "__version__", "check", "compile", "parse"]

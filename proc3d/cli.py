@@ -1,0 +1,284 @@
+"""`pcgc`, the command line. Imports only argparse at start-up; each command imports what it needs.
+
+    pcgc FILE --target T [-o OUT] [--set name=value …]    compile
+    pcgc check FILE… [--format json]                      diagnostics only
+    pcgc ir FILE [--after PASS] [--target T] [--set …]    print the IR
+    pcgc params FILE [--json]                             the exposed parameters
+    pcgc fmt FILE… [--check | --diff | --stdout]          canonical formatting
+
+Exit status: 0 success, 1 diagnostics (or `fmt --check` found changes), 2 bad usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from proc3d.diagnostics import Diagnostic, PCGError, Source
+
+COMMANDS = ("check", "ir", "params", "fmt")
+PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize")
+
+_DESCRIPTION = """\
+pcgc compiles PCG (Procedural Compact Graph) programs to 3D targets.
+
+usage:
+  pcgc FILE --target T [-o OUT] [--set name=value ...]   compile a program
+  pcgc check FILE... [--format json]                    report diagnostics
+  pcgc ir FILE [--after PASS] [--target T]              print the typed SSA IR
+  pcgc params FILE [--json]                             list the exposed parameters
+  pcgc fmt FILE... [--check|--diff|--stdout]            format canonically
+
+Run `pcgc COMMAND --help` for a command's options. Targets: `pcgc FILE --target help`.
+Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code).
+"""
+
+
+def _parse_sets(items: Sequence[str], parser: argparse.ArgumentParser) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip():
+            parser.error(f"--set expects name=value, got '{item}'")
+        out[name.strip()] = value
+    return out
+
+
+def _print_error(err: PCGError) -> None:
+    print(err.render(), file=sys.stderr)
+    n = len([d for d in err.diagnostics if d.severity == "error"])
+    print(f"\n{n} error{'s' if n != 1 else ''}", file=sys.stderr)
+
+
+def _print_warnings(warnings: Sequence[Diagnostic], source: Source | None) -> None:
+    for w in warnings:
+        print(w.render(source) + "\n", file=sys.stderr)
+
+
+def _guard(fn: Callable[[], int]) -> int:
+    from proc3d.diagnostics import PCGError
+
+    try:
+        return fn()
+    except PCGError as err:
+        _print_error(err)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+# ── commands ──────────────────────────────────────────────────────────────────────────────────
+
+
+def cmd_compile(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc", description="Compile a PCG program to a target.")
+    p.add_argument("file")
+    p.add_argument("--target", "-t", required=True, help="output target; 'help' lists them")
+    p.add_argument("-o", "--output", help="output file (default: standard output)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    args = p.parse_args(argv)
+    sets = _parse_sets(args.set, p)
+
+    def run() -> int:
+        from proc3d import backends
+        from proc3d.driver import compile_program, read_source, unknown_target, write_atomic
+
+        if args.target == "help":
+            for name in backends.available():
+                tgt = backends.get(name)
+                assert tgt is not None
+                print(f"{name:10} {tgt.description}")
+            return 0
+        source = read_source(args.file)
+        if backends.get(args.target) is None:
+            raise unknown_target(args.target, source)
+        program, out = compile_program(source, args.target, sets)
+        _print_warnings(program.warnings, source)
+        if args.output:
+            write_atomic(args.output, out)
+        elif isinstance(out, bytes):
+            sys.stdout.buffer.write(out)
+        else:
+            sys.stdout.write(out)
+        return 0
+
+    return _guard(run)
+
+
+def cmd_check(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc check", description="Check PCG programs; print their diagnostics.")
+    p.add_argument("files", nargs="+")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--werror", action="store_true", help="treat warnings as errors")
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        import json
+
+        from proc3d.diagnostics import PCGError
+        from proc3d.driver import check_source, read_source
+
+        failed = False
+        report: list[dict[str, object]] = []
+        for path in args.files:
+            source = None
+            try:
+                source = read_source(path)
+                program = check_source(source)
+            except PCGError as err:
+                failed = True
+                if args.format == "json":
+                    report.extend(err.to_dicts())
+                else:
+                    _print_error(err)
+                continue
+            failed |= args.werror and bool(program.warnings)
+            if args.format == "json":
+                report.extend(w.to_dict(source) for w in program.warnings)
+            else:
+                _print_warnings(program.warnings, source)
+        if args.format == "json":
+            print(json.dumps(report, indent=2))
+        elif not failed:
+            print(f"ok: {len(args.files)} file{'s' if len(args.files) != 1 else ''} checked", file=sys.stderr)
+        return 1 if failed else 0
+
+    return _guard(run)
+
+
+def cmd_ir(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc ir", description="Print a program's IR after a pass.")
+    p.add_argument("file")
+    p.add_argument("--after", choices=PASSES, help="stop after this pass (default: after dce)")
+    p.add_argument("--target", "-t", help="legalize for this target")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="bind a parameter")
+    args = p.parse_args(argv)
+    sets = _parse_sets(args.set, p)
+
+    def run() -> int:
+        from proc3d import backends
+        from proc3d.diagnostics import Diagnostics
+        from proc3d.driver import lower_source, read_source, unknown_target
+        from proc3d.ir.passes import PipelineOptions, run_pipeline, specialize
+        from proc3d.ir.text import print_program
+
+        source = read_source(args.file)
+        native = None
+        if args.target:
+            tgt = backends.get(args.target)
+            if tgt is None:
+                raise unknown_target(args.target, source)
+            native = tgt.native
+        program = lower_source(source)
+        d = Diagnostics(source)
+        values = specialize.check_values(program, sets, d) if sets else None
+        d.raise_if_errors()
+        program = run_pipeline(program, PipelineOptions(native=native, values=values, after=args.after))
+        _print_warnings(program.warnings, source)
+        sys.stdout.write(print_program(program))
+        return 0
+
+    return _guard(run)
+
+
+def cmd_params(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc params", description="List a program's exposed parameters.")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true", help="machine-readable output (the UI contract)")
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        import json
+
+        from proc3d.driver import check_source, read_source
+        from proc3d.ir.core import format_value
+
+        source = read_source(args.file)
+        program = check_source(source)
+        if args.json:
+            doc = {"program": program.name, "params": [q.to_dict() for q in program.params]}
+            print(json.dumps(doc, indent=2, ensure_ascii=False))
+            return 0
+        rows = [("name", "type", "default", "range", "group", "label")]
+        for q in program.params:
+            rng = f"[{format_value(q.min)}, {format_value(q.max)}]" if q.min is not None and q.max is not None else ""
+            rows.append((q.name, str(q.type), format_value(q.default), rng, q.group or "", q.display_label))
+        widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+        for r in rows:
+            print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+        return 0
+
+    return _guard(run)
+
+
+def cmd_fmt(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc fmt", description="Format PCG files canonically (in place).")
+    p.add_argument("files", nargs="+")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="change nothing; exit 1 if a file would change")
+    mode.add_argument("--diff", action="store_true", help="change nothing; print what would change")
+    mode.add_argument("--stdout", action="store_true", help="print the formatted text instead of writing")
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        import difflib
+
+        from proc3d.diagnostics import PCGError
+        from proc3d.driver import read_source, write_atomic
+        from proc3d.lang.formatter import format_module
+        from proc3d.lang.parser import parse_source
+
+        changed = errors = 0
+        for path in args.files:
+            try:
+                source = read_source(path)
+                formatted = format_module(parse_source(source), source.text)
+            except PCGError as err:
+                _print_error(err)
+                errors += 1
+                continue
+            if args.stdout:
+                sys.stdout.write(formatted)
+                continue
+            if formatted == source.text:
+                continue
+            changed += 1
+            if args.check:
+                print(f"would reformat {path}", file=sys.stderr)
+            elif args.diff:
+                sys.stdout.writelines(
+                    difflib.unified_diff(
+                        source.text.splitlines(True), formatted.splitlines(True), path, path + " (formatted)"
+                    )
+                )
+            else:
+                write_atomic(path, formatted)
+                print(f"reformatted {path}", file=sys.stderr)
+        if errors:
+            return 1
+        return 1 if changed and (args.check or args.diff) else 0
+
+    return _guard(run)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_DESCRIPTION, end="")
+        return 0 if argv else 2
+    if argv[0] == "--version":
+        from proc3d import __version__
+
+        print(f"pcgc {__version__}")
+        return 0
+    handlers = {"check": cmd_check, "ir": cmd_ir, "params": cmd_params, "fmt": cmd_fmt}
+    if argv[0] in handlers:
+        return handlers[argv[0]](argv[1:])
+    return cmd_compile(argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

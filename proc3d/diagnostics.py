@@ -1,0 +1,172 @@
+"""Diagnostics: every error a user can cause, with a code, a place, the source line and a hint.
+
+Rendering follows rustc:
+
+    error[PCG012]: unknown node 'cylnder'
+     --> chair.pcg:7:9
+      |
+    7 | legs = cylnder(radius=0.1)
+      |        ^^^^^^^
+      = help: did you mean 'cylinder'?
+
+The catalogue of codes lives in `proc3d.errors`; this module only carries and renders them.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+Severity = Literal["error", "warning"]
+
+
+@dataclass(frozen=True)
+class Span:
+    """A half-open source range; lines and columns are 1-based, `end_col` is exclusive."""
+
+    line: int
+    col: int
+    end_line: int
+    end_col: int
+
+    @staticmethod
+    def point(line: int, col: int) -> Span:
+        return Span(line, col, line, col + 1)
+
+    def merge(self, other: Span) -> Span:
+        start = min((self.line, self.col), (other.line, other.col))
+        end = max((self.end_line, self.end_col), (other.end_line, other.end_col))
+        return Span(start[0], start[1], end[0], end[1])
+
+
+@dataclass(frozen=True)
+class Source:
+    """The text being compiled and the name it is reported under."""
+
+    text: str
+    filename: str = "<input>"
+
+    def line_text(self, line: int) -> str:
+        lines = self.text.splitlines()
+        return lines[line - 1] if 0 < line <= len(lines) else ""
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    code: str
+    message: str
+    span: Span | None = None
+    help: str | None = None
+    severity: Severity = "error"
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self, source: Source | None = None) -> dict[str, object]:
+        out: dict[str, object] = {"code": self.code, "severity": self.severity, "message": self.message}
+        if source is not None:
+            out["file"] = source.filename
+        if self.span is not None:
+            out |= {
+                "line": self.span.line,
+                "col": self.span.col,
+                "end_line": self.span.end_line,
+                "end_col": self.span.end_col,
+            }
+        if self.help:
+            out["help"] = self.help
+        if self.notes:
+            out["notes"] = list(self.notes)
+        return out
+
+    def render(self, source: Source | None) -> str:
+        head = f"{self.severity}[{self.code}]: {self.message}"
+        filename = source.filename if source else "<input>"
+        if self.span is None:
+            lines = [head, f" --> {filename}"]
+            gutter = " "
+        else:
+            num = str(self.span.line)
+            gutter = " " * len(num)
+            lines = [head, f"{gutter}--> {filename}:{self.span.line}:{self.span.col}"]
+            text = source.line_text(self.span.line) if source else ""
+            if text:
+                # Tabs would misalign the caret; show them as single spaces.
+                shown = text.replace("\t", " ")
+                end = self.span.end_col if self.span.end_line == self.span.line else len(shown) + 1
+                width = max(1, min(end, len(shown) + 1) - self.span.col)
+                lines += [
+                    f"{gutter} |",
+                    f"{num} | {shown}",
+                    f"{gutter} | {' ' * (self.span.col - 1)}{'^' * width}",
+                ]
+        for note in self.notes:
+            lines.append(f"{gutter} = note: {note}")
+        if self.help:
+            lines.append(f"{gutter} = help: {self.help}")
+        return "\n".join(lines)
+
+
+@dataclass
+class Diagnostics:
+    """Collects diagnostics so that one run reports several errors."""
+
+    source: Source | None = None
+    items: list[Diagnostic] = field(default_factory=list)
+
+    def add(self, diag: Diagnostic) -> None:
+        if diag not in self.items:
+            self.items.append(diag)
+
+    def error(self, code: str, message: str, span: Span | None = None, help: str | None = None) -> None:
+        self.add(Diagnostic(code, message, span, help))
+
+    def warning(self, code: str, message: str, span: Span | None = None, help: str | None = None) -> None:
+        self.add(Diagnostic(code, message, span, help, severity="warning"))
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "error"]
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "warning"]
+
+    def raise_if_errors(self) -> None:
+        if self.errors:
+            raise PCGError(self.sorted(), self.source)
+
+    def sorted(self) -> list[Diagnostic]:
+        def key(d: Diagnostic) -> tuple[int, int, str]:
+            return (d.span.line, d.span.col, d.code) if d.span else (0, 0, d.code)
+
+        return sorted(self.items, key=key)
+
+
+class PCGError(Exception):
+    """Raised for any user-caused error. Carries the structured diagnostics."""
+
+    def __init__(self, diagnostics: Sequence[Diagnostic], source: Source | None = None) -> None:
+        self.diagnostics = list(diagnostics)
+        self.source = source
+        super().__init__(self.render())
+
+    @property
+    def codes(self) -> list[str]:
+        return [d.code for d in self.diagnostics]
+
+    def render(self) -> str:
+        return render_all(self.diagnostics, self.source)
+
+    def to_dicts(self) -> list[dict[str, object]]:
+        return [d.to_dict(self.source) for d in self.diagnostics]
+
+
+def render_all(diags: Iterable[Diagnostic], source: Source | None) -> str:
+    return "\n\n".join(d.render(source) for d in diags)
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
+    """A 'did you mean' hint for a misspelt name, or None when nothing is close."""
+    matches = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
+    return f"did you mean '{matches[0]}'?" if matches else None

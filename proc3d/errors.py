@@ -1,0 +1,162 @@
+"""The catalogue of diagnostic codes: what each means, and a program that triggers it.
+
+docs/errors.md is generated from this list, and the test suite renders every example and compares
+it with a snapshot, so each code is proven to exist, to fire, and to read well.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+
+from proc3d.diagnostics import PCGError, Source
+
+
+@dataclass(frozen=True)
+class Entry:
+    code: str
+    title: str
+    explanation: str
+    example: str | None  # the program (or bytes, file name, IR text) that triggers it
+    kind: str = "source"  # how the example is run: see `trigger`
+    params: tuple[tuple[str, str], ...] = ()  # for kind "set": the --set overrides
+
+
+CATALOGUE: tuple[Entry, ...] = (
+    Entry("PCG001", "syntax error", "The text does not follow the grammar of docs/language.md. The message says what was found and what could come there instead.",
+          "in height = 1.0\nleg = cylinder(depth=height\nout leg\n"),
+    Entry("PCG002", "unexpected character", "A character that no PCG token starts with, such as `$` or `;`.",
+          "in height = 1.0\nleg = cylinder(depth=height);\nout leg\n"),
+    Entry("PCG003", "unterminated string", "A string literal must close on the line it opens.",
+          'in height = 1.0 "Leg height\nout cylinder(depth=height)\n'),
+    Entry("PCG004", "cannot read the file", "The file does not exist, is a directory, or cannot be opened.",
+          "no-such-folder/missing.pcg", kind="missing"),
+    Entry("PCG005", "not a UTF-8 text file", "PCG files are UTF-8 text. A byte sequence that is not UTF-8, or a NUL byte, stops the read.",
+          "out cube(size=1)  # caf\xe9\n", kind="latin1"),
+    Entry("PCG006", "file too large", "Files over 4 MiB are refused before they are read: no PCG program is that big.",
+          None, kind="huge"),
+    Entry("PCG007", "empty program", "The file has no statements at all.", "\n# nothing here yet\n"),
+    Entry("PCG008", "nested too deeply", "An expression is nested so deeply that it cannot be processed. Name the inner steps on lines of their own.",
+          None, kind="deep"),
+    Entry("PCG010", "unknown name", "A name that no `in` or assignment defines, or a node name used without calling it.",
+          "in leg_height = 1.0\nout cylinder(depth=leg_hieght)\n"),
+    Entry("PCG011", "used before its definition", "Names are defined top to bottom; a line may use only names defined above it.",
+          "legs = cylinder(depth=height)\nin height = 1.0\nout legs\n"),
+    Entry("PCG012", "unknown node", "The called name is not a node (docs/nodes.md lists them all), or is a value rather than a node.",
+          "out cylnder(radius=0.1)\n"),
+    Entry("PCG013", "unknown argument", "A keyword argument that the node does not have.",
+          "out cylinder(raduis=0.1)\n"),
+    Entry("PCG014", "defined twice", "Every name is defined once.",
+          "leg = cube()\nleg = cylinder()\nout leg\n"),
+    Entry("PCG015", "missing argument", "A required input was not given.", "out extrude(height=0.1)\n"),
+    Entry("PCG016", "too many arguments", "More positional arguments than the node has inputs.",
+          "out cylinder(1, 2, 32, 1, 1, 7)\n"),
+    Entry("PCG017", "argument given twice", "An input given both by position and by name, or an option an alias already sets.",
+          "out cylinder(0.5, radius=0.5)\n"),
+    Entry("PCG020", "type mismatch", "A value of the wrong type: a bool where a number goes, geometry in arithmetic, and so on.",
+          "in legs_on = true\nout cylinder(radius=legs_on)\n"),
+    Entry("PCG021", "wrong kind of geometry", "A node that works on one kind of geometry (a curve, a mesh) was given another.",
+          "out fill(cube())\n"),
+    Entry("PCG022", "not a choice", "An option's value is not one of its choices.",
+          'out boolean(cube(), uv_sphere(), operation="subtract")\n'),
+    Entry("PCG023", "option needs a literal", "Options are compile-time choices: literal strings or true/false, given by name. Strings are allowed nowhere else.",
+          'in mode = 1\nout cube(size="big")\n'),
+    Entry("PCG024", "float given for an int", "Counts are ints; PCG does not round a float silently. Convert with int(…).",
+          "in n = 8.0\nout cylinder(vertices=n)\n"),
+    Entry("PCG025", "bad vector component", "Only vectors have components, and they are .x, .y and .z.",
+          "in size = (1, 2, 3)\nout cube(size=size.w)\n"),
+    Entry("PCG030", "default outside its range", "A parameter's default must lie in its [min, max].",
+          "in leg_height = 5.0 [0.2, 4]\nout cylinder(depth=leg_height)\n"),
+    Entry("PCG031", "invalid range", "Only int and float parameters have ranges; min must not exceed max; an int's bounds are whole.",
+          "in leg_height = 1.0 [4, 0.2]\nout cylinder(depth=leg_height)\n"),
+    Entry("PCG032", "constant outside an input's range", "A constant input lies outside what the node accepts (a cylinder needs 3 or more vertices).",
+          "out cylinder(vertices=2)\n"),
+    Entry("PCG033", "default is not a literal", "A parameter's default is a literal; derived values are node lines.",
+          "in width = 1.0\nin depth = width * 2\nout cube(size=(width, depth, 1))\n"),
+    Entry("PCG040", "no output", "Every program ends with one `out` statement.", "leg = cube()\n"),
+    Entry("PCG041", "more than one output", "A program has one output; join the parts.",
+          "out cube()\nout uv_sphere()\n"),
+    Entry("PCG042", "output is not geometry", "`out` takes geometry, not a number or a vector.",
+          "in width = 1.0\nout width * 2\n"),
+    Entry("PCG050", "unknown parameter override", "`--set` (or `params=`) named a parameter the program does not have.",
+          "in leg_height = 1.0 [0.2, 4]\nout cylinder(depth=leg_height)\n", kind="set", params=(("leg_hieght", "2"),)),
+    Entry("PCG051", "malformed override", "An override that does not read as the parameter's type.",
+          "in leg_height = 1.0 [0.2, 4]\nout cylinder(depth=leg_height)\n", kind="set", params=(("leg_height", "abc"),)),
+    Entry("PCG052", "override outside the range", "An override outside the parameter's [min, max].",
+          "in leg_height = 1.0 [0.2, 4]\nout cylinder(depth=leg_height)\n", kind="set", params=(("leg_height", "9"),)),
+    Entry("PCG060", "unreadable IR text", "IR text (`pcgc ir` output) that does not parse.",
+          "pcg-ir 1\nprogram p\n%0 = cube((1.0, 1.0, 1.0), 2, 2, 2 : mesh\nout %0\n", kind="ir"),
+    Entry("PCG061", "invalid IR", "IR that breaks the node table's rules: wrong arity, types or options.",
+          "pcg-ir 1\nprogram p\n%0 = cube(2, 2) : mesh\nout %0\n", kind="ir"),
+    Entry("PCG100", "unused parameter", "Warning: a parameter that nothing uses would be a slider that does nothing.",
+          "in leg_height = 1.0\nin unused = 2.0\nout cylinder(depth=leg_height)\n"),
+    Entry("PCG101", "unused node", "Warning: a named value that does not reach the output.",
+          "seat = cube()\nback = cylinder()\nout seat\n"),
+    Entry("PCG300", "unknown target", "`--target` named a target pcgc does not have; the message lists those it has.",
+          "out cube()\n", kind="target"),
+)
+
+CODES = {e.code: e for e in CATALOGUE}
+
+
+def trigger(entry: Entry) -> tuple[list[object], Source | None]:
+    """Run an entry's example; return the diagnostics it produced (errors raised or warnings)."""
+    from proc3d.driver import check_source, compile_program, read_source
+    from proc3d.ir.passes import verify
+    from proc3d.ir.text import parse_program
+
+    def run() -> list[object]:
+        if entry.kind == "source":
+            assert entry.example is not None
+            return list(check_source(Source(entry.example, "example.pcg")).warnings)
+        if entry.kind == "set":
+            assert entry.example is not None
+            compile_program(Source(entry.example, "example.pcg"), "ir", dict(entry.params))
+            return []
+        if entry.kind == "target":
+            assert entry.example is not None
+            compile_program(Source(entry.example, "example.pcg"), "gltf-bad")
+            return []
+        if entry.kind == "ir":
+            assert entry.example is not None
+            verify.run(parse_program(entry.example, "example.pcgir"))
+            return []
+        if entry.kind == "deep":
+            text = "x = " + "join(" * 5000 + "cube()" + ")" * 5000 + "\nout x\n"
+            check_source(Source(text, "example.pcg"))
+            return []
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "example.pcg")
+            if entry.kind == "latin1":
+                assert entry.example is not None
+                with open(path, "wb") as fh:
+                    fh.write(entry.example.encode("latin-1"))
+            elif entry.kind == "huge":
+                with open(path, "wb") as fh:
+                    fh.write(b"# padding\n" * (5 * 1024 * 1024 // 10))
+            else:
+                path = entry.example or "missing.pcg"  # relative, so the message is the same anywhere
+            try:
+                read_source(path)
+            except PCGError as err:
+                raise PCGError(
+                    err.diagnostics,
+                    Source(err.source.text if err.source else "", path if entry.kind == "missing" else "example.pcg"),
+                ) from None
+            return []
+
+    try:
+        return run(), None
+    except PCGError as err:
+        return list(err.diagnostics), err.source
+
+
+def render_example(entry: Entry) -> str:
+    from proc3d.diagnostics import Diagnostic, render_all
+
+    diags, source = trigger(entry)
+    if source is None and entry.example is not None and entry.kind == "source":
+        source = Source(entry.example, "example.pcg")
+    items = [d for d in diags if isinstance(d, Diagnostic)]
+    return render_all(items, source)

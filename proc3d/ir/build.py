@@ -1,0 +1,33 @@
+"""Building node ops from the table: fills in option defaults and derives the result type."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from proc3d.ir.core import AttrValue, Op
+from proc3d.ir.schema import NodeDef
+from proc3d.ir.types import INT, Type
+
+
+def result_type(node: NodeDef, types: Sequence[Type], attrs: Mapping[str, AttrValue]) -> Type | str:
+    if node.int_closed and types and all(t == INT for t in types):
+        return INT
+    return node.result_type(types, attrs)
+
+
+def full_attrs(node: NodeDef, attrs: Mapping[str, AttrValue] | None = None) -> dict[str, AttrValue]:
+    out: dict[str, AttrValue] = {o.name: o.default for o in node.options}
+    out.update(attrs or {})
+    return out
+
+
+def node(name: str, operands: Sequence[Op], attrs: Mapping[str, AttrValue] | None = None) -> Op:
+    """An op for table node `name`. For code that builds well-typed graphs (lowerings, passes)."""
+    from proc3d.ir.table import NODES
+
+    nd = NODES[name]
+    all_attrs = full_attrs(nd, attrs)
+    t = result_type(nd, [o.type for o in operands], all_attrs)
+    if isinstance(t, str):
+        raise TypeError(f"ill-typed {name}: {t}")
+    return Op.make(name, operands, all_attrs, t)

@@ -1,0 +1,116 @@
+"""Pass `fold`: constant folding and algebraic simplification, as a table of rewrite rules.
+
+Every node with a `fold` function in the node table folds when all its operands are constants
+(the values agree with Blender's safe math; non-finite results are left unfolded). The other rules
+are identities that hold for every input, one per line.
+"""
+
+from __future__ import annotations
+
+import math
+
+from proc3d.ir.build import node
+from proc3d.ir.core import Op, Program, Value, const, empty
+from proc3d.ir.rewrite import Pat, Rule, cst, graph_rewrite, var
+from proc3d.ir.table import NODES
+from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType
+
+NAME = "fold"
+ZERO3, ONE3 = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
+
+
+def _finite(v: Value) -> bool:
+    if isinstance(v, tuple):
+        return all(math.isfinite(c) for c in v)
+    return isinstance(v, bool) or math.isfinite(v)
+
+
+def fold_constants(op: Op) -> Op | None:
+    nd = NODES.get(op.name)
+    if nd is None or nd.fold is None or not op.operands or not all(o.is_const for o in op.operands):
+        return None
+    args = [o.value for o in op.operands] + [op.attr(o.name) for o in nd.options]
+    try:
+        value = nd.fold(*args)
+    except (ArithmeticError, ValueError):
+        return None  # e.g. overflow: leave it for the target to compute
+    if not _finite(value):
+        return None
+    if op.type == INT and isinstance(value, float):
+        if not value.is_integer():
+            return None
+        value = int(value)
+    if op.type == FLOAT and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    assert op.type in (FLOAT, INT, VECTOR) or isinstance(value, bool)
+    return const(value, op.type)  # type: ignore[arg-type]
+
+
+def _same_type(x: Op, like: Op) -> Op | None:
+    # An identity may only drop an op when the survivor has the op's own type (int + 0.0 is a float).
+    return x if x.type == like.type else None
+
+
+def _pick_branch(op: Op, c: Op, t: Op, f: Op) -> Op | None:
+    chosen = t if c.value else f
+    if chosen.is_const and chosen.type == INT and op.type == FLOAT:
+        return const(float(chosen.value))  # type: ignore[arg-type]
+    return chosen if chosen.type == op.type or isinstance(op.type, GeometryType) else None
+
+
+def _join(op: Op) -> Op | None:
+    parts = [o for o in op.operands if o.name != "empty"]
+    if len(parts) == len(op.operands) and len(parts) != 1:
+        return None
+    if not parts:
+        return empty()
+    return parts[0] if len(parts) == 1 else node("join", parts)
+
+
+def _compose_translations(g: Op, t1: Op, t2: Op) -> Op:
+    return node("transform", [g, node("vector.add", [t1, t2]), const(ZERO3), const(ONE3)])
+
+
+# fmt: off
+RULES: tuple[Rule, ...] = (
+    Rule("const-fold",         Pat(name="op"), fold_constants),
+    # arithmetic identities
+    Rule("add-zero",           Pat("math.add", (var("x"), cst(0)), name="op", commutative=True), lambda op, x: _same_type(x, op)),
+    Rule("subtract-zero",      Pat("math.subtract", (var("x"), cst(0)), name="op"), lambda op, x: _same_type(x, op)),
+    Rule("multiply-one",       Pat("math.multiply", (var("x"), cst(1)), name="op", commutative=True), lambda op, x: _same_type(x, op)),
+    Rule("divide-one",         Pat("math.divide", (var("x"), cst(1)), name="op"), lambda op, x: _same_type(x, op)),
+    Rule("power-one",          Pat("math.power", (var("x"), cst(1)), name="op"), lambda op, x: _same_type(x, op)),
+    Rule("power-zero",         Pat("math.power", (var("x"), cst(0))), lambda x: const(1.0)),
+    Rule("double-negation",    Pat("math.multiply", (Pat("math.multiply", (var("x"), cst(-1))), cst(-1))), lambda x: x),
+    # vector identities
+    Rule("vadd-zero",          Pat("vector.add", (var("v"), cst(ZERO3)), commutative=True), lambda v: v),
+    Rule("vsubtract-zero",     Pat("vector.subtract", (var("v"), cst(ZERO3))), lambda v: v),
+    Rule("vmultiply-one",      Pat("vector.multiply", (var("v"), cst(ONE3)), commutative=True), lambda v: v),
+    Rule("vscale-one",         Pat("vector.scale", (var("v"), cst(1.0))), lambda v: v),
+    Rule("separate-combine",   Pat("separate_xyz", (Pat("combine_xyz", (var("x"), var("y"), var("z"))),), name="op"),
+                               lambda op, x, y, z: {"x": x, "y": y, "z": z}[op.attr("axis")]),
+    Rule("combine-separate",   Pat("combine_xyz", (Pat("separate_xyz", (var("v"),), name="a"),
+                                                   Pat("separate_xyz", (var("v"),), name="b"),
+                                                   Pat("separate_xyz", (var("v"),), name="c"))),
+                               lambda v, a, b, c: v if (a.attr("axis"), b.attr("axis"), c.attr("axis")) == ("x", "y", "z") else None),
+    # logic
+    Rule("not-not",            Pat("logic.not", (Pat("logic.not", (var("x"),)),)), lambda x: x),
+    Rule("and-true",           Pat("logic.and", (var("x"), cst(True)), commutative=True), lambda x: x),
+    Rule("and-false",          Pat("logic.and", (var("x"), cst(False, name="f")), commutative=True), lambda x, f: f),
+    Rule("or-false",           Pat("logic.or", (var("x"), cst(False)), commutative=True), lambda x: x),
+    Rule("or-true",            Pat("logic.or", (var("x"), cst(True, name="t")), commutative=True), lambda x, t: t),
+    # geometry
+    Rule("switch-const",       Pat("switch", (cst(name="c"), var("t"), var("f")), name="op"), _pick_branch),
+    Rule("switch-same",        Pat("switch", (var("c"), var("x"), var("x")), name="op"), lambda op, c, x: _same_type(x, op)),
+    Rule("transform-identity", Pat("transform", (var("g"), cst(ZERO3), cst(ZERO3), cst(ONE3))), lambda g: g),
+    Rule("translate-translate", Pat("transform", (Pat("transform", (var("g"), var("t1"), cst(ZERO3), cst(ONE3))),
+                                                 var("t2"), cst(ZERO3), cst(ONE3))), _compose_translations),
+    Rule("join-trivial",       Pat("join", name="op"), _join),
+    Rule("realize-nothing",    Pat("realize", (var("g"),)), lambda g: g if not g.type.has("instances") else None),  # type: ignore[union-attr]
+    Rule("flip-flip",          Pat("flip_faces", (Pat("flip_faces", (var("g"),)),)), lambda g: g),
+)
+# fmt: on
+
+
+def run(program: Program) -> Program:
+    return graph_rewrite(program, RULES)

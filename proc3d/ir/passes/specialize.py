@@ -1,0 +1,112 @@
+"""Pass `specialize`: binds parameters to values.
+
+`bake=True` turns every parameter into a constant (given value or default), giving the constant
+program a baked target (glTF, STL) needs. `bake=False` keeps the parameters exposed and only moves
+their defaults, which is what `--set` means for a parametric target (Blender, OpenSCAD).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import replace
+
+from proc3d.diagnostics import Diagnostics, Span, did_you_mean
+from proc3d.ir.core import Op, ParamSpec, Program, Value, const, format_value, param
+from proc3d.ir.rewrite import Pat, Rule, graph_rewrite
+from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR
+
+NAME = "specialize"
+_NUM = r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+
+
+def parse_value(text: str, spec: ParamSpec) -> Value | None:
+    """A `--set` value as the parameter's type, or None if it does not read as one."""
+    s = text.strip()
+    if spec.type == BOOL:
+        return {"true": True, "false": False, "1": True, "0": False}.get(s.lower())
+    if spec.type == INT:
+        return int(s) if re.fullmatch(r"[-+]?\d+", s) else None
+    if spec.type == FLOAT:
+        return float(s) if re.fullmatch(_NUM, s) else None
+    parts = [p.strip() for p in s.strip("()[]").split(",")]
+    if len(parts) == 3 and all(re.fullmatch(_NUM, p) for p in parts):
+        return (float(parts[0]), float(parts[1]), float(parts[2]))
+    return None
+
+
+def check_values(program: Program, values: Mapping[str, object], diags: Diagnostics) -> dict[str, Value]:
+    """Validate overrides (strings from a command line, or Python values) against the parameters."""
+    out: dict[str, Value] = {}
+    for name, raw in values.items():
+        spec = program.param(name)
+        if spec is None:
+            hint = did_you_mean(name, [p.name for p in program.params])
+            known = ", ".join(p.name for p in program.params) or "none"
+            diags.error("PCG050", f"unknown parameter '{name}'", None, hint or f"parameters: {known}")
+            continue
+        value = _coerce(raw, spec)
+        if value is None:
+            diags.error(
+                "PCG051",
+                f"'{raw}' is not a valid {spec.type} for parameter '{name}'",
+                _span(spec),
+                _example(spec),
+            )
+            continue
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            if (spec.min is not None and value < spec.min) or (spec.max is not None and value > spec.max):
+                diags.error(
+                    "PCG052",
+                    f"{name}={format_value(value)} is outside its range [{spec.min}, {spec.max}]",
+                    _span(spec),
+                    f"choose a value from {spec.min} to {spec.max}",
+                )
+                continue
+        out[name] = value
+    return out
+
+
+def _coerce(raw: object, spec: ParamSpec) -> Value | None:
+    if isinstance(raw, str):
+        return parse_value(raw, spec)
+    if spec.type == BOOL:
+        return raw if isinstance(raw, bool) else None
+    if spec.type == INT:
+        return raw if isinstance(raw, int) and not isinstance(raw, bool) else None
+    if spec.type == FLOAT:
+        return float(raw) if isinstance(raw, int | float) and not isinstance(raw, bool) else None
+    if spec.type == VECTOR and isinstance(raw, tuple | list) and len(raw) == 3:
+        if all(isinstance(c, int | float) and not isinstance(c, bool) for c in raw):
+            return (float(raw[0]), float(raw[1]), float(raw[2]))
+    return None
+
+
+def _span(spec: ParamSpec) -> Span | None:
+    return spec.span
+
+
+def _example(spec: ParamSpec) -> str:
+    return {
+        "float": f"write a number, e.g. {spec.name}=1.5",
+        "int": f"write a whole number, e.g. {spec.name}=3",
+        "bool": f"write true or false, e.g. {spec.name}=true",
+        "vector": f"write three numbers, e.g. {spec.name}=1,0,2",
+    }[spec.type.name]
+
+
+def run(program: Program, values: Mapping[str, Value], bake: bool = True) -> Program:
+    """Bind checked values (see `check_values`). With bake, every parameter becomes a constant."""
+    if not bake:
+        params = tuple(replace(p, default=values[p.name]) if p.name in values else p for p in program.params)
+        return program.with_(params=params)
+    binding = {p.name: const(values.get(p.name, p.default), p.type) for p in program.params}
+
+    def bind(op: Op) -> Op | None:
+        return binding.get(str(op.attr("name")))
+
+    prog = graph_rewrite(program, (Rule("bind-param", Pat("param", name="op"), bind),))
+    return prog.with_(params=())
+
+
+__all__ = ["NAME", "check_values", "param", "parse_value", "run"]

@@ -1,0 +1,108 @@
+"""Pass `verify`: checks the IR against the node table — names, arity, types, options and ranges.
+
+Lowering already type-checks what a user writes; verify guards everything else that makes IR (the IR
+text parser, later passes, extraction, LLM output) and reports constants outside an input's range.
+"""
+
+from __future__ import annotations
+
+from proc3d.diagnostics import Diagnostics, Source, Span
+from proc3d.ir.build import result_type
+from proc3d.ir.core import Op, Program, format_value
+from proc3d.ir.table import NODES
+from proc3d.ir.types import FLOAT, INT, ScalarType, assignable
+
+NAME = "verify"
+
+
+def check(program: Program) -> Diagnostics:
+    diags = Diagnostics(program.source)
+    params = {p.name: p for p in program.params}
+    for p in program.params:
+        if p.min is not None and p.max is not None and isinstance(p.default, int | float):
+            if not p.min <= p.default <= p.max:
+                diags.error(
+                    "PCG030",
+                    f"default {format_value(p.default)} of '{p.name}' is outside its range [{p.min}, {p.max}]",
+                    p.span,
+                    "move the default into the range, or widen the range",
+                )
+    for op in program.body:
+        _check_op(op, program, params, diags)
+    if not any(op is program.output for op in program.body):
+        diags.error("PCG061", "the output is not defined in the program body", None, None)
+    return diags
+
+
+_IR_HINT = "docs/nodes.md lists every op's inputs, options and result; `pcgc ir` prints valid IR"
+
+
+class _IRDiagnostics:
+    """Adds the same hint to every PCG061, so each check below stays one line."""
+
+    def __init__(self, diags: Diagnostics) -> None:
+        self.diags = diags
+
+    def error(self, code: str, message: str, span: Span | None, hint: str | None) -> None:
+        self.diags.error(code, message, span, hint or (_IR_HINT if code == "PCG061" else None))
+
+
+def _check_op(op: Op, program: Program, params: dict[str, object], raw: Diagnostics) -> None:
+    diags = _IRDiagnostics(raw)
+    span: Span | None = program.spans.get(op)
+    if op.name == "const":
+        return
+    if op.name == "empty":
+        return
+    if op.name == "param":
+        spec = program.param(str(op.attr("name")))
+        if spec is None:
+            diags.error("PCG061", f"param @{op.attr('name')} is not declared", span, "declare it with `param @name …`")
+        elif spec.type != op.type:
+            diags.error("PCG061", f"param @{spec.name} is {spec.type}, used as {op.type}", span, None)
+        return
+    nd = NODES.get(op.name)
+    if nd is None:
+        diags.error("PCG061", f"unknown op '{op.name}'", span, None)
+        return
+    if not nd.variadic and len(op.operands) != len(nd.inputs):
+        diags.error("PCG061", f"{op.name} takes {len(nd.inputs)} operands, got {len(op.operands)}", span, None)
+        return
+    for opt in nd.options:
+        if op.attr(opt.name) not in opt.choices:
+            diags.error("PCG061", f"{op.name}: option {opt.name}={op.attr(opt.name)!r} is not a choice", span, None)
+            return
+    inputs = [nd.inputs[0]] * len(op.operands) if nd.variadic else list(nd.inputs)
+    for inp, operand in zip(inputs, op.operands, strict=True):
+        if not assignable(operand.type, inp.type) and not (inp.optional_geometry and operand.name == "empty"):
+            diags.error(
+                "PCG061", f"{op.name}: operand '{inp.name}' expects {inp.type}, got {operand.type}", span, None
+            )
+            return
+        if operand.is_const and isinstance(inp.type, ScalarType) and inp.type in (FLOAT, INT):
+            v = operand.value
+            assert isinstance(v, int | float)
+            if (inp.min is not None and v < inp.min) or (inp.max is not None and v > inp.max):
+                diags.error(
+                    "PCG032",
+                    f"{nd.overload or nd.name}: {inp.name}={format_value(v)} is outside [{_b(inp.min)}, {_b(inp.max)}]",
+                    span,
+                    f"use a value in the range{f'; the minimum is {_b(inp.min)}' if inp.min is not None else ''}",
+                )
+    want = result_type(nd, [o.type for o in op.operands], dict(op.attrs))
+    if isinstance(want, str):
+        diags.error("PCG061", f"{op.name}: {want}", span, None)
+    elif want != op.type:
+        diags.error("PCG061", f"{op.name} gives {want}, but the IR says {op.type}", span, None)
+
+
+def _b(v: float | None) -> str:
+    return "…" if v is None else format_value(v)
+
+
+def run(program: Program) -> Program:
+    check(program).raise_if_errors()
+    return program
+
+
+__all__ = ["NAME", "Source", "check", "run"]

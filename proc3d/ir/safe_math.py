@@ -1,0 +1,137 @@
+"""Scalar and vector math with the semantics of Blender's Math and Vector Math nodes.
+
+Blender's math is "safe": dividing by zero gives 0, the square root of a negative number gives 0, and
+so on. Constant folding must agree with Blender, so the fold functions live here, not in `math`.
+"""
+
+from __future__ import annotations
+
+import math
+
+Vec = tuple[float, float, float]
+
+
+def divide(a: float, b: float) -> float:
+    return a / b if b != 0 else 0.0
+
+
+def power(a: float, b: float) -> float:
+    if a < 0 and b != int(b):
+        return 0.0
+    if a == 0 and b < 0:
+        return 0.0  # Blender would give inf; fold refuses non-finite results anyway
+    return float(a**b)
+
+
+def sqrt(a: float) -> float:
+    return math.sqrt(a) if a > 0 else 0.0
+
+
+def log(a: float, base: float) -> float:
+    if a <= 0 or base <= 0:
+        return 0.0
+    return divide(math.log(a), math.log(base))
+
+
+def fmod(a: float, b: float) -> float:
+    return math.fmod(a, b) if b != 0 else 0.0
+
+
+def imod(a: int, b: int) -> int:
+    return int(math.fmod(a, b)) if b != 0 else 0
+
+
+def round_half_up(a: float) -> float:
+    return float(math.floor(a + 0.5))
+
+
+def sign(a: float) -> float:
+    return float((a > 0) - (a < 0))
+
+
+def asin(a: float) -> float:
+    return math.asin(min(1.0, max(-1.0, a)))
+
+
+def acos(a: float) -> float:
+    return math.acos(min(1.0, max(-1.0, a)))
+
+
+def fract(a: float) -> float:
+    return a - math.floor(a)
+
+
+def trunc(a: float) -> float:
+    return float(math.trunc(a))
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
+def lerp(a: float, b: float, t: float) -> float:
+    t = clamp(t, 0.0, 1.0)  # the Mix node clamps its factor
+    return a + (b - a) * t
+
+
+def map_range(x: float, from_min: float, from_max: float, to_min: float, to_max: float, clamp_: bool) -> float:
+    factor = divide(x - from_min, from_max - from_min)
+    out = to_min + factor * (to_max - to_min)
+    if clamp_:
+        out = clamp(out, min(to_min, to_max), max(to_min, to_max))
+    return out
+
+
+def float_to_int(a: float, mode: str) -> int:
+    if not math.isfinite(a):
+        return 0
+    return {
+        "round": lambda: math.floor(a + 0.5),
+        "floor": lambda: math.floor(a),
+        "ceil": lambda: math.ceil(a),
+        "truncate": lambda: math.trunc(a),
+    }[mode]()
+
+
+def compare(a: float, b: float, op: str, epsilon: float) -> bool:
+    return {
+        "<": a < b,
+        "<=": a <= b,
+        ">": a > b,
+        ">=": a >= b,
+        "==": abs(a - b) <= epsilon,
+        "!=": abs(a - b) > epsilon,
+    }[op]
+
+
+# ── vectors ─────────────────────────────────────────────────────────────────────────────────
+
+
+def vmap(f: object, *vs: Vec) -> Vec:
+    fn = f  # componentwise application of a scalar function
+    return tuple(fn(*c) for c in zip(*vs, strict=True))  # type: ignore[operator,return-value]
+
+
+def dot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def length(a: Vec) -> float:
+    return math.sqrt(dot(a, a))
+
+
+def distance(a: Vec, b: Vec) -> float:
+    return length((a[0] - b[0], a[1] - b[1], a[2] - b[2]))
+
+
+def normalize(a: Vec) -> Vec:
+    n = length(a)
+    return (a[0] / n, a[1] / n, a[2] / n) if n != 0 else (0.0, 0.0, 0.0)
+
+
+def scale(a: Vec, s: float) -> Vec:
+    return (a[0] * s, a[1] * s, a[2] * s)

@@ -1,0 +1,119 @@
+"""The shape of a node-table entry. The entries themselves are in `table.py`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from proc3d.ir.types import GeometryType, ScalarType, Type
+
+if TYPE_CHECKING:
+    from proc3d.ir.core import AttrValue, Op, Value
+
+# Given the operand types and options, the result type, or a message saying why the operands are wrong.
+ResultRule = Callable[[Sequence[Type], Mapping[str, "AttrValue"]], "Type | str"]
+# A lowering builds the node out of core nodes: (operands, options) -> op.
+Lowering = Callable[[Sequence["Op"], Mapping[str, "AttrValue"]], "Op"]
+Fold = Callable[..., "Value"]
+
+
+@dataclass(frozen=True)
+class In:
+    """A value input (a socket). `default=None` means the input is required."""
+
+    name: str
+    type: Type
+    default: Value | None = None
+    min: float | None = None
+    max: float | None = None
+    socket: str | int | None = None  # Blender input socket: name, identifier or index
+    angle: bool = False  # written in degrees in PCG, radians in the IR and Blender
+    doc: str = ""
+    optional_geometry: bool = False  # a geometry input that may be left unconnected
+
+    @property
+    def required(self) -> bool:
+        return self.default is None and not self.optional_geometry
+
+
+@dataclass(frozen=True)
+class Opt:
+    """A compile-time option (a Blender node property): one of a fixed set of literal choices."""
+
+    name: str
+    choices: tuple[str, ...] | tuple[bool, ...]
+    default: str | bool
+    prop: str | None = None  # Blender property the option sets
+    blender: tuple[str, ...] | tuple[bool, ...] = ()  # Blender's value for each choice (same order)
+    doc: str = ""
+
+    def blender_value(self, choice: str | bool) -> str | bool:
+        values = self.blender or self.choices
+        return values[list(self.choices).index(choice)]
+
+
+@dataclass(frozen=True)
+class Blender:
+    """How a node maps onto one Blender Geometry Nodes node."""
+
+    idname: str
+    output: str | int = 0
+    props: tuple[tuple[str, str | bool], ...] = ()  # fixed node properties (operation, mode, data_type)
+    fixed: tuple[tuple[str | int, Value], ...] = ()  # hidden input sockets set to a fixed value
+    output_from: str | None = None  # the output socket is named by this option's Blender value
+    multi_input: str | None = None  # input whose values all link into one multi-input socket
+
+
+@dataclass(frozen=True)
+class Alias:
+    """Another PCG name for a node, optionally presetting options (`union` = boolean, union)."""
+
+    name: str
+    preset: tuple[tuple[str, str | bool], ...] = ()
+
+
+@dataclass(frozen=True)
+class NodeDef:
+    name: str
+    category: str
+    doc: str
+    inputs: tuple[In, ...]
+    result: Type | ResultRule
+    result_doc: str = ""
+    options: tuple[Opt, ...] = ()
+    aliases: tuple[Alias, ...] = ()
+    overload: str | None = None  # the PCG function this node implements for its operand types
+    blender: Blender | None = None
+    fold: Fold | None = None  # pure function of constant operand values (in input order)
+    lowering: Lowering | None = None  # for nodes with no single Blender node
+    variadic: bool = False  # the single input repeats: join(a, b, c, …)
+    int_closed: bool = False  # all-Int operands give an Int result (math on counts)
+    examples: tuple[str, ...] = field(default=())
+
+    def input(self, name: str) -> In | None:
+        return next((i for i in self.inputs if i.name == name), None)
+
+    def option(self, name: str) -> Opt | None:
+        return next((o for o in self.options if o.name == name), None)
+
+    def result_type(self, operand_types: Sequence[Type], attrs: Mapping[str, AttrValue]) -> Type | str:
+        if isinstance(self.result, ScalarType | GeometryType):
+            return self.result
+        return self.result(operand_types, attrs)
+
+    @property
+    def pcg_names(self) -> tuple[str, ...]:
+        names = [self.overload] if self.overload else []
+        return (self.name, *names, *(a.name for a in self.aliases))
+
+
+@dataclass(frozen=True)
+class Sugar:
+    """A surface shorthand that expands to a node with other arguments (T, R, S → transform)."""
+
+    name: str
+    doc: str
+    inputs: tuple[In, ...]
+    expands_to: str
+    options: tuple[Opt, ...] = ()

@@ -1,0 +1,796 @@
+"""The node table: one declarative entry per PCG node. The single source of truth.
+
+The type checker, the lowering of calls, constant folding, docs/nodes.md and (later) every emitter
+read these entries; nothing else states a node's inputs, defaults, types or Blender mapping.
+
+Math comes in families (float, vector) built from one row per operation, so each operation is still
+stated once. Angles are degrees in PCG and radians here and in Blender: inputs marked `angle=True`
+are converted by the lowering.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+from proc3d.ir import safe_math as sm
+from proc3d.ir.schema import Alias, Blender, In, NodeDef, Opt, Sugar
+from proc3d.ir.types import (
+    ANY,
+    BOOL,
+    CURVE,
+    EMPTY,
+    FLOAT,
+    GEOMETRY,
+    INT,
+    MESH,
+    VECTOR,
+    GeometryType,
+    ScalarType,
+    Type,
+    assignable,
+)
+
+# ── result-type rules ──────────────────────────────────────────────────────────────────────────
+
+
+def _same_as_first(types: Sequence[Type], attrs: Mapping[str, object]) -> Type | str:
+    return types[0]
+
+
+def _realized_first(types: Sequence[Type], attrs: Mapping[str, object]) -> Type | str:
+    t = types[0]
+    return t.realized() if isinstance(t, GeometryType) else t
+
+
+def _join(types: Sequence[Type], attrs: Mapping[str, object]) -> Type | str:
+    out = EMPTY
+    for t in types:
+        if not isinstance(t, GeometryType):
+            return f"join takes geometry, got {t}"
+        out = out.union(t)
+    return out
+
+
+def _switch(types: Sequence[Type], attrs: Mapping[str, object]) -> Type | str:
+    _, on_true, on_false = types
+    if isinstance(on_true, GeometryType) and isinstance(on_false, GeometryType):
+        return on_true.union(on_false)
+    if isinstance(on_false, GeometryType) and not on_false.kinds and isinstance(on_true, ScalarType):
+        return f"a switch between {on_true} values needs both branches: switch(condition, a, b)"
+    if on_true == on_false:
+        return on_true
+    if {on_true, on_false} == {INT, FLOAT}:
+        return FLOAT
+    return f"both branches of switch must have one type, got {on_true} and {on_false}"
+
+
+def _instance(types: Sequence[Type], attrs: Mapping[str, object]) -> Type | str:
+    inst = types[1]
+    assert isinstance(inst, GeometryType)
+    return GeometryType(frozenset({"instances"}), inst.realized().kinds)
+
+
+# ── geometry nodes ─────────────────────────────────────────────────────────────────────────────
+
+FILL_TYPE = Opt(
+    "fill",
+    ("ngon", "triangles", "none"),
+    "ngon",
+    prop="fill_type",
+    blender=("NGON", "TRIANGLE_FAN", "NONE"),
+    doc="how the caps are filled",
+)
+
+VERTS = "number of vertices around the circumference"
+
+GEOMETRY_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "cube",
+        "mesh primitive",
+        "A box centred on the origin.",
+        (
+            In("size", VECTOR, (1.0, 1.0, 1.0), min=0, socket="Size", doc="edge lengths; a number for all three"),
+            In("vertices_x", INT, 2, min=2, max=1000, socket="Vertices X"),
+            In("vertices_y", INT, 2, min=2, max=1000, socket="Vertices Y"),
+            In("vertices_z", INT, 2, min=2, max=1000, socket="Vertices Z"),
+        ),
+        MESH,
+        aliases=(Alias("box"),),
+        blender=Blender("GeometryNodeMeshCube", output="Mesh"),
+    ),
+    NodeDef(
+        "cylinder",
+        "mesh primitive",
+        "A cylinder along Z, centred on the origin.",
+        (
+            In("radius", FLOAT, 1.0, min=0, socket="Radius"),
+            In("depth", FLOAT, 2.0, min=0, socket="Depth", doc="height along Z"),
+            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", doc=VERTS),
+            In("side_segments", INT, 1, min=1, max=512, socket="Side Segments"),
+            In("fill_segments", INT, 1, min=1, max=512, socket="Fill Segments"),
+        ),
+        MESH,
+        options=(FILL_TYPE,),
+        blender=Blender("GeometryNodeMeshCylinder", output="Mesh"),
+    ),
+    NodeDef(
+        "cone",
+        "mesh primitive",
+        "A cone (or frustum) along Z, centred on the origin.",
+        (
+            In("radius_bottom", FLOAT, 1.0, min=0, socket="Radius Bottom"),
+            In("radius_top", FLOAT, 0.0, min=0, socket="Radius Top"),
+            In("depth", FLOAT, 2.0, min=0, socket="Depth"),
+            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", doc=VERTS),
+            In("side_segments", INT, 1, min=1, max=512, socket="Side Segments"),
+            In("fill_segments", INT, 1, min=1, max=512, socket="Fill Segments"),
+        ),
+        MESH,
+        options=(FILL_TYPE,),
+        blender=Blender("GeometryNodeMeshCone", output="Mesh"),
+    ),
+    NodeDef(
+        "uv_sphere",
+        "mesh primitive",
+        "A UV sphere centred on the origin.",
+        (
+            In("radius", FLOAT, 1.0, min=0, socket="Radius"),
+            In("segments", INT, 32, min=3, max=1024, socket="Segments", doc="vertical cuts"),
+            In("rings", INT, 16, min=2, max=1024, socket="Rings", doc="horizontal cuts"),
+        ),
+        MESH,
+        aliases=(Alias("sphere"),),
+        blender=Blender("GeometryNodeMeshUVSphere", output="Mesh"),
+    ),
+    NodeDef(
+        "ico_sphere",
+        "mesh primitive",
+        "An icosphere centred on the origin.",
+        (
+            In("radius", FLOAT, 1.0, min=0, socket="Radius"),
+            In("subdivisions", INT, 1, min=1, max=7, socket="Subdivisions"),
+        ),
+        MESH,
+        blender=Blender("GeometryNodeMeshIcoSphere", output="Mesh"),
+    ),
+    NodeDef(
+        "grid",
+        "mesh primitive",
+        "A flat grid in the XY plane, centred on the origin.",
+        (
+            In("size_x", FLOAT, 1.0, min=0, socket="Size X"),
+            In("size_y", FLOAT, 1.0, min=0, socket="Size Y"),
+            In("vertices_x", INT, 3, min=2, max=10000, socket="Vertices X"),
+            In("vertices_y", INT, 3, min=2, max=10000, socket="Vertices Y"),
+        ),
+        MESH,
+        blender=Blender("GeometryNodeMeshGrid", output="Mesh"),
+    ),
+    NodeDef(
+        "circle",
+        "mesh primitive",
+        "A mesh circle in the XY plane: a ring of edges, or a filled disc.",
+        (
+            In("radius", FLOAT, 1.0, min=0, socket="Radius"),
+            In("vertices", INT, 32, min=3, max=4096, socket="Vertices"),
+        ),
+        MESH,
+        options=(
+            Opt(
+                "fill",
+                ("none", "ngon", "triangles"),
+                "none",
+                prop="fill_type",
+                blender=("NONE", "NGON", "TRIANGLE_FAN"),
+            ),
+        ),
+        blender=Blender("GeometryNodeMeshCircle", output="Mesh"),
+    ),
+    NodeDef(
+        "line",
+        "mesh primitive",
+        "A line of `count` mesh points from `start`, each `offset` from the last.",
+        (
+            In("count", INT, 10, min=1, max=100000, socket="Count"),
+            In("start", VECTOR, (0.0, 0.0, 0.0), socket="Start Location"),
+            In("offset", VECTOR, (0.0, 0.0, 1.0), socket="Offset"),
+        ),
+        MESH,
+        blender=Blender(
+            "GeometryNodeMeshLine", output="Mesh", props=(("mode", "OFFSET"), ("count_mode", "TOTAL"))
+        ),
+    ),
+    NodeDef(
+        "rectangle",
+        "curve primitive",
+        "A closed rectangular curve (Blender's Quadrilateral) in the XY plane, centred on the origin.",
+        (
+            In("width", FLOAT, 2.0, min=0, socket="Width", doc="along X"),
+            In("height", FLOAT, 2.0, min=0, socket="Height", doc="along Y"),
+        ),
+        CURVE,
+        aliases=(Alias("quadrilateral"),),
+        blender=Blender(
+            "GeometryNodeCurvePrimitiveQuadrilateral", output="Curve", props=(("mode", "RECTANGLE"),)
+        ),
+    ),
+    NodeDef(
+        "curve_circle",
+        "curve primitive",
+        "A closed circular poly curve in the XY plane.",
+        (
+            In("radius", FLOAT, 1.0, min=0, socket="Radius"),
+            In("resolution", INT, 32, min=3, max=4096, socket="Resolution"),
+        ),
+        CURVE,
+        blender=Blender("GeometryNodeCurvePrimitiveCircle", output="Curve", props=(("mode", "RADIUS"),)),
+    ),
+    NodeDef(
+        "curve_line",
+        "curve primitive",
+        "A straight curve segment from `start` to `end`.",
+        (
+            In("start", VECTOR, (0.0, 0.0, 0.0), socket="Start"),
+            In("end", VECTOR, (0.0, 0.0, 1.0), socket="End"),
+        ),
+        CURVE,
+        blender=Blender("GeometryNodeCurvePrimitiveLine", output="Curve", props=(("mode", "POINTS"),)),
+    ),
+    NodeDef(
+        "transform",
+        "geometry",
+        "Scale, then rotate (Euler XYZ, degrees), then translate. `T`, `R` and `S` are its shorthands.",
+        (
+            In("geometry", GEOMETRY, socket="Geometry"),
+            In("translation", VECTOR, (0.0, 0.0, 0.0), socket="Translation"),
+            In("rotation", VECTOR, (0.0, 0.0, 0.0), socket="Rotation", angle=True, doc="degrees"),
+            In("scale", VECTOR, (1.0, 1.0, 1.0), socket="Scale"),
+        ),
+        _same_as_first,
+        "same as `geometry`",
+        blender=Blender("GeometryNodeTransform", output="Geometry"),
+    ),
+    NodeDef(
+        "join",
+        "geometry",
+        "All its inputs together, in order. `join()` is empty geometry.",
+        (In("geometry", GEOMETRY, socket="Geometry"),),
+        _join,
+        "the union of its inputs' kinds",
+        variadic=True,
+        blender=Blender("GeometryNodeJoinGeometry", output="Geometry", multi_input="geometry"),
+    ),
+    NodeDef(
+        "switch",
+        "geometry",
+        "`on_true` when `condition` holds, else `on_false` (nothing, for geometry, when left out).",
+        (
+            In("condition", BOOL, socket="Switch"),
+            In("on_true", ANY, socket="True"),
+            In("on_false", ANY, socket="False", optional_geometry=True, doc="nothing, for geometry"),
+        ),
+        _switch,
+        "the type of its branches",
+        aliases=(Alias("if_else"),),
+        blender=Blender("GeometryNodeSwitch", output="Output"),
+    ),
+    NodeDef(
+        "instance",
+        "instances",
+        "An instance of `instance` on every point of `points` (mesh vertices, curve points).",
+        (
+            In("points", GEOMETRY, socket="Points"),
+            In("instance", GEOMETRY, socket="Instance"),
+            In("rotation", VECTOR, (0.0, 0.0, 0.0), socket="Rotation", angle=True, doc="degrees"),
+            In("scale", VECTOR, (1.0, 1.0, 1.0), socket="Scale"),
+        ),
+        _instance,
+        "instances of `instance`",
+        aliases=(Alias("instance_on_points"),),
+        blender=Blender(
+            "GeometryNodeInstanceOnPoints",
+            output="Instances",
+            fixed=(("Selection", True), ("Pick Instance", False), ("Instance Index", 0)),
+        ),
+    ),
+    NodeDef(
+        "realize",
+        "instances",
+        "Turns instances into real geometry. `out` does this implicitly.",
+        (In("geometry", GEOMETRY, socket="Geometry"),),
+        _realized_first,
+        "`geometry` with its instances made real",
+        aliases=(Alias("realize_instances"),),
+        blender=Blender("GeometryNodeRealizeInstances", output="Geometry"),
+    ),
+    NodeDef(
+        "extrude",
+        "mesh",
+        "Extrudes every face of `mesh` along its normal by `height`; the faces move to the top.",
+        (
+            In("mesh", MESH, socket="Mesh"),
+            In("height", FLOAT, 1.0, socket="Offset Scale"),
+            In("individual", BOOL, False, socket="Individual", doc="extrude each face on its own"),
+        ),
+        MESH,
+        blender=Blender("GeometryNodeExtrudeMesh", output="Mesh", props=(("mode", "FACES"),)),
+    ),
+    NodeDef(
+        "fillet",
+        "curve",
+        "Rounds the corners of a curve with arcs of `count` segments.",
+        (
+            In("curve", CURVE, socket="Curve"),
+            In("radius", FLOAT, 0.25, min=0, socket="Radius"),
+            In("count", INT, 1, min=1, max=1000, socket="Count", doc="segments per corner"),
+            In("limit_radius", BOOL, False, socket="Limit Radius"),
+        ),
+        CURVE,
+        aliases=(Alias("fillet_curve"),),
+        blender=Blender("GeometryNodeFilletCurve", output="Curve", props=(("mode", "POLY"),)),
+    ),
+    NodeDef(
+        "fill",
+        "curve",
+        "Fills a closed curve with a flat face.",
+        (In("curve", CURVE, socket="Curve"),),
+        MESH,
+        options=(Opt("mode", ("ngons", "triangles"), "ngons", prop="mode", blender=("NGONS", "TRIANGLES")),),
+        aliases=(Alias("fill_curve"),),
+        blender=Blender("GeometryNodeFillCurve", output="Mesh"),
+    ),
+    NodeDef(
+        "curve_to_mesh",
+        "curve",
+        "Sweeps `profile` along `curve`; without a profile, the curve becomes a chain of edges.",
+        (
+            In("curve", CURVE, socket="Curve"),
+            In("profile", CURVE, socket="Profile Curve", optional_geometry=True),
+            In("fill_caps", BOOL, False, socket="Fill Caps"),
+        ),
+        MESH,
+        blender=Blender("GeometryNodeCurveToMesh", output="Mesh"),
+    ),
+    NodeDef(
+        "boolean",
+        "mesh",
+        "A mesh boolean of `a` and `b`: union, difference (a minus b) or intersect.",
+        (In("a", MESH, socket="Mesh 1"), In("b", MESH, socket="Mesh 2")),
+        MESH,
+        options=(
+            Opt(
+                "operation",
+                ("difference", "union", "intersect"),
+                "difference",
+                prop="operation",
+                blender=("DIFFERENCE", "UNION", "INTERSECT"),
+            ),
+        ),
+        aliases=(
+            Alias("union", (("operation", "union"),)),
+            Alias("difference", (("operation", "difference"),)),
+            Alias("intersect", (("operation", "intersect"),)),
+        ),
+        blender=Blender("GeometryNodeMeshBoolean", output="Mesh", props=(("solver", "EXACT"),)),
+    ),
+    NodeDef(
+        "flip_faces",
+        "mesh",
+        "Reverses the winding (and so the normal) of every face.",
+        (In("mesh", GEOMETRY, socket="Mesh"),),
+        _same_as_first,
+        "same as `mesh`",
+        blender=Blender("GeometryNodeFlipFaces", output="Mesh"),
+    ),
+)
+
+
+# ── nodes made of other nodes ──────────────────────────────────────────────────────────────────
+
+
+def _lower_torus(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
+    from proc3d.ir.build import node
+
+    major_r, minor_r, major_n, minor_n = ops
+    return node(
+        "curve_to_mesh",
+        [node("curve_circle", [major_r, major_n]), node("curve_circle", [minor_r, minor_n]), _c(False)],
+    )
+
+
+def _lower_mirror(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
+    from proc3d.ir.build import node
+
+    (geometry,) = ops
+    flip = {"x": (-1.0, 1.0, 1.0), "y": (1.0, -1.0, 1.0), "z": (1.0, 1.0, -1.0)}[str(attrs["axis"])]
+    zero = _c((0.0, 0.0, 0.0))
+    mirrored = node("transform", [geometry, zero, zero, _c(flip)])
+    return node("join", [geometry, node("flip_faces", [mirrored])])
+
+
+def _lower_array(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
+    from proc3d.ir.build import node
+
+    geometry, count, offset = ops
+    points = node("line", [count, _c((0.0, 0.0, 0.0)), offset])
+    copies = node("instance", [points, geometry, _c((0.0, 0.0, 0.0)), _c((1.0, 1.0, 1.0))])
+    return node("realize", [copies])
+
+
+def _c(value: object) -> object:
+    from proc3d.ir.core import const
+
+    return const(value)  # type: ignore[arg-type]
+
+
+LOWERED_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "torus",
+        "mesh primitive",
+        "A torus around Z: a circle of radius `minor_radius` swept around one of `major_radius`.",
+        (
+            In("major_radius", FLOAT, 1.0, min=0),
+            In("minor_radius", FLOAT, 0.25, min=0),
+            In("major_segments", INT, 48, min=3, max=4096),
+            In("minor_segments", INT, 12, min=3, max=4096),
+        ),
+        MESH,
+        lowering=_lower_torus,  # type: ignore[arg-type]
+    ),
+    NodeDef(
+        "mirror",
+        "geometry",
+        "The geometry together with its mirror image across the plane through the origin normal to `axis`.",
+        (In("geometry", GEOMETRY),),
+        _same_as_first,
+        "same as `geometry`",
+        options=(Opt("axis", ("x", "y", "z"), "x"),),
+        lowering=_lower_mirror,  # type: ignore[arg-type]
+    ),
+    NodeDef(
+        "array",
+        "geometry",
+        "`count` copies of the geometry, the i-th moved by i × `offset` (the first stays in place).",
+        (
+            In("geometry", GEOMETRY),
+            In("count", INT, 2, min=0, max=100000),
+            In("offset", VECTOR, (1.0, 0.0, 0.0)),
+        ),
+        _realized_first,
+        "`geometry`, realized",
+        lowering=_lower_array,  # type: ignore[arg-type]
+    ),
+)
+
+
+# ── values: vectors, comparisons, logic ─────────────────────────────────────────────────────────
+
+AXIS = Opt("axis", ("x", "y", "z"), "x", blender=("X", "Y", "Z"))
+
+VALUE_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "combine_xyz",
+        "vector",
+        "A vector from three numbers. `(x, y, z)` with non-constant parts lowers to this.",
+        (
+            In("x", FLOAT, 0.0, socket="X"),
+            In("y", FLOAT, 0.0, socket="Y"),
+            In("z", FLOAT, 0.0, socket="Z"),
+        ),
+        VECTOR,
+        fold=lambda x, y, z: (float(x), float(y), float(z)),
+        blender=Blender("ShaderNodeCombineXYZ", output="Vector"),
+    ),
+    NodeDef(
+        "separate_xyz",
+        "vector",
+        "One component of a vector. `v.x`, `v.y` and `v.z` lower to this.",
+        (In("vector", VECTOR, socket="Vector"),),
+        FLOAT,
+        options=(AXIS,),
+        fold=lambda v, axis: v["xyz".index(axis)],
+        blender=Blender("ShaderNodeSeparateXYZ", output_from="axis"),
+    ),
+    NodeDef(
+        "compare",
+        "logic",
+        "Compares two numbers. `==` and `!=` on floats allow Blender's epsilon of 0.001.",
+        (In("a", FLOAT, socket="A"), In("b", FLOAT, socket="B")),
+        BOOL,
+        options=(
+            Opt(
+                "operation",
+                ("<", "<=", ">", ">=", "==", "!="),
+                "<",
+                prop="operation",
+                blender=("LESS_THAN", "LESS_EQUAL", "GREATER_THAN", "GREATER_EQUAL", "EQUAL", "NOT_EQUAL"),
+            ),
+        ),
+        fold=lambda a, b, operation: sm.compare(a, b, operation, 0.001),
+        blender=Blender("FunctionNodeCompare", output="Result", props=(("data_type", "FLOAT"),), fixed=(("Epsilon", 0.001),)),
+    ),
+    NodeDef(
+        "logic.and",
+        "logic",
+        "`a and b`.",
+        (In("a", BOOL, socket=0), In("b", BOOL, socket=1)),
+        BOOL,
+        fold=lambda a, b: bool(a and b),
+        blender=Blender("FunctionNodeBooleanMath", output="Boolean", props=(("operation", "AND"),)),
+    ),
+    NodeDef(
+        "logic.or",
+        "logic",
+        "`a or b`.",
+        (In("a", BOOL, socket=0), In("b", BOOL, socket=1)),
+        BOOL,
+        fold=lambda a, b: bool(a or b),
+        blender=Blender("FunctionNodeBooleanMath", output="Boolean", props=(("operation", "OR"),)),
+    ),
+    NodeDef(
+        "logic.not",
+        "logic",
+        "`not a`.",
+        (In("a", BOOL, socket=0),),
+        BOOL,
+        fold=lambda a: not a,
+        blender=Blender("FunctionNodeBooleanMath", output="Boolean", props=(("operation", "NOT"),)),
+    ),
+    NodeDef(
+        "map_range",
+        "math",
+        "Maps `value` linearly from [from_min, from_max] to [to_min, to_max].",
+        (
+            In("value", FLOAT, socket="Value"),
+            In("from_min", FLOAT, 0.0, socket="From Min"),
+            In("from_max", FLOAT, 1.0, socket="From Max"),
+            In("to_min", FLOAT, 0.0, socket="To Min"),
+            In("to_max", FLOAT, 1.0, socket="To Max"),
+        ),
+        FLOAT,
+        options=(Opt("clamp", (True, False), True, prop="clamp"),),
+        fold=lambda v, a, b, c, d, clamp: sm.map_range(v, a, b, c, d, clamp),
+        blender=Blender(
+            "ShaderNodeMapRange",
+            output="Result",
+            props=(("data_type", "FLOAT"), ("interpolation_type", "LINEAR")),
+        ),
+    ),
+    NodeDef(
+        "clamp",
+        "math",
+        "`value` limited to [min, max].",
+        (
+            In("value", FLOAT, socket="Value"),
+            In("min", FLOAT, 0.0, socket="Min"),
+            In("max", FLOAT, 1.0, socket="Max"),
+        ),
+        FLOAT,
+        fold=sm.clamp,
+        blender=Blender("ShaderNodeClamp", output="Result", props=(("clamp_type", "MINMAX"),)),
+    ),
+    NodeDef(
+        "lerp",
+        "math",
+        "Linear interpolation from `a` (t = 0) to `b` (t = 1); t is clamped to [0, 1].",
+        (
+            In("a", FLOAT, socket="A_Float"),
+            In("b", FLOAT, socket="B_Float"),
+            In("t", FLOAT, socket="Factor_Float"),
+        ),
+        FLOAT,
+        aliases=(Alias("mix"),),
+        fold=sm.lerp,
+        blender=Blender(
+            "ShaderNodeMix", output="Result_Float", props=(("data_type", "FLOAT"), ("clamp_factor", True))
+        ),
+    ),
+    NodeDef(
+        "vector.lerp",
+        "vector",
+        "Componentwise linear interpolation between two vectors; t is clamped to [0, 1].",
+        (
+            In("a", VECTOR, socket="A_Vector"),
+            In("b", VECTOR, socket="B_Vector"),
+            In("t", FLOAT, socket="Factor_Float"),
+        ),
+        VECTOR,
+        overload="lerp",
+        fold=lambda a, b, t: sm.vmap(lambda x, y: sm.lerp(x, y, t), a, b),
+        blender=Blender(
+            "ShaderNodeMix",
+            output="Result_Vector",
+            props=(("data_type", "VECTOR"), ("factor_mode", "UNIFORM"), ("clamp_factor", True)),
+        ),
+    ),
+    NodeDef(
+        "int",
+        "math",
+        "A float turned into an int: truncated toward zero unless `mode` says otherwise.",
+        (In("value", FLOAT, socket="Float"),),
+        INT,
+        options=(
+            Opt(
+                "mode",
+                ("truncate", "round", "floor", "ceil"),
+                "truncate",
+                prop="rounding_mode",
+                blender=("TRUNCATE", "ROUND", "FLOOR", "CEILING"),
+            ),
+        ),
+        aliases=(Alias("float_to_int"),),
+        fold=sm.float_to_int,
+        blender=Blender("FunctionNodeFloatToInt", output="Integer"),
+    ),
+)
+
+
+# ── math families: one row per operation ───────────────────────────────────────────────────────
+# (pcg name, Blender operation, arity, fold, int-closed, doc, second input's default)
+
+_X, _Y = In("a", FLOAT, socket=0), In("b", FLOAT, socket=1)
+
+MATH_ROWS: tuple[tuple[str, str, int, object, bool, str], ...] = (
+    ("add", "ADD", 2, lambda a, b: a + b, True, "`a + b`"),
+    ("subtract", "SUBTRACT", 2, lambda a, b: a - b, True, "`a - b`"),
+    ("multiply", "MULTIPLY", 2, lambda a, b: a * b, True, "`a * b`"),
+    ("divide", "DIVIDE", 2, sm.divide, False, "`a / b`; 0 when b is 0"),
+    ("power", "POWER", 2, sm.power, False, "`a ** b`; 0 for a negative base and a fractional exponent"),
+    ("mod", "MODULO", 2, sm.fmod, True, "`a % b`, truncated (sign of a, like C's fmod); 0 when b is 0"),
+    ("min", "MINIMUM", 2, min, True, "the smaller of a and b"),
+    ("max", "MAXIMUM", 2, max, True, "the larger of a and b"),
+    ("atan2", "ARCTAN2", 2, math.atan2, False, "the angle of (b, a) in radians"),
+    ("log", "LOGARITHM", 2, sm.log, False, "logarithm of a in base b (default e); 0 where undefined"),
+    ("abs", "ABSOLUTE", 1, abs, True, "absolute value"),
+    ("sqrt", "SQRT", 1, sm.sqrt, False, "square root; 0 for negative numbers"),
+    ("exp", "EXPONENT", 1, math.exp, False, "e to the power a"),
+    ("sign", "SIGN", 1, sm.sign, False, "-1, 0 or 1"),
+    ("floor", "FLOOR", 1, lambda a: float(math.floor(a)), False, "round down (stays a float)"),
+    ("ceil", "CEIL", 1, lambda a: float(math.ceil(a)), False, "round up (stays a float)"),
+    ("round", "ROUND", 1, sm.round_half_up, False, "round half up (stays a float)"),
+    ("trunc", "TRUNC", 1, sm.trunc, False, "round toward zero (stays a float)"),
+    ("fract", "FRACT", 1, sm.fract, False, "a - floor(a)"),
+    ("sin", "SINE", 1, math.sin, False, "sine of radians"),
+    ("cos", "COSINE", 1, math.cos, False, "cosine of radians"),
+    ("tan", "TANGENT", 1, math.tan, False, "tangent of radians"),
+    ("asin", "ARCSINE", 1, sm.asin, False, "arcsine in radians (input clamped to [-1, 1])"),
+    ("acos", "ARCCOSINE", 1, sm.acos, False, "arccosine in radians (input clamped to [-1, 1])"),
+    ("atan", "ARCTANGENT", 1, math.atan, False, "arctangent in radians"),
+    ("radians", "RADIANS", 1, math.radians, False, "degrees to radians"),
+    ("degrees", "DEGREES", 1, math.degrees, False, "radians to degrees"),
+)
+
+
+def _int_fold(name: str, fold: object) -> object:
+    # On Int operands the int-closed operations must give ints (and mod must not go through floats).
+    if name == "mod":
+        return lambda a, b: sm.imod(a, b) if isinstance(a, int) and isinstance(b, int) else sm.fmod(a, b)
+    return fold
+
+
+def _math_node(name: str, op: str, arity: int, fold: object, int_closed: bool, doc: str) -> NodeDef:
+    inputs = (_X, In("b", FLOAT, math.e, socket=1)) if name == "log" else (_X, _Y)[:arity]
+    return NodeDef(
+        f"math.{name}",
+        "math",
+        doc[0].upper() + doc[1:] + ".",
+        inputs,
+        FLOAT,
+        "int when every operand is an int" if int_closed else "float",
+        overload=name,
+        fold=_int_fold(name, fold),  # type: ignore[arg-type]
+        int_closed=int_closed,
+        blender=Blender(
+            "ShaderNodeMath",
+            output=0,
+            props=(("operation", op), ("use_clamp", False)),
+            fixed=((2, 0.0),) if arity < 3 else (),
+        ),
+    )
+
+
+_V, _W = In("a", VECTOR, socket=0), In("b", VECTOR, socket=1)
+
+# (pcg name, Blender operation, inputs, result, fold, doc)
+VECTOR_ROWS: tuple[tuple[str, str, tuple[In, ...], ScalarType, object, str], ...] = (
+    ("add", "ADD", (_V, _W), VECTOR, lambda a, b: sm.vmap(lambda x, y: x + y, a, b), "`a + b` componentwise"),
+    ("subtract", "SUBTRACT", (_V, _W), VECTOR, lambda a, b: sm.vmap(lambda x, y: x - y, a, b), "`a - b`"),
+    ("multiply", "MULTIPLY", (_V, _W), VECTOR, lambda a, b: sm.vmap(lambda x, y: x * y, a, b), "`a * b`"),
+    ("divide", "DIVIDE", (_V, _W), VECTOR, lambda a, b: sm.vmap(sm.divide, a, b), "`a / b`, 0 where b is 0"),
+    ("scale", "SCALE", (_V, In("s", FLOAT, socket="Scale")), VECTOR, sm.scale, "`a * s` for a number s"),
+    ("mod", "MODULO", (_V, _W), VECTOR, lambda a, b: sm.vmap(sm.fmod, a, b), "`a % b` componentwise"),
+    ("min", "MINIMUM", (_V, _W), VECTOR, lambda a, b: sm.vmap(min, a, b), "componentwise minimum"),
+    ("max", "MAXIMUM", (_V, _W), VECTOR, lambda a, b: sm.vmap(max, a, b), "componentwise maximum"),
+    ("dot", "DOT_PRODUCT", (_V, _W), FLOAT, sm.dot, "dot product"),
+    ("cross", "CROSS_PRODUCT", (_V, _W), VECTOR, sm.cross, "cross product"),
+    ("distance", "DISTANCE", (_V, _W), FLOAT, sm.distance, "distance between two points"),
+    ("length", "LENGTH", (_V,), FLOAT, sm.length, "length of a vector"),
+    ("normalize", "NORMALIZE", (_V,), VECTOR, sm.normalize, "unit vector; (0, 0, 0) stays zero"),
+    ("abs", "ABSOLUTE", (_V,), VECTOR, lambda a: sm.vmap(abs, a), "componentwise absolute value"),
+    ("floor", "FLOOR", (_V,), VECTOR, lambda a: sm.vmap(lambda x: float(math.floor(x)), a), "componentwise"),
+    ("ceil", "CEIL", (_V,), VECTOR, lambda a: sm.vmap(lambda x: float(math.ceil(x)), a), "componentwise"),
+    ("fract", "FRACTION", (_V,), VECTOR, lambda a: sm.vmap(sm.fract, a), "componentwise a - floor(a)"),
+    ("sin", "SINE", (_V,), VECTOR, lambda a: sm.vmap(math.sin, a), "componentwise sine of radians"),
+    ("cos", "COSINE", (_V,), VECTOR, lambda a: sm.vmap(math.cos, a), "componentwise cosine of radians"),
+    ("tan", "TANGENT", (_V,), VECTOR, lambda a: sm.vmap(math.tan, a), "componentwise tangent of radians"),
+)
+
+
+def _vector_node(
+    name: str, op: str, inputs: tuple[In, ...], result: ScalarType, fold: object, doc: str
+) -> NodeDef:
+    return NodeDef(
+        f"vector.{name}",
+        "vector",
+        doc[0].upper() + doc[1:] + ".",
+        inputs,
+        result,
+        overload=name,
+        fold=fold,  # type: ignore[arg-type]
+        blender=Blender("ShaderNodeVectorMath", output="Value" if result == FLOAT else "Vector", props=(("operation", op),)),
+    )
+
+
+MATH_NODES = tuple(_math_node(*row) for row in MATH_ROWS)
+VECTOR_NODES = tuple(_vector_node(*row) for row in VECTOR_ROWS)
+
+# ── the paper's transform shorthands ──────────────────────────────────────────────────────────
+
+SUGAR: tuple[Sugar, ...] = (
+    Sugar(
+        "T",
+        "`T(g, x, y, z)` translates: transform(g, translation=(x, y, z)).",
+        (In("geometry", GEOMETRY), In("x", FLOAT, 0.0), In("y", FLOAT, 0.0), In("z", FLOAT, 0.0)),
+        "transform",
+    ),
+    Sugar(
+        "R",
+        "`R(g, x, y, z)` rotates by Euler XYZ angles in degrees: transform(g, rotation=(x, y, z)).",
+        (In("geometry", GEOMETRY), In("x", FLOAT, 0.0), In("y", FLOAT, 0.0), In("z", FLOAT, 0.0)),
+        "transform",
+    ),
+    Sugar(
+        "S",
+        "`S(g, s)` scales uniformly; `S(g, x, y, z)` per axis (a left-out axis keeps 1).",
+        (In("geometry", GEOMETRY), In("x", FLOAT, 1.0), In("y", FLOAT, 1.0), In("z", FLOAT, 1.0)),
+        "transform",
+    ),
+)
+SUGARS: dict[str, Sugar] = {s.name: s for s in SUGAR}
+
+ALL: tuple[NodeDef, ...] = GEOMETRY_NODES + LOWERED_NODES + VALUE_NODES + MATH_NODES + VECTOR_NODES
+NODES: dict[str, NodeDef] = {n.name: n for n in ALL}
+assert len(NODES) == len(ALL), "two nodes share a name"
+
+
+def _surface() -> dict[str, tuple[NodeDef, ...]]:
+    # A PCG function name -> the nodes it may mean, tried in order (float before vector).
+    out: dict[str, list[NodeDef]] = {}
+    for n in ALL:
+        for name in (n.name, *([n.overload] if n.overload else []), *(a.name for a in n.aliases)):
+            if "." not in name and n not in out.get(name, []):  # dotted IR names are not PCG syntax
+                out.setdefault(name, []).append(n)
+    return {k: tuple(v) for k, v in out.items()}
+
+
+FUNCTIONS: dict[str, tuple[NodeDef, ...]] = _surface()
+
+
+def resolve_alias(name: str, node: NodeDef) -> dict[str, str | bool]:
+    """The options a PCG name presets on a node (`union` presets operation=union)."""
+    for a in node.aliases:
+        if a.name == name:
+            return dict(a.preset)
+    return {}
+
+
+def accepts(node: NodeDef, types: Sequence[Type]) -> bool:
+    """Do operand types (after implicit conversions) fit the node's inputs?"""
+    if node.variadic:
+        return all(assignable(t, node.inputs[0].type) for t in types)
+    return len(types) == len(node.inputs) and all(
+        assignable(t, i.type) or (i.type == VECTOR and t in (FLOAT, INT))
+        for t, i in zip(types, node.inputs, strict=True)
+    )
+

@@ -1,0 +1,412 @@
+"""Text → AST. Lark (LALR, positions kept) does the parsing; this module maps its errors to diagnostics."""
+
+from __future__ import annotations
+
+import functools
+import os
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+
+from proc3d.diagnostics import Diagnostics, PCGError, Source, Span
+from proc3d.lang import ast
+
+MAX_SOURCE_BYTES = 4 * 1024 * 1024  # a PCG file is a few KB; anything this big is not a program
+MAX_SYNTAX_ERRORS = 20
+_BRACKETS = {"LPAR": 1, "LSQB": 1, "RPAR": -1, "RSQB": -1}
+
+# How Lark's terminal names read in a message.
+_TOKEN_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "STRING": "a string",
+    "LPAR": "'('",
+    "RPAR": "')'",
+    "LSQB": "'['",
+    "RSQB": "']'",
+    "COMMA": "','",
+    "EQUAL": "'='",
+    "_NL": "end of line",
+    "$END": "end of file",
+    "COMP_OP": "a comparison",
+    "ADD_OP": "'+' or '-'",
+    "MUL_OP": "'*', '/' or '%'",
+    "MINUS": "'-'",
+    "DOT": "'.'",
+    "AT": "'@'",
+    "IN": "'in'",
+    "OUT": "'out'",
+    "TRUE": "'true'",
+    "FALSE": "'false'",
+    "NOT": "'not'",
+    "AND": "'and'",
+    "OR": "'or'",
+    "__ANON_0": "'|>'",
+    "__ANON_1": "'**'",
+}
+
+
+_open_brackets = threading.local()  # the post-lexer's open brackets, read when reporting an error
+
+
+class _BracketNewlines:
+    """Post-lexer: newlines inside () and [] do not end a statement, so a long call may wrap."""
+
+    always_accept = ("_NL",)
+
+    def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        stack: list[Token] = []
+        _open_brackets.stack = stack
+        for tok in stream:
+            if tok.type == "_NL" and stack:
+                continue
+            step = _BRACKETS.get(tok.type, 0)
+            if step > 0:
+                stack.append(tok)
+            elif step < 0 and stack:
+                stack.pop()
+            yield tok
+
+
+def _unclosed_bracket(tok: Token) -> Token | None:
+    """The bracket left open on an earlier line, when an error token comes after it."""
+    stack: list[Token] = getattr(_open_brackets, "stack", [])
+    if stack and (tok.line is None or (stack[-1].line or 0) < tok.line):
+        return stack[-1]
+    return None
+
+
+@functools.cache
+def _lark() -> Lark:
+    return Lark.open(
+        "pcg.lark",
+        rel_to=__file__,
+        parser="lalr",
+        lexer="contextual",
+        propagate_positions=True,
+        postlex=_BracketNewlines(),
+        maybe_placeholders=True,
+        cache=_cache_path(),
+    )
+
+
+def _cache_path() -> str | bool:
+    # Lark's grammar cache turns ~40 ms of LALR table building into a pickle load. It lives beside the
+    # user's other caches; a read-only home just falls back to building the tables.
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = os.path.join(base, "proc3d")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return False
+    return os.path.join(folder, "pcg-lark-1.3.1.cache") if os.access(folder, os.W_OK) else False
+
+
+def _span(meta: Any) -> Span:
+    return Span(meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _tok_span(tok: Token) -> Span:
+    assert tok.line is not None and tok.column is not None
+    assert tok.end_line is not None and tok.end_column is not None
+    return Span(tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+def _unescape(lexeme: str) -> str:
+    body = lexeme[1:-1]
+    out, i = [], 0
+    while i < len(body):
+        ch = body[i]
+        if ch == "\\":
+            nxt = body[i + 1]
+            out.append({"n": "\n", "t": "\t"}.get(nxt, nxt))
+            i += 2
+        else:
+            out.append(ch)
+            i += 1
+    return "".join(out)
+
+
+@v_args(meta=True)
+class _ToAst(Transformer[Token, Any]):
+    def start(self, meta: Any, children: list[ast.Stmt]) -> tuple[ast.Stmt, ...]:
+        return tuple(children)
+
+    def param(self, meta: Any, c: list[Any]) -> ast.Param:
+        name, default, rng, labels, group = c
+        label, desc = labels or (None, None)
+        return ast.Param(
+            str(name),
+            default,
+            rng,
+            ast.String(_unescape(str(label)), span=_tok_span(label)) if label else None,
+            ast.String(_unescape(str(desc)), span=_tok_span(desc)) if desc else None,
+            group,
+            span=_span(meta),
+            name_span=_tok_span(name),
+        )
+
+    def range(self, meta: Any, c: list[ast.Expr]) -> tuple[ast.Expr, ast.Expr]:
+        return (c[0], c[1])
+
+    def labels(self, meta: Any, c: list[Token | None]) -> tuple[Token | None, Token | None]:
+        return (c[0], c[1])
+
+    def group(self, meta: Any, c: list[Token]) -> str:
+        return str(c[0])
+
+    def assign(self, meta: Any, c: list[Any]) -> ast.Assign:
+        return ast.Assign(str(c[0]), c[1], span=_span(meta), name_span=_tok_span(c[0]))
+
+    def output(self, meta: Any, c: list[Any]) -> ast.Output:
+        return ast.Output(c[0], span=_span(meta))
+
+    def pipe(self, meta: Any, c: list[Any]) -> ast.Pipe:
+        left, (call, bare) = c
+        target = ast.Call(
+            call.func, (left, *call.args), call.kwargs, span=_span(meta), func_span=call.func_span
+        )
+        return ast.Pipe(left, target, bare, span=_span(meta))
+
+    def target_call(self, meta: Any, c: list[Any]) -> tuple[ast.Call, bool]:
+        return self.call(meta, c), False
+
+    def target_name(self, meta: Any, c: list[Token]) -> tuple[ast.Call, bool]:
+        return ast.Call(str(c[0]), (), (), span=_span(meta), func_span=_tok_span(c[0])), True
+
+    def call(self, meta: Any, c: list[Any]) -> ast.Call:
+        name, arguments = c
+        items = arguments or []
+        args = tuple(a for a in items if not isinstance(a, ast.Keyword))
+        kwargs = tuple(a for a in items if isinstance(a, ast.Keyword))
+        return ast.Call(str(name), args, kwargs, span=_span(meta), func_span=_tok_span(name))
+
+    def arguments(self, meta: Any, c: list[Any]) -> list[Any]:
+        return list(c)
+
+    def kwarg(self, meta: Any, c: list[Any]) -> ast.Keyword:
+        return ast.Keyword(str(c[0]), c[1], span=_span(meta))
+
+    def or_op(self, meta: Any, c: list[Any]) -> ast.BinOp:
+        return ast.BinOp("or", c[0], c[1], span=_span(meta))
+
+    def and_op(self, meta: Any, c: list[Any]) -> ast.BinOp:
+        return ast.BinOp("and", c[0], c[1], span=_span(meta))
+
+    def not_op(self, meta: Any, c: list[Any]) -> ast.UnaryOp:
+        return ast.UnaryOp("not", c[0], span=_span(meta))
+
+    def compare(self, meta: Any, c: list[Any]) -> ast.BinOp:
+        return ast.BinOp(str(c[1]), c[0], c[2], span=_span(meta))
+
+    def binop(self, meta: Any, c: list[Any]) -> ast.BinOp:
+        return ast.BinOp(str(c[1]), c[0], c[2], span=_span(meta))
+
+    def pow(self, meta: Any, c: list[Any]) -> ast.BinOp:
+        return ast.BinOp("**", c[0], c[1], span=_span(meta))
+
+    def neg(self, meta: Any, c: list[Any]) -> ast.UnaryOp:
+        return ast.UnaryOp("-", c[0], span=_span(meta))
+
+    def attr(self, meta: Any, c: list[Any]) -> ast.Attr:
+        return ast.Attr(c[0], str(c[1]), span=_span(meta), name_span=_tok_span(c[1]))
+
+    def number(self, meta: Any, c: list[Token]) -> ast.Number:
+        return ast.Number(str(c[0]), span=_span(meta))
+
+    def true(self, meta: Any, c: list[Any]) -> ast.Bool:
+        return ast.Bool(True, span=_span(meta))
+
+    def false(self, meta: Any, c: list[Any]) -> ast.Bool:
+        return ast.Bool(False, span=_span(meta))
+
+    def string(self, meta: Any, c: list[Token]) -> ast.String:
+        return ast.String(_unescape(str(c[0])), span=_span(meta))
+
+    def name(self, meta: Any, c: list[Token]) -> ast.Name:
+        return ast.Name(str(c[0]), span=_span(meta))
+
+    def vector(self, meta: Any, c: list[Any]) -> ast.Vector:
+        return ast.Vector(c[0], c[1], c[2], span=_span(meta))
+
+
+def _describe_expected(expected: set[str]) -> str:
+    words = sorted({_TOKEN_WORDS.get(e, e.lower()) for e in expected})
+    if len(words) > 6:
+        words = [*words[:6], "…"]
+    return ", ".join(words)
+
+
+def _token_text(tok: Token) -> str:
+    if tok.type == "$END":
+        return "end of file"
+    if tok.type == "_NL":
+        return "end of line"
+    return f"'{tok}'"
+
+
+def _syntax_diag(err: UnexpectedInput, source: Source, diags: Diagnostics) -> int:
+    """Record one syntax error; return the line it is on (0 at end of file)."""
+    if isinstance(err, UnexpectedCharacters):
+        ch = source.text[err.pos_in_stream] if err.pos_in_stream < len(source.text) else "?"
+        span = Span.point(err.line, err.column)
+        if ch == '"':
+            diags.error("PCG003", "unterminated string", span, 'close the string with " on the same line')
+        elif ch == "'":
+            diags.error("PCG002", "unexpected character \"'\"", span, 'strings use double quotes: "like this"')
+        else:
+            diags.error(
+                "PCG002",
+                f"unexpected character {ch!r}",
+                span,
+                "names are letters, digits and '_'; operators are + - * / % ** |>",
+            )
+        return err.line
+    assert isinstance(err, UnexpectedToken | UnexpectedEOF)
+    tok = err.token if isinstance(err, UnexpectedToken) else Token("$END", "")
+    expected = set(err.expected) if isinstance(err, UnexpectedToken) else set()
+    opened = _unclosed_bracket(tok)
+    if opened is not None:
+        closer = ")" if opened.type == "LPAR" else "]"
+        diags.error(
+            "PCG001",
+            f"'{opened}' is never closed",
+            _tok_span(opened),
+            f"close it with '{closer}' on line {opened.line}, or before the next statement",
+        )
+        return 0
+    if tok.type == "$END" or tok.line is None:
+        lines = source.text.splitlines() or [""]
+        span = Span.point(len(lines), len(lines[-1]) + 1)
+        line = 0
+    else:
+        span = _tok_span(tok)
+        if tok.type == "_NL":
+            span = Span.point(tok.line, tok.column)
+        line = tok.line
+    if tok.type in ("_NL", "$END") and expected & {"NAME", "NUMBER", "LPAR"}:
+        message, hint = "expected an expression", "finish the statement on this line"
+    elif tok.type in ("_NL", "$END") and "RPAR" in expected:
+        message, hint = "unclosed '('", "add the missing ')'"
+    elif expected and expected <= {"_NL", "$END"}:
+        message, hint = f"unexpected {_token_text(tok)} after a complete statement", "one node per line"
+    elif tok.type == "EQUAL" and "COMP_OP" in expected:
+        message, hint = "unexpected '='", "use '==' to compare; a statement is `name = expression`"
+    else:
+        message = f"unexpected {_token_text(tok)}"
+        hint = f"expected {_describe_expected(expected)}" if expected else "check the statement"
+        if expected & {"IN", "OUT", "NAME"} and line and source.line_text(line).lstrip() and tok.column == 1:
+            hint = "a statement is `name = expression`, `in name = default` or `out expression`"
+    diags.error("PCG001", message, span, hint)
+    return line
+
+
+def parse(text: str, filename: str = "<input>") -> ast.Module:
+    """Parse PCG text. Raises PCGError carrying every syntax error found (recovering line by line)."""
+    source = Source(text, filename)
+    diags = Diagnostics(source)
+    comments: list[ast.Comment] = []
+    work = text
+    for _ in range(MAX_SYNTAX_ERRORS):
+        comments.clear()
+        try:
+            tree = _lark().parse(work, on_error=None)
+            break
+        except UnexpectedInput as err:
+            line = _syntax_diag(err, source, diags)
+            if line == 0:
+                break
+            work = _blank_line(work, line)
+    else:
+        diags.raise_if_errors()
+    diags.raise_if_errors()
+    try:
+        statements = _ToAst().transform(tree)
+    except (RecursionError, VisitError) as err:
+        if isinstance(err, VisitError) and not isinstance(err.orig_exc, RecursionError):
+            raise
+        diags.error("PCG008", "expression nested too deeply", None, "split it into named steps, one per line")
+        diags.raise_if_errors()
+    comments = list(_scan_comments(text))
+    return ast.Module(tuple(statements), tuple(comments), filename)
+
+
+def _blank_line(text: str, line: int) -> str:
+    # Keep line numbers: replace the bad line's characters with spaces.
+    lines = text.split("\n")
+    if 0 < line <= len(lines):
+        lines[line - 1] = " " * len(lines[line - 1])
+    return "\n".join(lines)
+
+
+def _scan_comments(text: str) -> Iterator[ast.Comment]:
+    # Lark ignores comments, so the formatter finds them here: '#' outside a string, to end of line.
+    for lineno, line in enumerate(text.splitlines(), 1):
+        in_string = escaped = False
+        for col, ch in enumerate(line):
+            if in_string:
+                if escaped:
+                    escaped = False
+                elif ch == "\\":
+                    escaped = True
+                elif ch == '"':
+                    in_string = False
+            elif ch == '"':
+                in_string = True
+            elif ch == "#":
+                yield ast.Comment(lineno, col + 1, line[col:].rstrip())
+                break
+
+
+def read_source(path: str) -> Source:
+    """Read a .pcg file as a Source, turning every way a file can be bad into a diagnostic."""
+    diags = Diagnostics(Source("", path))
+    try:
+        size = os.path.getsize(path)
+        if size > MAX_SOURCE_BYTES:
+            diags.error(
+                "PCG006",
+                f"file is too large ({size} bytes; the limit is {MAX_SOURCE_BYTES})",
+                None,
+                "a PCG program is a few kilobytes; is this the right file?",
+            )
+            diags.raise_if_errors()
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_SOURCE_BYTES + 1)
+    except IsADirectoryError:
+        diags.error("PCG004", f"cannot read '{path}': it is a directory", None, "pass a .pcg file")
+    except FileNotFoundError:
+        diags.error("PCG004", f"cannot read '{path}': no such file", None, "check the path")
+    except OSError as err:
+        diags.error("PCG004", f"cannot read '{path}': {err.strerror}", None, "check the file's permissions")
+    diags.raise_if_errors()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data[: err.start].count(b"\n") + 1
+        col = len(data[data.rfind(b"\n", 0, err.start) + 1 : err.start].decode("utf-8", "replace")) + 1
+        diags = Diagnostics(Source(data.decode("utf-8", "replace"), path))  # to show the line
+        diags.error(
+            "PCG005",
+            f"file is not valid UTF-8 (byte 0x{data[err.start]:02x})",
+            Span.point(line, col),
+            "save the file as UTF-8",
+        )
+        diags.raise_if_errors()
+    if text.startswith("\ufeff"):
+        text = text[1:]  # a UTF-8 byte-order mark is harmless; drop it
+    if "\x00" in text:
+        diags.error("PCG005", "file contains NUL bytes; it is not a text file", None, "pass a .pcg file")
+        diags.raise_if_errors()
+    return Source(text, path)
+
+
+def parse_source(source: Source) -> ast.Module:
+    if not source.text.strip():
+        diags = Diagnostics(source)
+        diags.error("PCG007", "the program is empty", None, "a program needs at least `out <geometry>`")
+        diags.raise_if_errors()
+    return parse(source.text, source.filename)
