@@ -342,7 +342,9 @@ class Lowerer:
         if x is None:
             return None
         if e.op == "not":
-            return self._typed_node(table.NODES["logic.not"], [x], {}, e, [e.operand])
+            if not self._need_bool("not", x, e.operand):
+                return None
+            return self._node(table.NODES["logic.not"], [x], {}, e.span)
         if x.type == VECTOR:
             return self._node(table.NODES["vector.scale"], [x, const(-1.0)], {}, e.span)
         if x.type in (FLOAT, INT):
@@ -350,12 +352,21 @@ class Lowerer:
         self.error("PCG020", f"cannot negate a {x.type}", e.span, "'-' works on numbers and vectors")
         return None
 
+    def _need_bool(self, word: str, x: Op, sub: ast.Expr) -> bool:
+        if x.type == BOOL:
+            return True
+        hint = "compare first, e.g. n > 0" if x.type in (FLOAT, INT) else None
+        self.error("PCG020", f"'{word}' needs a bool, got {x.type}", sub.span, hint)
+        return False
+
     def binop(self, e: ast.BinOp) -> Op | None:
         a, b = self.expr(e.left), self.expr(e.right)
         if a is None or b is None:
             return None
         if e.op in ("and", "or"):
-            return self._typed_node(table.NODES[f"logic.{e.op}"], [a, b], {}, e, [e.left, e.right])
+            if not (self._need_bool(e.op, a, e.left) and self._need_bool(e.op, b, e.right)):
+                return None
+            return self._node(table.NODES[f"logic.{e.op}"], [a, b], {}, e.span)
         if e.op in ("==", "!=", "<", "<=", ">", ">="):
             for x, sub in ((a, e.left), (b, e.right)):
                 if x.type not in (FLOAT, INT):
@@ -405,11 +416,18 @@ class Lowerer:
             for a in (*e.args, *(k.value for k in e.kwargs)):
                 self.expr(a)  # still report errors inside the arguments
             return None
-        args = [_Arg(self.expr(a), a) for a in e.args]
+        seen: set[str] = set()
+        for k in e.kwargs:
+            if k.name in seen:
+                self.error("PCG017", f"argument '{k.name}' of {e.func} is given twice", k.span, "give it once")
+                return None
+            seen.add(k.name)
+        args = [_Arg(None if _is_option_literal(a) else self.expr(a), a) for a in e.args]
         kwargs = {k.name: (k, _Arg(None if _is_option_literal(k.value) else self.expr(k.value), k.value)) for k in e.kwargs}
         if any(a.op is None and not _is_option_literal(a.expr) for a in args) or any(
             v.op is None and not _is_option_literal(v.expr) for _, v in kwargs.values()
         ):
+            self._check_keyword_names(e, sugar, candidates)  # still worth saying, argument values aside
             return None
         if sugar is not None:
             return self._sugar(sugar, e, args, kwargs)
@@ -421,6 +439,16 @@ class Lowerer:
             return None
         ops, attrs, exprs = bound
         return self._typed_node(node, ops, attrs, e, exprs)
+
+    def _check_keyword_names(self, e: ast.Call, sugar: Sugar | None, candidates: Sequence[NodeDef] | None) -> None:
+        sig = sugar if sugar is not None else (candidates[0] if candidates else None)
+        if sig is None:
+            return
+        names = [i.name for i in sig.inputs] + [o.name for o in sig.options]
+        for kw in e.kwargs:
+            if kw.name not in names:
+                hint = did_you_mean(kw.name, names) or _signature_hint(e.func, sig.inputs, sig.options)
+                self.error("PCG013", f"{e.func} has no argument '{kw.name}'", kw.span, hint)
 
     def _pick(self, candidates: Sequence[NodeDef], args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]) -> NodeDef:
         # Overloads (abs, min, lerp…) come float-first; a vector operand selects the vector form.
@@ -462,7 +490,13 @@ class Lowerer:
                 )
                 return None
             if _is_option_literal(a.expr) and a.op is None:
-                self.expr(a.expr)  # reports PCG023 for the stray string
+                named = ", ".join(f'{o.name}="…"' for o in options if isinstance(o.default, str))
+                self.error(
+                    "PCG023",
+                    f"a string argument must be given by name; {fname} takes {inputs[i].name} here",
+                    a.expr.span,
+                    f"options are keyword arguments: {named}" if named else f"{fname} has no string options",
+                )
                 return None
             slots[inputs[i].name] = a
         attrs: dict[str, AttrValue] = dict(preset)
@@ -578,20 +612,26 @@ class Lowerer:
         return self._node(table.NODES["vector.scale"], [v, const(_DEG)], {}, span)
 
     def _check_inputs(
-        self, fname: str, inputs: tuple[In, ...], ops: list[Op], exprs: list[ast.Expr | None], e: ast.Call
+        self,
+        fname: str,
+        inputs: tuple[In, ...],
+        ops: list[Op],
+        exprs: list[ast.Expr | None],
+        e: ast.Call,
+        keep_int: bool = False,
     ) -> list[Op] | None:
         out: list[Op] = []
         ok = True
         for inp, op, sub in zip(inputs, ops, exprs, strict=True):
             span = sub.span if sub is not None else e.span
-            conv = self._fit(fname, inp, op, span)
+            conv = self._fit(fname, inp, op, span, keep_int)
             if conv is None:
                 ok = False
             else:
                 out.append(conv)
         return out if ok else None
 
-    def _fit(self, fname: str, inp: In, op: Op, span: Span) -> Op | None:
+    def _fit(self, fname: str, inp: In, op: Op, span: Span, keep_int: bool = False) -> Op | None:
         """Check one operand against its input, converting where PCG converts implicitly."""
         want = inp.type
         if isinstance(want, GeometryType):
@@ -622,7 +662,7 @@ class Lowerer:
             return None
         if inp.angle:
             op = self._radians(op, span)
-        if want == FLOAT and op.is_const and op.type == INT:
+        if want == FLOAT and op.is_const and op.type == INT and not keep_int:
             op = const(float(op.value))  # type: ignore[arg-type]
         return op
 
@@ -647,7 +687,8 @@ class Lowerer:
             return self._node(node, fitted, attrs, e.span)
         if not isinstance(e, ast.Call):
             e = ast.Call(fname, (), (), span=e.span, func_span=e.span)
-        checked = self._check_inputs(fname, node.inputs, ops, list(exprs), e)
+        keep_int = node.int_closed and all(o.type == INT for o in ops)  # abs(-3) stays an int
+        checked = self._check_inputs(fname, node.inputs, ops, list(exprs), e, keep_int)
         if checked is None:
             return None
         return self._node(node, checked, attrs, e.span)

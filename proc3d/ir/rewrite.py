@@ -79,7 +79,10 @@ def apply_rules(op: Op, rules: Sequence[Rule]) -> tuple[Op, str] | None:
     return None
 
 
-def graph_rewrite(program: Program, rules: Sequence[Rule], max_steps: int = 64) -> Program:
+def graph_rewrite(
+    program: Program, rules: Sequence[Rule], max_steps: int = 64, trace: list[str] | None = None
+) -> Program:
+    """Rewrite every op of `program` with `rules`; `trace`, if given, collects the rules that fired."""
     memo: dict[Op, Op] = {}
     names = dict(program.names)
     spans = dict(program.spans)
@@ -101,6 +104,8 @@ def graph_rewrite(program: Program, rules: Sequence[Rule], max_steps: int = 64) 
                 step = apply_rules(new, rules)
                 if step is None:
                     break
+                if trace is not None:
+                    trace.append(step[1])
                 nxt = step[0] if step[0] in memo else settle(step[0])
                 carry(new, nxt)
                 new = nxt

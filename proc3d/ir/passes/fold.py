@@ -112,5 +112,5 @@ RULES: tuple[Rule, ...] = (
 # fmt: on
 
 
-def run(program: Program) -> Program:
-    return graph_rewrite(program, RULES)
+def run(program: Program, trace: list[str] | None = None) -> Program:
+    return graph_rewrite(program, RULES, trace=trace)

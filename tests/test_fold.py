@@ -1,0 +1,110 @@
+"""Constant folding: every rule in the table fires on a case of its own and gives the right result."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from conftest import lower
+from proc3d.ir.core import Program, format_value
+from proc3d.ir.passes import fold
+from proc3d.ir.passes.dce import run as dce
+from proc3d.ir.text import print_program
+
+# rule name -> (an expression for `x` in PCG, the folded IR line of x (or the op it folds to))
+CASES: dict[str, tuple[str, str]] = {
+    "const-fold": ("cube(size=(2 * 3 + 1) / 2)", "cube((3.5, 3.5, 3.5), 2, 2, 2)"),
+    "add-zero": ("cube(size=w + 0)", "cube(%"),
+    "subtract-zero": ("cube(size=w - 0)", "cube(%"),
+    "multiply-one": ("cube(size=1 * w)", "cube(%"),
+    "divide-one": ("cube(size=w / 1)", "cube(%"),
+    "power-one": ("cube(size=w ** 1)", "cube(%"),
+    "power-zero": ("cube(size=w ** 0)", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "double-negation": ("cube(size=-(-w))", "cube(%"),
+    "vadd-zero": ("cube(size=v + (0, 0, 0))", "cube(@v, 2, 2, 2)"),
+    "vsubtract-zero": ("cube(size=v - (0, 0, 0))", "cube(@v, 2, 2, 2)"),
+    "vmultiply-one": ("cube(size=(1, 1, 1) * v)", "cube(@v, 2, 2, 2)"),
+    "vscale-one": ("cube(size=v * 1.0)", "cube(@v, 2, 2, 2)"),
+    "separate-combine": ("cube(size=(w, 2, 3).x)", "cube(%"),
+    "combine-separate": ("cube(size=(v.x, v.y, v.z))", "cube(@v, 2, 2, 2)"),
+    "not-not": ("switch(not not on, cube())", "switch(@on, "),
+    "and-true": ("switch(on and true, cube())", "switch(@on, "),
+    "and-false": ("join(switch(on and false, cube()), uv_sphere())", "uv_sphere("),
+    "or-false": ("switch(false or on, cube())", "switch(@on, "),
+    "or-true": ("join(switch(on or true, cube()), uv_sphere())", "join(%"),
+    "switch-const": ("switch(1 < 2, cube(), uv_sphere())", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "switch-same": ("switch(on, cube(), cube())", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "transform-identity": ("cube() |> T(0, 0, 0) |> R(0, 0, 0) |> S(1)", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "translate-translate": ("cube() |> T(1, 0, 0) |> T(0, 2, 0)", "transform(%0, (1.0, 2.0, 0.0),"),
+    "join-trivial": ("join(cube())", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "realize-nothing": ("realize(cube())", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "flip-flip": ("flip_faces(flip_faces(cube()))", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+}
+HEAD = "in w = 1.0\nin v = (1, 2, 3)\nin on = true\n"
+
+
+def folded(expr: str, trace: list[str] | None = None) -> tuple[Program, str]:
+    prog = lower(f"{HEAD}x = {expr}\nout join(x, uv_sphere(radius=w + v.x), switch(on, ico_sphere()))\n")
+    out = dce(fold.run(prog, trace))
+    return out, print_program(out)
+
+
+def test_every_rule_has_a_case():
+    assert set(CASES) == {r.name for r in fold.RULES}
+
+
+@pytest.mark.parametrize("rule", sorted(CASES))
+def test_rule(rule: str):
+    expr, expect = CASES[rule]
+    trace: list[str] = []
+    prog, text = folded(expr, trace)
+    assert rule in trace, f"{rule} did not fire; fired: {trace}"
+    x = next(op for op, n in prog.names.items() if n == "x")
+    line = next(ln for ln in text.splitlines() if ln.startswith("%x = "))
+    assert line.split(" = ", 1)[1].startswith(expect), line
+    assert x in prog.body
+
+
+def test_fold_is_idempotent_and_keeps_names():
+    prog, text = folded("cube(size=(w * 1 + 0, 2 + 3, 4)) |> T(0, 0, 0)")
+    again = print_program(dce(fold.run(prog)))
+    assert again == text
+    assert "%x = cube(" in text
+
+
+def test_fold_agrees_with_blender_safe_math():
+    # Division by zero and the square root of a negative number give 0 in Blender.
+    _, text = folded("cube(size=(1 / 0, sqrt(-4), 7 % 0))")
+    assert "cube((0.0, 0.0, 0.0), 2, 2, 2)" in text
+    _, text = folded("cube(size=(-7 % 3, round(2.5), round(-2.5)))")
+    assert "cube((-1.0, 3.0, -2.0), 2, 2, 2)" in text
+
+
+def test_non_finite_results_are_left_to_the_target():
+    _, text = folded("cube(size=exp(1000))")
+    assert "math.exp(1000.0)" in text
+
+
+def test_int_folds_stay_ints():
+    _, text = folded("cylinder(vertices=3 * 4 + 7 % 4 - abs(-1))")
+    assert "cylinder(1.0, 2.0, 14, 1, 1)" in text
+
+
+@given(
+    st.floats(-1e6, 1e6, allow_nan=False),
+    st.floats(-1e6, 1e6, allow_nan=False),
+    st.sampled_from(["+", "-", "*", "/", "%", "min", "max"]),
+)
+def test_folding_matches_python_on_random_constants(a: float, b: float, op: str):
+    from proc3d.ir import safe_math as sm
+
+    expr = f"{op}({format_value(a)}, {format_value(b)})" if op.isalpha() else f"({format_value(a)}) {op} ({format_value(b)})"
+    _, text = folded(f"cube(size={expr})")
+    want = {
+        "+": a + b, "-": a - b, "*": a * b, "/": sm.divide(a, b), "%": sm.fmod(a, b), "min": min(a, b), "max": max(a, b),
+    }[op]  # fmt: skip
+    if math.isfinite(want):
+        assert f"({format_value(float(want))}, {format_value(float(want))}, {format_value(float(want))})" in text

@@ -1,0 +1,145 @@
+"""Lowering: what each surface construct becomes in the IR."""
+
+from __future__ import annotations
+
+import math
+import re
+
+from conftest import check, codes, lower
+from proc3d.ir.core import Op
+from proc3d.ir.text import print_program
+
+
+def named(src: str, name: str = "x") -> Op:
+    prog = check(src)
+    return next(op for op, n in prog.names.items() if n == name)
+
+
+def test_T_R_S_lower_to_transform_with_radians():
+    x = named("x = cube() |> T(1, 2, 3) |> R(0, 0, 90) |> S(2)\nout x\n")
+    assert x.name == "transform"
+    _, t, r, s = x.operands
+    assert s.value == (2.0, 2.0, 2.0) and t.value == (0.0, 0.0, 0.0) and r.value == (0.0, 0.0, 0.0)
+    rot = x.operands[0]
+    assert rot.name == "transform" and rot.operands[2].value[2] == math.radians(90)
+    assert rot.operands[0].operands[1].value == (1.0, 2.0, 3.0)
+
+
+def test_S_per_axis_and_keywords():
+    x = named("x = S(cube(), 1, 2, 3)\nout x\n")
+    assert x.operands[3].value == (1.0, 2.0, 3.0)
+    y = named("y = S(cube(), z=4)\nout y\n", "y")
+    assert y.operands[3].value == (1.0, 1.0, 4.0)
+    assert codes("out S(cube(), 1, 2)\n") == ["PCG016"]
+
+
+def test_rotation_by_a_parameter_is_converted_at_run_time():
+    text = print_program(check("in a = 45.0\nout R(cube(), 0, 0, a)\n"))
+    assert re.search(rf"= vector\.scale\(%\d+, {math.pi / 180!r}\) : vector", text)
+
+
+def test_instance_rotation_is_in_degrees():
+    x = named("x = instance(line(), cube(), rotation=(0, 90, 0))\nout x\n")
+    assert x.operands[2].value == (0.0, math.pi / 2, 0.0)
+
+
+def test_pipe_equals_a_call():
+    a = named("x = fill(fillet(rectangle(), radius=0.1))\nout x\n")
+    b = named("x = rectangle() |> fillet(radius=0.1) |> fill\nout x\n")
+    assert a is b  # hash-consing: the same computation is the same op
+
+
+def test_cse_merges_equal_subexpressions():
+    prog = check("in h = 1.0\na = cylinder(depth=h * 2)\nb = cylinder(depth=h * 2) |> T(1, 0, 0)\nout join(a, b)\n")
+    assert sum(1 for op in prog.body if op.name == "cylinder") == 1
+    assert sum(1 for op in prog.body if op.name == "math.multiply") == 1
+
+
+def test_switch_without_else_is_nothing_and_out_realizes_instances():
+    prog = check("in on = true\nlegs = instance(line(), cube())\nout switch(on, legs)\n")
+    out = prog.output
+    assert out.name == "realize" and out.operands[0].name == "switch"
+    assert out.operands[0].operands[2].name == "empty"
+
+
+def test_number_broadcasts_to_vector_and_int_widens_to_float():
+    x = named("in s = 2\nx = cube(size=s)\nout x\n")
+    size = x.operands[0]
+    assert size.name == "combine_xyz" and [o.attr("name") for o in size.operands] == ["s", "s", "s"]
+    y = named("y = cylinder(radius=1)\nout y\n", "y")
+    assert y.operands[0].value == 1.0 and isinstance(y.operands[0].value, float)
+
+
+def test_vector_literal_with_parameters_is_combine_xyz():
+    x = named("in w = 1.0\nx = cube(size=(w, 2 * w, 0.1))\nout x\n")
+    assert x.operands[0].name == "combine_xyz"
+
+
+def test_component_access_and_alias_presets():
+    x = named("in v = (1, 2, 3)\nx = cube(size=v.z)\nout x\n")
+    assert x.operands[0].name == "combine_xyz" and x.operands[0].operands[0].attr("axis") == "z"
+    u = named("u = union(cube(), uv_sphere())\nout u\n", "u")
+    assert u.name == "boolean" and u.attr("operation") == "union"
+    assert codes('out union(cube(), uv_sphere(), operation="difference")\n') == ["PCG017"]
+
+
+def test_lowered_nodes_stay_until_legalize():
+    from proc3d.ir.passes import PipelineOptions, run_pipeline
+
+    prog = lower("out torus() |> mirror(axis=\"z\") |> array(3, (0, 0, 1))\n")
+    kept = run_pipeline(prog)
+    assert {"torus", "mirror", "array"} <= {op.name for op in kept.body}
+    legal = run_pipeline(prog, PipelineOptions(native=frozenset()))
+    names = {op.name for op in legal.body}
+    assert not names & {"torus", "mirror", "array"}
+    assert {"curve_to_mesh", "curve_circle", "flip_faces", "instance", "line", "realize"} <= names
+    native = run_pipeline(prog, PipelineOptions(native=frozenset({"mirror"})))
+    assert "mirror" in {op.name for op in native.body} and "torus" not in {op.name for op in native.body}
+
+
+def test_names_bind_to_their_ops_and_first_name_wins():
+    prog = check("seat = cube()\nalso_seat = cube()\nout join(seat, also_seat)\n")
+    assert sorted(prog.names.values()) == ["seat"]
+
+
+def test_several_errors_in_one_run():
+    got = codes("a = cylnder()\nb = cube(raduis=1)\nc = undefined_thing\nout join(a, b, c)\n")
+    assert got == ["PCG012", "PCG013", "PCG010"]
+
+
+def test_one_error_per_mistake_no_cascade():
+    # `a` fails; its users are skipped silently instead of reporting again.
+    assert codes("a = cube(size=nope)\nb = a |> T(1, 0, 0)\nout join(a, b)\n") == ["PCG010"]
+
+
+def test_used_before_definition_differs_from_unknown():
+    assert codes("a = b\nb = cube()\nout a\n") == ["PCG011"]
+    assert codes("a = bb\nb = cube()\nout a\n") == ["PCG010"]
+
+
+def test_node_used_as_value_and_value_called():
+    assert codes("out cube\n") == ["PCG010"]
+    assert codes("a = cube()\nout a()\n") == ["PCG012"]
+
+
+def test_warnings_for_unused_params_and_parts():
+    assert codes("in w = 1.0\nin unused = 2\nx = cube(size=w)\nleftover = uv_sphere()\nout x\n") == [
+        "PCG100",
+        "PCG101",
+    ]
+
+
+def test_option_checks():
+    assert codes('out cylinder(fill="ngons")\n') == ["PCG022"]
+    assert codes("in f = 1.0\nout cylinder(fill=f)\n") == ["PCG023"]
+    assert codes('out map_range(0.5, clamp="no") |> cube\n') == ["PCG023"]
+    assert codes('out fill(rectangle(), "ngons")\n') == ["PCG016"]
+    assert codes('out boolean(cube(), cube(), "union")\n') == ["PCG016"]
+    assert codes('out cylinder(1, "ngon")\n') == ["PCG023"]
+
+
+def test_int_parameter_ranges():
+    assert codes("in n = 4 [3, 12]\nout cylinder(vertices=n)\n") == []
+    assert codes("in n = 4 [3.5, 12]\nout cylinder(vertices=n)\n") == ["PCG031"]
+    assert codes("in on = true [0, 1]\nout switch(on, cube())\n") == ["PCG031"]
+    assert codes("in n = -2 [-5, -1]\nout cube(size=n)\n") == []
