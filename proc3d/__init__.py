@@ -44,7 +44,7 @@ def check(source: str, filename: str = "<input>") -> Program:
     return check_source(Source(source, filename))
 
 
-def compile(  # noqa: A001 - the public name the issue asks for
+def compile(
     source: str, target: str, params: Mapping[str, object] | None = None, filename: str = "<input>"
 ) -> str | bytes:
     """Compile PCG text to a target's output. `params` override parameter values (checked)."""

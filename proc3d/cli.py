@@ -43,6 +43,8 @@ def _parse_sets(items: Sequence[str], parser: argparse.ArgumentParser) -> dict[s
         name, eq, value = item.partition("=")
         if not eq or not name.strip():
             parser.error(f"--set expects name=value, got '{item}'")
+        if name.strip() in out:
+            parser.error(f"--set {name.strip()} is given twice")
         out[name.strip()] = value
     return out
 
@@ -275,9 +277,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pcgc {__version__}")
         return 0
     handlers = {"check": cmd_check, "ir": cmd_ir, "params": cmd_params, "fmt": cmd_fmt}
-    if argv[0] in handlers:
-        return handlers[argv[0]](argv[1:])
-    return cmd_compile(argv)
+    try:
+        if argv[0] in handlers:
+            return handlers[argv[0]](argv[1:])
+        return cmd_compile(argv)
+    except BrokenPipeError:
+        # `pcgc params x.pcg | head`: the reader left; stop quietly, as Unix tools do.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

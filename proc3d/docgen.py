@@ -9,7 +9,17 @@ from proc3d.ir.core import format_value
 from proc3d.ir.schema import In, NodeDef, Opt
 from proc3d.ir.table import ALL, FUNCTIONS, SUGAR
 
-_CATEGORIES = ("mesh primitive", "curve primitive", "geometry", "instances", "mesh", "curve", "vector", "logic", "math")
+_CATEGORIES = (
+    "mesh primitive",
+    "curve primitive",
+    "geometry",
+    "instances",
+    "mesh",
+    "curve",
+    "vector",
+    "logic",
+    "math",
+)
 
 
 def _default(i: In) -> str:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 
 from proc3d import backends
-from proc3d.diagnostics import Diagnostics, PCGError, Source
+from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source
 from proc3d.ir.core import Program
 from proc3d.ir.lower import lower
 from proc3d.ir.passes import PipelineOptions, run_pipeline, specialize
@@ -19,8 +21,29 @@ def parse(text: str, filename: str = "<input>") -> ast.Module:
     return parse_source(Source(text, filename))
 
 
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector while a phase allocates many small acyclic objects.
+
+    Parsing and lowering create hundreds of thousands of tokens, trees and ops and free none of them;
+    every generation-2 collection rescans them all, which made a 10,000-node program's parse grow
+    faster than linearly. Reference counting still frees everything; collection resumes after."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def lower_source(source: Source) -> Program:
     """Parse and lower, before any pass. Raises PCGError; warnings ride on the Program."""
+    with gc_paused():
+        return _lower_source(source)
+
+
+def _lower_source(source: Source) -> Program:
     module = parse_source(source)
     try:
         program, diags = lower(module, source)
@@ -32,8 +55,46 @@ def lower_source(source: Source) -> Program:
 
 
 def check_source(source: Source, after: str | None = None) -> Program:
-    program = lower_source(source)
-    return run_pipeline(program, PipelineOptions(after=after))
+    """Lower and run the passes; also look at the program with its default values (warnings only)."""
+    lowered = lower_source(source)
+    with gc_paused():
+        program = run_pipeline(lowered, PipelineOptions(after=after))
+        if after is not None:
+            return program
+        extra = [*_ineffective_params(lowered, program), *_default_range_warnings(program)]
+    return program.with_(warnings=program.warnings + tuple(w for w in extra if w not in program.warnings))
+
+
+def _ineffective_params(lowered: Program, final: Program) -> list[Diagnostic]:
+    # A parameter the output used before folding, but not after: every use folded to a constant.
+    def live_params(p: Program) -> set[str]:
+        return {str(op.attr("name")) for op in p.live() if op.name == "param"}
+
+    gone = live_params(lowered) - live_params(final)
+    return [
+        Diagnostic(
+            "PCG104",
+            f"parameter '{p.name}' has no effect: every expression that uses it folds to a constant",
+            p.span,
+            "check the logic it feeds (for example `x or true`), or remove the parameter",
+            severity="warning",
+        )
+        for p in lowered.params
+        if p.name in gone
+    ]
+
+
+def _default_range_warnings(program: Program) -> list[Diagnostic]:
+    # Bake the defaults: an input that leaves its range there will fail every baked target.
+    try:
+        run_pipeline(program, PipelineOptions(values={}, bake=True))
+    except PCGError as err:
+        return [
+            Diagnostic("PCG102", f"with the default parameters, {d.message}", d.span, d.help, severity="warning")
+            for d in err.diagnostics
+            if d.code == "PCG032"
+        ]
+    return []
 
 
 def unknown_target(name: str, source: Source | None) -> PCGError:
@@ -43,7 +104,12 @@ def unknown_target(name: str, source: Source | None) -> PCGError:
 
     hint = did_you_mean(name, names)
     listing = ", ".join(names)
-    d.error("PCG300", f"unknown target '{name}'", None, f"{hint} (targets: {listing})" if hint else f"targets: {listing}")
+    d.error(
+        "PCG300",
+        f"unknown target '{name}'",
+        None,
+        f"{hint} (targets: {listing})" if hint else f"targets: {listing}",
+    )
     return PCGError(d.items, source)
 
 
@@ -57,12 +123,15 @@ def compile_program(
     d = Diagnostics(source)
     values = specialize.check_values(program, params or {}, d)
     d.raise_if_errors()
-    opts = PipelineOptions(native=tgt.native, values=values if (tgt.baked or values) else None, bake=tgt.baked, after=after)
-    program = run_pipeline(program, opts)
+    opts = PipelineOptions(
+        native=tgt.native, values=values if (tgt.baked or values) else None, bake=tgt.baked, after=after
+    )
+    with gc_paused():
+        program = run_pipeline(program, opts)
     return program, tgt.emit(program)
 
 
-def compile(  # noqa: A001 - the public name the issue asks for
+def compile(
     text: str, target: str, params: Mapping[str, object] | None = None, filename: str = "<input>"
 ) -> str | bytes:
     return compile_program(Source(text, filename), target, params)[1]
@@ -82,4 +151,12 @@ def write_atomic(path: str, data: str | bytes) -> None:
         raise
 
 
-__all__ = ["check_source", "compile", "compile_program", "lower_source", "parse", "read_source", "write_atomic"]
+__all__ = [
+    "check_source",
+    "compile",
+    "compile_program",
+    "lower_source",
+    "parse",
+    "read_source",
+    "write_atomic",
+]

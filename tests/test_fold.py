@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import lower
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import lower
 from proc3d.ir.core import Program, format_value
 from proc3d.ir.passes import fold
 from proc3d.ir.passes.dce import run as dce
@@ -101,10 +101,15 @@ def test_int_folds_stay_ints():
 def test_folding_matches_python_on_random_constants(a: float, b: float, op: str):
     from proc3d.ir import safe_math as sm
 
-    expr = f"{op}({format_value(a)}, {format_value(b)})" if op.isalpha() else f"({format_value(a)}) {op} ({format_value(b)})"
+    expr = (
+        f"{op}({format_value(a)}, {format_value(b)})"
+        if op.isalpha()
+        else f"({format_value(a)}) {op} ({format_value(b)})"
+    )
     _, text = folded(f"cube(size={expr})")
     want = {
-        "+": a + b, "-": a - b, "*": a * b, "/": sm.divide(a, b), "%": sm.fmod(a, b), "min": min(a, b), "max": max(a, b),
+        "+": a + b, "-": a - b, "*": a * b, "/": sm.divide(a, b), "%": sm.fmod(a, b),
+        "min": min(a, b), "max": max(a, b),
     }[op]  # fmt: skip
     if math.isfinite(want):
         assert f"({format_value(float(want))}, {format_value(float(want))}, {format_value(float(want))})" in text

@@ -6,6 +6,7 @@ import math
 import re
 
 from conftest import check, codes, lower
+
 from proc3d.ir.core import Op
 from proc3d.ir.text import print_program
 
@@ -86,7 +87,7 @@ def test_component_access_and_alias_presets():
 def test_lowered_nodes_stay_until_legalize():
     from proc3d.ir.passes import PipelineOptions, run_pipeline
 
-    prog = lower("out torus() |> mirror(axis=\"z\") |> array(3, (0, 0, 1))\n")
+    prog = lower('out torus() |> mirror(axis="z") |> array(3, (0, 0, 1))\n')
     kept = run_pipeline(prog)
     assert {"torus", "mirror", "array"} <= {op.name for op in kept.body}
     legal = run_pipeline(prog, PipelineOptions(native=frozenset()))
@@ -142,4 +143,6 @@ def test_int_parameter_ranges():
     assert codes("in n = 4 [3, 12]\nout cylinder(vertices=n)\n") == []
     assert codes("in n = 4 [3.5, 12]\nout cylinder(vertices=n)\n") == ["PCG031"]
     assert codes("in on = true [0, 1]\nout switch(on, cube())\n") == ["PCG031"]
-    assert codes("in n = -2 [-5, -1]\nout cube(size=n)\n") == []
+    assert codes("in n = -2 [-5, -1]\nout T(cube(), z=n)\n") == []
+    assert codes("in n = -2 [-5, -1]\nout cube(size=n)\n") == ["PCG102"]
+    assert codes("in n = 4 [1, 12]\nout cylinder(vertices=n)\n") == ["PCG103"]

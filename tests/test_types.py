@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from conftest import codes, lower
+
 from proc3d.ir import table
 from proc3d.ir.build import node
 from proc3d.ir.core import Op, const, param

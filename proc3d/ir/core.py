@@ -10,9 +10,10 @@ parameter, read from `Program.params`) and `empty` (geometry with nothing in it)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import weakref
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Container, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -132,9 +133,10 @@ def coerce_value(value: Value, t: ScalarType) -> Value:
     if t == BOOL:
         return bool(value)
     if isinstance(value, tuple):
-        return tuple(float(v) for v in value)  # type: ignore[return-value]
+        return (float(value[0]), float(value[1]), float(value[2]))
     assert not isinstance(value, bool)
-    return (float(value),) * 3  # type: ignore[return-value]
+    v = float(value)
+    return (v, v, v)
 
 
 def format_value(value: Value) -> str:
@@ -182,9 +184,7 @@ class ParamSpec:
             "label": self.display_label,
             "description": self.description,
             "group": self.group,
-            "widget": {"float": "slider", "int": "slider", "bool": "checkbox", "vector": "vector"}[
-                self.type.name
-            ],
+            "widget": {"float": "slider", "int": "slider", "bool": "checkbox", "vector": "vector"}[self.type.name],
         }
 
 
@@ -203,29 +203,20 @@ class Program:
         return next((p for p in self.params if p.name == name), None)
 
     def with_(self, **changes: Any) -> Program:
-        fields = {
-            "name": self.name,
-            "params": self.params,
-            "body": self.body,
-            "output": self.output,
-            "names": self.names,
-            "spans": self.spans,
-            "source": self.source,
-            "warnings": self.warnings,
-        }
-        fields.update(changes)
-        return Program(**fields)
+        return dataclasses.replace(self, **changes)
 
     def live(self) -> tuple[Op, ...]:
         """The ops the output depends on, in body order."""
         return tuple(toposort([self.output]))
 
 
-def toposort(roots: Iterable[Op]) -> Iterator[Op]:
-    """Operands before users, each op once, in a deterministic order. Iterative: graphs can be deep."""
+def toposort(roots: Iterable[Op], known: Container[Op] = ()) -> Iterator[Op]:
+    """Operands before users, each op once, in a deterministic order. Iterative: graphs can be deep.
+
+    Ops in `known` (and everything below them) are taken as already emitted and not walked again."""
     seen: set[Op] = set()
     for root in roots:
-        if root in seen:
+        if root in seen or root in known:
             continue
         stack: list[tuple[Op, int]] = [(root, 0)]
         while stack:
@@ -233,7 +224,7 @@ def toposort(roots: Iterable[Op]) -> Iterator[Op]:
             if i < len(op.operands):
                 stack.append((op, i + 1))
                 child = op.operands[i]
-                if child not in seen:
+                if child not in seen and child not in known:
                     stack.append((child, 0))
             elif op not in seen:
                 seen.add(op)

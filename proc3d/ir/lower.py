@@ -21,6 +21,7 @@ from proc3d.lang import ast
 
 _ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "mod", "**": "power"}
 _DEG = math.pi / 180.0
+_SUGAR_SLOT = {"T": ("move", "translation"), "R": ("rotate", "rotation"), "S": ("scale", "scale")}
 
 
 def program_name(filename: str) -> str:
@@ -48,14 +49,14 @@ class Lowerer:
         self.params: list[ParamSpec] = []
         self.defined_at: dict[str, Span] = {}
         self.later: dict[str, Span] = {}
+        self.referenced: set[str] = set()
 
     # ── bookkeeping ──────────────────────────────────────────────────────────────────────────
 
     def _emit(self, op: Op, span: Span) -> Op:
-        for o in toposort([op]):
-            if o not in self.body:
-                self.body[o] = None
-                self.spans.setdefault(o, span)
+        for o in toposort([op], known=self.body):
+            self.body[o] = None
+            self.spans.setdefault(o, span)
         return op
 
     def error(self, code: str, message: str, span: Span | None, hint: str | None = None) -> None:
@@ -80,9 +81,7 @@ class Lowerer:
                 if value is not None:
                     self.names.setdefault(value, stmt.name)
         if not outputs:
-            self.error(
-                "PCG040", "the program has no `out` statement", None, "end it with `out <geometry>`"
-            )
+            self.error("PCG040", "the program has no `out` statement", None, "end it with `out <geometry>`")
         for _, extra in outputs[1:]:
             self.error(
                 "PCG041",
@@ -122,7 +121,8 @@ class Lowerer:
         for stmt in self.module.statements:
             if isinstance(stmt, ast.Param | ast.Assign):
                 op = self.env.get(stmt.name)
-                if op is None or op in live:
+                # Referenced counts as used even when a conversion made a new op (cylinder(radius=r), r = 2).
+                if op is None or op in live or stmt.name in self.referenced:
                     continue
                 if isinstance(stmt, ast.Param):
                     self.diags.warning(
@@ -152,7 +152,7 @@ class Lowerer:
             )
             return None
         if op.type.has("instances"):
-            op = self._node(table.NODES["realize"], [op], {}, stmt.span)
+            op = self._core("realize", [op], stmt.span)
         return self._emit(op, stmt.span)
 
     def assign(self, stmt: ast.Assign) -> Op | None:
@@ -231,6 +231,8 @@ class Lowerer:
                 return None
             if t == FLOAT:
                 lo, hi = float(lo), float(hi)
+        assert lo is None or isinstance(lo, int | float)
+        assert hi is None or isinstance(hi, int | float)
         self.params.append(
             ParamSpec(
                 stmt.name,
@@ -249,6 +251,14 @@ class Lowerer:
     # ── expressions ──────────────────────────────────────────────────────────────────────────
 
     def expr(self, e: ast.Expr) -> Op | None:
+        if isinstance(e, ast.Number) and not math.isfinite(e.value):
+            self.error(
+                "PCG026",
+                f"number {e.text} is too large",
+                e.span,
+                "PCG numbers are 64-bit floats: at most about 1.8e308",
+            )
+            return None
         if isinstance(e, ast.Number | ast.Bool):
             return const(e.value)
         if isinstance(e, ast.Name):
@@ -275,6 +285,7 @@ class Lowerer:
 
     def name(self, e: ast.Name) -> Op | None:
         if e.id in self.env:
+            self.referenced.add(e.id)
             return self.env[e.id]
         if e.id in self.later:
             where = self.later[e.id]
@@ -304,9 +315,7 @@ class Lowerer:
         for p, c in zip(parts, (e.x, e.y, e.z), strict=True):
             assert p is not None
             if p.type not in (FLOAT, INT):
-                self.error(
-                    "PCG020", f"a vector component must be a number, got {p.type}", c.span, None
-                )
+                self.error("PCG020", f"a vector component must be a number, got {p.type}", c.span, None)
                 return None
         ops = [self._convert(p, FLOAT) for p in parts if p is not None]
         if all(p.is_const for p in ops):
@@ -391,7 +400,7 @@ class Lowerer:
         if VECTOR in (a.type, b.type):
             if fn == "multiply" and a.type != b.type:
                 v, s = (a, b) if a.type == VECTOR else (b, a)
-                return self._node(table.NODES["vector.scale"], [v, s], {}, e.span)
+                return self._node(table.NODES["vector.scale"], [v, self._convert(s, FLOAT)], {}, e.span)
             if f"vector.{fn}" not in table.NODES:
                 self.error("PCG020", f"'{e.op}' is not defined on vectors", e.span, None)
                 return None
@@ -416,6 +425,17 @@ class Lowerer:
             for a in (*e.args, *(k.value for k in e.kwargs)):
                 self.expr(a)  # still report errors inside the arguments
             return None
+        if e.kwargs and e.args:
+            first_kw = min((k.span.line, k.span.col) for k in e.kwargs)
+            late = [a for a in e.args if (a.span.line, a.span.col) > first_kw]
+            if late:
+                self.error(
+                    "PCG018",
+                    "a positional argument cannot follow a keyword argument",
+                    late[0].span,
+                    "give positional arguments first, or name this one too",
+                )
+                return None
         seen: set[str] = set()
         for k in e.kwargs:
             if k.name in seen:
@@ -423,7 +443,9 @@ class Lowerer:
                 return None
             seen.add(k.name)
         args = [_Arg(None if _is_option_literal(a) else self.expr(a), a) for a in e.args]
-        kwargs = {k.name: (k, _Arg(None if _is_option_literal(k.value) else self.expr(k.value), k.value)) for k in e.kwargs}
+        kwargs = {
+            k.name: (k, _Arg(None if _is_option_literal(k.value) else self.expr(k.value), k.value)) for k in e.kwargs
+        }
         if any(a.op is None and not _is_option_literal(a.expr) for a in args) or any(
             v.op is None and not _is_option_literal(v.expr) for _, v in kwargs.values()
         ):
@@ -450,11 +472,15 @@ class Lowerer:
                 hint = did_you_mean(kw.name, names) or _signature_hint(e.func, sig.inputs, sig.options)
                 self.error("PCG013", f"{e.func} has no argument '{kw.name}'", kw.span, hint)
 
-    def _pick(self, candidates: Sequence[NodeDef], args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]) -> NodeDef:
+    def _pick(
+        self, candidates: Sequence[NodeDef], args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]
+    ) -> NodeDef:
         # Overloads (abs, min, lerp…) come float-first; a vector operand selects the vector form.
         if len(candidates) == 1:
             return candidates[0]
-        types = [a.op.type for a in args if a.op is not None] + [v.op.type for _, v in kwargs.values() if v.op is not None]
+        types = [a.op.type for a in args if a.op is not None] + [
+            v.op.type for _, v in kwargs.values() if v.op is not None
+        ]
         if VECTOR in types:
             for c in candidates:
                 if any(i.type == VECTOR for i in c.inputs):
@@ -475,7 +501,12 @@ class Lowerer:
         ok = True
         if variadic:
             for name, (kw, _) in kwargs.items():
-                self.error("PCG013", f"{fname} takes no keyword arguments, got '{name}'", kw.span, f"write {fname}(a, b, …)")
+                self.error(
+                    "PCG013",
+                    f"{fname} takes no keyword arguments, got '{name}'",
+                    kw.span,
+                    f"write {fname}(a, b, …)",
+                )
                 ok = False
             return ([a.op for a in args if a.op is not None], {}, [a.expr for a in args]) if ok else None
         slots: dict[str, _Arg] = {}
@@ -505,7 +536,12 @@ class Lowerer:
             inp = next((i for i in inputs if i.name == name), None)
             if opt is not None:
                 if name in preset:
-                    self.error("PCG017", f"'{fname}' already sets {name}={_lit(preset[name])}", kw.span, f"use boolean(…, {name}=…) instead")
+                    self.error(
+                        "PCG017",
+                        f"'{fname}' already sets {name}={_lit(preset[name])}",
+                        kw.span,
+                        f"use boolean(…, {name}=…) instead",
+                    )
                     ok = False
                     continue
                 value = self._option(fname, opt, a.expr)
@@ -515,7 +551,12 @@ class Lowerer:
                     attrs[name] = value
             elif inp is not None:
                 if name in slots:
-                    self.error("PCG017", f"argument '{name}' of {fname} is given twice", kw.span, "give it once, by position or by name")
+                    self.error(
+                        "PCG017",
+                        f"argument '{name}' of {fname} is given twice",
+                        kw.span,
+                        "give it once, by position or by name",
+                    )
                     ok = False
                     continue
                 if a.op is None:
@@ -537,7 +578,12 @@ class Lowerer:
                 ops.append(got.op)
                 exprs.append(got.expr)
             elif inp.default is not None:
-                ops.append(const(inp.default, inp.type if isinstance(inp.type, ScalarType) and inp.type != ANY else None))
+                ops.append(
+                    const(
+                        inp.default,
+                        inp.type if isinstance(inp.type, ScalarType) and inp.type != ANY else None,
+                    )
+                )
                 exprs.append(None)
             elif inp.optional_geometry:
                 ops.append(empty())
@@ -554,15 +600,14 @@ class Lowerer:
 
     def _option(self, fname: str, opt: Opt, e: ast.Expr) -> AttrValue | None:
         value: str | bool | None = None
-        if isinstance(e, ast.String):
-            value = e.value
-        elif isinstance(e, ast.Bool):
+        if isinstance(e, ast.String | ast.Bool):
             value = e.value
         choices = ", ".join(_lit(c) for c in opt.choices)
         if value is None or isinstance(value, bool) != isinstance(opt.default, bool):
             self.error(
                 "PCG023",
-                f"option '{opt.name}' of {fname} must be a literal {'true or false' if isinstance(opt.default, bool) else 'string'}",
+                f"option '{opt.name}' of {fname} must be a literal "
+                + ("true or false" if isinstance(opt.default, bool) else "string"),
                 e.span,
                 f"one of {choices}",
             )
@@ -578,9 +623,16 @@ class Lowerer:
             return None
         return value
 
-    def _sugar(self, sugar: Sugar, e: ast.Call, args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]) -> Op | None:
+    def _sugar(
+        self, sugar: Sugar, e: ast.Call, args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]
+    ) -> Op | None:
         if sugar.name == "S" and len(args) == 3 and not kwargs:
-            self.error("PCG016", "S takes one uniform factor or three factors", e.span, "write S(g, s) or S(g, x, y, z)")
+            self.error(
+                "PCG016",
+                "S takes one uniform factor or three factors",
+                e.span,
+                "write S(g, s) or S(g, x, y, z)",
+            )
             return None
         bound = self._bind(sugar.name, sugar.inputs, sugar.options, e, args, kwargs, False, {})
         if bound is None:
@@ -604,12 +656,12 @@ class Lowerer:
     def vector_of(self, x: Op, y: Op, z: Op, span: Span) -> Op:
         if x.is_const and y.is_const and z.is_const:
             return const((float(x.value), float(y.value), float(z.value)))  # type: ignore[arg-type]
-        return self._node(table.NODES["combine_xyz"], [x, y, z], {}, span)
+        return self._core("combine_xyz", [x, y, z], span)
 
     def _radians(self, v: Op, span: Span) -> Op:
         if v.is_const:
             return const(tuple(c * _DEG for c in v.value))  # type: ignore[union-attr,arg-type]
-        return self._node(table.NODES["vector.scale"], [v, const(_DEG)], {}, span)
+        return self._core("vector.scale", [v, const(_DEG)], span)
 
     def _check_inputs(
         self,
@@ -654,11 +706,17 @@ class Lowerer:
                 "PCG024",
                 f"argument '{inp.name}' of {fname} expects an int, got a float",
                 span,
-                "convert explicitly: int(x) truncates, int(x, mode=\"round\") rounds",
+                'convert explicitly: int(x) truncates, int(x, mode="round") rounds',
             )
             return None
         elif not assignable(op.type, want):
-            self.error("PCG020", f"argument '{inp.name}' of {fname} expects {want}, got {op.type}", span, None)
+            hint = None
+            if want == FLOAT and op.type == VECTOR:
+                hint = "pick a component with .x, .y or .z"
+                if fname in _SUGAR_SLOT:
+                    verb, slot = _SUGAR_SLOT[fname]
+                    hint += f"; to {verb} by a vector use transform(g, {slot}=v)"
+            self.error("PCG020", f"argument '{inp.name}' of {fname} expects {want}, got {op.type}", span, hint)
             return None
         if inp.angle:
             op = self._radians(op, span)
@@ -671,10 +729,15 @@ class Lowerer:
             return const(float(op.value)) if op.is_const and want == FLOAT and op.type == INT else op  # type: ignore[arg-type]
         if op.is_const:
             return const(op.value, VECTOR)
-        return self._node(table.NODES["combine_xyz"], [op, op, op], {}, span or Span.point(1, 1))
+        return self._core("combine_xyz", [op, op, op], span or Span.point(1, 1))
 
     def _typed_node(
-        self, node: NodeDef, ops: list[Op], attrs: dict[str, AttrValue], e: ast.Node, exprs: Sequence[ast.Expr | None]
+        self,
+        node: NodeDef,
+        ops: list[Op],
+        attrs: dict[str, AttrValue],
+        e: ast.Node,
+        exprs: Sequence[ast.Expr | None],
     ) -> Op | None:
         fname = node.overload or node.name
         if node.variadic:
@@ -693,12 +756,21 @@ class Lowerer:
             return None
         return self._node(node, checked, attrs, e.span)
 
-    def _node(self, node: NodeDef, ops: Sequence[Op], attrs: dict[str, AttrValue], span: Span) -> Op | None:  # type: ignore[return]
+    def _core(self, name: str, ops: Sequence[Op], span: Span) -> Op:
+        """A node the lowering itself inserts (conversions, realize): well-typed by construction."""
+        op = self._node(table.NODES[name], ops, {}, span)
+        assert op is not None, name
+        return op
+
+    def _node(self, node: NodeDef, ops: Sequence[Op], attrs: dict[str, AttrValue], span: Span) -> Op | None:
         all_attrs = full_attrs(node, attrs)
         t = result_type(node, [o.type for o in ops], all_attrs)
         if isinstance(t, str):
             self.error("PCG020", t, span, None)
             return None
+        if t == FLOAT and any(i.type == ANY for i in node.inputs):
+            # An input of any type takes the result's: switch(c, 1, 2.5) is a float switch of 1.0 and 2.5.
+            ops = [self._convert(o, FLOAT) if i.type == ANY else o for i, o in zip(node.inputs, ops, strict=True)]
         op = Op.make(node.name, ops, all_attrs, t)
         self.spans.setdefault(op, span)
         return op

@@ -1,8 +1,9 @@
 """Pattern rewriting over the hash-consed graph, in the manner of tinygrad's PatternMatcher.
 
 A `Rule` pairs a `Pat` with a function of the pattern's named captures (capture the matched op
-itself by naming the outer pattern); the function returns the replacement op, or None to decline. `graph_rewrite` applies a rule table bottom-up until nothing
-changes, carrying part names and source spans over to the replacements.
+itself by naming the outer pattern); the function returns the replacement op, or None to decline.
+`graph_rewrite` applies a rule table bottom-up until nothing changes, carrying part names and source
+spans over to the replacements.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class Pat:
 def _same_value(a: object, b: object) -> bool:
     if isinstance(a, tuple) and isinstance(b, tuple):
         return all(_same_value(x, y) for x, y in zip(a, b, strict=True))
-    return not isinstance(a, bool) and not isinstance(b, bool) and a == b or (a is b)
+    return (not isinstance(a, bool) and not isinstance(b, bool) and a == b) or (a is b)
 
 
 def var(name: str) -> Pat:
@@ -90,14 +91,14 @@ def graph_rewrite(
     def carry(old: Op, new: Op) -> None:
         if old in names and new not in names:
             names[new] = names[old]
-        if old in spans and new not in spans:
-            spans[new] = spans[old]
+        if old in spans:
+            # A rule may build several ops (a lowering); all of them were written where `old` was.
+            for o in toposort([new], known=spans):
+                spans[o] = spans[old]
 
     def settle(op: Op) -> Op:
         # Rewrite operands first (iteratively: graphs can be deep), then apply rules to a fixpoint.
-        for o in toposort([op]):
-            if o in memo:
-                continue
+        for o in toposort([op], known=memo):
             new = o.replace(tuple(memo[x] for x in o.operands)) if o.operands else o
             carry(o, new)
             for _ in range(max_steps):

@@ -7,6 +7,7 @@ so on. Constant folding must agree with Blender, so the fold functions live here
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 Vec = tuple[float, float, float]
 
@@ -19,7 +20,7 @@ def power(a: float, b: float) -> float:
     if a < 0 and b != int(b):
         return 0.0
     if a == 0 and b < 0:
-        return 0.0  # Blender would give inf; fold refuses non-finite results anyway
+        return math.inf  # as Blender's powf; constant folding leaves non-finite results unfolded
     return float(a**b)
 
 
@@ -107,9 +108,10 @@ def compare(a: float, b: float, op: str, epsilon: float) -> bool:
 # ── vectors ─────────────────────────────────────────────────────────────────────────────────
 
 
-def vmap(f: object, *vs: Vec) -> Vec:
-    fn = f  # componentwise application of a scalar function
-    return tuple(fn(*c) for c in zip(*vs, strict=True))  # type: ignore[operator,return-value]
+def vmap(f: Callable[..., float], *vs: Vec) -> Vec:
+    """A scalar function applied componentwise."""
+    x, y, z = (f(*c) for c in zip(*vs, strict=True))
+    return (x, y, z)
 
 
 def dot(a: Vec, b: Vec) -> float:

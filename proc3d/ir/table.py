@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 from proc3d.ir import safe_math as sm
 from proc3d.ir.schema import Alias, Blender, In, NodeDef, Opt, Sugar
@@ -30,6 +31,9 @@ from proc3d.ir.types import (
     Type,
     assignable,
 )
+
+if TYPE_CHECKING:
+    from proc3d.ir.core import AttrValue, Op, Value
 
 # ── result-type rules ──────────────────────────────────────────────────────────────────────────
 
@@ -90,7 +94,14 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "mesh primitive",
         "A box centred on the origin.",
         (
-            In("size", VECTOR, (1.0, 1.0, 1.0), min=0, socket="Size", doc="edge lengths; a number for all three"),
+            In(
+                "size",
+                VECTOR,
+                (1.0, 1.0, 1.0),
+                min=0,
+                socket="Size",
+                doc="edge lengths; a number for all three",
+            ),
             In("vertices_x", INT, 2, min=2, max=1000, socket="Vertices X"),
             In("vertices_y", INT, 2, min=2, max=1000, socket="Vertices Y"),
             In("vertices_z", INT, 2, min=2, max=1000, socket="Vertices Z"),
@@ -197,9 +208,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
             In("offset", VECTOR, (0.0, 0.0, 1.0), socket="Offset"),
         ),
         MESH,
-        blender=Blender(
-            "GeometryNodeMeshLine", output="Mesh", props=(("mode", "OFFSET"), ("count_mode", "TOTAL"))
-        ),
+        blender=Blender("GeometryNodeMeshLine", output="Mesh", props=(("mode", "OFFSET"), ("count_mode", "TOTAL"))),
     ),
     NodeDef(
         "rectangle",
@@ -211,9 +220,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         CURVE,
         aliases=(Alias("quadrilateral"),),
-        blender=Blender(
-            "GeometryNodeCurvePrimitiveQuadrilateral", output="Curve", props=(("mode", "RECTANGLE"),)
-        ),
+        blender=Blender("GeometryNodeCurvePrimitiveQuadrilateral", output="Curve", props=(("mode", "RECTANGLE"),)),
     ),
     NodeDef(
         "curve_circle",
@@ -389,17 +396,15 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
 # ── nodes made of other nodes ──────────────────────────────────────────────────────────────────
 
 
-def _lower_torus(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
+def _lower_torus(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     from proc3d.ir.build import node
 
     major_r, minor_r, major_n, minor_n = ops
-    return node(
-        "curve_to_mesh",
-        [node("curve_circle", [major_r, major_n]), node("curve_circle", [minor_r, minor_n]), _c(False)],
-    )
+    path, profile = node("curve_circle", [major_r, major_n]), node("curve_circle", [minor_r, minor_n])
+    return node("curve_to_mesh", [path, profile, _c(False)])
 
 
-def _lower_mirror(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
+def _lower_mirror(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     from proc3d.ir.build import node
 
     (geometry,) = ops
@@ -409,7 +414,7 @@ def _lower_mirror(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
     return node("join", [geometry, node("flip_faces", [mirrored])])
 
 
-def _lower_array(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
+def _lower_array(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     from proc3d.ir.build import node
 
     geometry, count, offset = ops
@@ -418,10 +423,10 @@ def _lower_array(ops: Sequence[object], attrs: Mapping[str, object]) -> object:
     return node("realize", [copies])
 
 
-def _c(value: object) -> object:
+def _c(value: Value) -> Op:
     from proc3d.ir.core import const
 
-    return const(value)  # type: ignore[arg-type]
+    return const(value)
 
 
 LOWERED_NODES: tuple[NodeDef, ...] = (
@@ -436,7 +441,7 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
             In("minor_segments", INT, 12, min=3, max=4096),
         ),
         MESH,
-        lowering=_lower_torus,  # type: ignore[arg-type]
+        lowering=_lower_torus,
     ),
     NodeDef(
         "mirror",
@@ -446,7 +451,7 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         _same_as_first,
         "same as `geometry`",
         options=(Opt("axis", ("x", "y", "z"), "x"),),
-        lowering=_lower_mirror,  # type: ignore[arg-type]
+        lowering=_lower_mirror,
     ),
     NodeDef(
         "array",
@@ -459,7 +464,7 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         ),
         _realized_first,
         "`geometry`, realized",
-        lowering=_lower_array,  # type: ignore[arg-type]
+        lowering=_lower_array,
     ),
 )
 
@@ -508,7 +513,12 @@ VALUE_NODES: tuple[NodeDef, ...] = (
             ),
         ),
         fold=lambda a, b, operation: sm.compare(a, b, operation, 0.001),
-        blender=Blender("FunctionNodeCompare", output="Result", props=(("data_type", "FLOAT"),), fixed=(("Epsilon", 0.001),)),
+        blender=Blender(
+            "FunctionNodeCompare",
+            output="Result",
+            props=(("data_type", "FLOAT"),),
+            fixed=(("Epsilon", 0.001),),
+        ),
     ),
     NodeDef(
         "logic.and",
@@ -582,9 +592,7 @@ VALUE_NODES: tuple[NodeDef, ...] = (
         FLOAT,
         aliases=(Alias("mix"),),
         fold=sm.lerp,
-        blender=Blender(
-            "ShaderNodeMix", output="Result_Float", props=(("data_type", "FLOAT"), ("clamp_factor", True))
-        ),
+        blender=Blender("ShaderNodeMix", output="Result_Float", props=(("data_type", "FLOAT"), ("clamp_factor", True))),
     ),
     NodeDef(
         "vector.lerp",
@@ -717,9 +725,7 @@ VECTOR_ROWS: tuple[tuple[str, str, tuple[In, ...], ScalarType, object, str], ...
 )
 
 
-def _vector_node(
-    name: str, op: str, inputs: tuple[In, ...], result: ScalarType, fold: object, doc: str
-) -> NodeDef:
+def _vector_node(name: str, op: str, inputs: tuple[In, ...], result: ScalarType, fold: object, doc: str) -> NodeDef:
     return NodeDef(
         f"vector.{name}",
         "vector",
@@ -728,7 +734,11 @@ def _vector_node(
         result,
         overload=name,
         fold=fold,  # type: ignore[arg-type]
-        blender=Blender("ShaderNodeVectorMath", output="Value" if result == FLOAT else "Vector", props=(("operation", op),)),
+        blender=Blender(
+            "ShaderNodeVectorMath",
+            output="Value" if result == FLOAT else "Vector",
+            props=(("operation", op),),
+        ),
     )
 
 
@@ -793,4 +803,3 @@ def accepts(node: NodeDef, types: Sequence[Type]) -> bool:
         assignable(t, i.type) or (i.type == VECTOR and t in (FLOAT, INT))
         for t, i in zip(types, node.inputs, strict=True)
     )
-

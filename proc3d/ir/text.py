@@ -61,9 +61,7 @@ def print_program(program: Program) -> str:
         used_names.add(name)
         ids[op] = "%" + name
         operands = ", ".join(_ref(o, ids) for o in op.operands)
-        attrs = "".join(
-            [" {" + ", ".join(f"{k}={_fmt_attr(v)}" for k, v in op.attrs) + "}"] if op.attrs else []
-        )
+        attrs = "".join([" {" + ", ".join(f"{k}={_fmt_attr(v)}" for k, v in op.attrs) + "}"] if op.attrs else [])
         lines.append(f"{ids[op]} = {op.name}({operands}){attrs} : {op.type}")
     lines.append(f"out {_ref(program.output, ids)}")
     return "\n".join(lines) + "\n"
@@ -92,7 +90,9 @@ _TOKEN = re.compile(
     )\s*""",
     re.X,
 )
-_OP_LINE = re.compile(r"^%(?P<id>[A-Za-z0-9_]+) = (?P<name>[a-z_][a-z_.0-9]*)\((?P<args>.*?)\)(?P<attrs> \{.*\})? : (?P<type>\S+)$")
+_OP_LINE = re.compile(
+    r"^%(?P<id>[A-Za-z0-9_]+) = (?P<name>[a-z_][a-z_.0-9]*)\((?P<args>.*?)\)(?P<attrs> \{.*\})? : (?P<type>\S+)$"
+)
 _PARAM_LINE = re.compile(r"^param @(?P<name>[A-Za-z_][A-Za-z0-9_]*) : (?P<type>\w+) = (?P<rest>.*)$")
 
 
@@ -227,7 +227,9 @@ def _param_line(r: _Reader, line: str, no: int) -> ParamSpec:
     lo = hi = None
     if "range" in fields:
         bounds = [r.value(x.strip(), no) for x in str(fields["range"]).strip("[]").split(",")]
-        lo, hi = bounds  # type: ignore[assignment]
+        if len(bounds) != 2 or not all(isinstance(b, int | float) and not isinstance(b, bool) for b in bounds):
+            raise r.fail(no, "a range is [min, max] with two numbers")
+        lo, hi = bounds
     value = const(default, t).value
     return ParamSpec(
         m["name"],

@@ -49,7 +49,8 @@ def _expr(e: ast.Expr) -> str:
     if isinstance(e, ast.Vector):
         return f"({expr(e.x)}, {expr(e.y)}, {expr(e.z)})"
     if isinstance(e, ast.Attr):
-        return f"{expr(e.value, _POSTFIX)}.{e.name}"
+        base = expr(e.value, _POSTFIX)
+        return f"({base}).{e.name}" if isinstance(e.value, ast.Number) else f"{base}.{e.name}"  # 0.x lexes as 0. x
     if isinstance(e, ast.UnaryOp):
         if e.op == "not":
             return f"not {expr(e.operand, _NOT)}"
@@ -98,9 +99,7 @@ def format_module(module: ast.Module, source_text: str) -> str:
     leading: dict[int, list[str]] = {}  # statement index -> comments inside it, moved above
     standalone: list[ast.Comment] = []
     for c in module.comments:
-        owner = next(
-            (i for i, s in enumerate(module.statements) if s.span.line <= c.line <= s.span.end_line), None
-        )
+        owner = next((i for i, s in enumerate(module.statements) if s.span.line <= c.line <= s.span.end_line), None)
         if owner is None:
             standalone.append(c)
         elif c.line == module.statements[owner].span.end_line and owner not in trailing:

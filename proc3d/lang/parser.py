@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import threading
 from collections.abc import Iterator
 from typing import Any
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
-from proc3d.diagnostics import Diagnostics, PCGError, Source, Span
+from proc3d.diagnostics import Diagnostics, Source, Span
 from proc3d.lang import ast
 
 MAX_SOURCE_BYTES = 4 * 1024 * 1024  # a PCG file is a few KB; anything this big is not a program
 MAX_SYNTAX_ERRORS = 20
 _BRACKETS = {"LPAR": 1, "LSQB": 1, "RPAR": -1, "RSQB": -1}
+KEYWORDS = {k: k.upper() for k in ("in", "out", "true", "false", "and", "or", "not")}
 
 # How Lark's terminal names read in a message.
 _TOKEN_WORDS = {
@@ -61,6 +63,10 @@ class _BracketNewlines:
         stack: list[Token] = []
         _open_brackets.stack = stack
         for tok in stream:
+            if tok.type == "NAME" and tok.value in KEYWORDS:
+                # The contextual lexer reads a keyword as a NAME where no keyword fits (`in out = 1`);
+                # give it back its keyword type so the parser refuses it.
+                tok = Token.new_borrow_pos(KEYWORDS[tok.value], tok.value, tok)
             if tok.type == "_NL" and stack:
                 continue
             step = _BRACKETS.get(tok.type, 0)
@@ -86,7 +92,7 @@ def _lark() -> Lark:
         rel_to=__file__,
         parser="lalr",
         lexer="contextual",
-        propagate_positions=True,
+        keep_all_tokens=True,
         postlex=_BracketNewlines(),
         maybe_placeholders=True,
         cache=_cache_path(),
@@ -105,14 +111,38 @@ def _cache_path() -> str | bool:
     return os.path.join(folder, "pcg-lark-1.3.1.cache") if os.access(folder, os.W_OK) else False
 
 
-def _span(meta: Any) -> Span:
-    return Span(meta.line, meta.column, meta.end_line, meta.end_column)
-
-
 def _tok_span(tok: Token) -> Span:
     assert tok.line is not None and tok.column is not None
     assert tok.end_line is not None and tok.end_column is not None
     return Span(tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+def _extent(item: Any) -> Span | None:
+    if isinstance(item, Token):
+        return _tok_span(item)
+    if isinstance(item, ast.Node):
+        return item.span
+    if isinstance(item, tuple | list):
+        spans = [s for s in map(_extent, item) if s is not None]
+        return spans[0].merge(spans[-1]) if spans else None
+    return None
+
+
+def _span(children: list[Any]) -> Span:
+    """The span of a rule: from its first child to its last, punctuation included.
+
+    Lark's propagate_positions would do this, at twice the cost of the whole parse; with
+    keep_all_tokens the children already hold every token, so the span is two lookups."""
+    spans = [s for s in map(_extent, children) if s is not None]
+    return spans[0].merge(spans[-1])
+
+
+_VALUE_TOKENS = frozenset({"NAME", "NUMBER", "STRING", "COMP_OP", "ADD_OP", "MUL_OP"})
+
+
+def _vals(children: list[Any]) -> list[Any]:
+    """Children without punctuation and keywords (kept by keep_all_tokens only for spans)."""
+    return [c for c in children if not (isinstance(c, Token) and c.type not in _VALUE_TOKENS)]
 
 
 def _unescape(lexeme: str) -> str:
@@ -130,107 +160,126 @@ def _unescape(lexeme: str) -> str:
     return "".join(out)
 
 
-@v_args(meta=True)
-class _ToAst(Transformer[Token, Any]):
-    def start(self, meta: Any, children: list[ast.Stmt]) -> tuple[ast.Stmt, ...]:
-        return tuple(children)
+def _string(tok: Token) -> ast.String:
+    return ast.String(_unescape(str(tok)), span=_tok_span(tok))
 
-    def param(self, meta: Any, c: list[Any]) -> ast.Param:
-        name, default, rng, labels, group = c
+
+class _ToAst(Transformer[Token, Any]):
+    def start(self, c: list[Any]) -> tuple[ast.Stmt, ...]:
+        return tuple(x for x in c if isinstance(x, ast.Param | ast.Assign | ast.Output))
+
+    def param(self, c: list[Any]) -> ast.Param:
+        name, default, rng, labels, group = _vals(c)
         label, desc = labels or (None, None)
+        bounds = _vals(list(rng)) if rng else None
         return ast.Param(
             str(name),
             default,
-            rng,
-            ast.String(_unescape(str(label)), span=_tok_span(label)) if label else None,
-            ast.String(_unescape(str(desc)), span=_tok_span(desc)) if desc else None,
-            group,
-            span=_span(meta),
+            (bounds[0], bounds[1]) if bounds else None,
+            _string(label) if label else None,
+            _string(desc) if desc else None,
+            str(group[1]) if group else None,
+            span=_span(c),
             name_span=_tok_span(name),
         )
 
-    def range(self, meta: Any, c: list[ast.Expr]) -> tuple[ast.Expr, ast.Expr]:
+    def range(self, c: list[Any]) -> tuple[Any, ...]:
+        return tuple(c)  # with its brackets, so the statement's span reaches the ']'; param() unpacks
+
+    def labels(self, c: list[Any]) -> tuple[Token | None, Token | None]:
         return (c[0], c[1])
 
-    def labels(self, meta: Any, c: list[Token | None]) -> tuple[Token | None, Token | None]:
-        return (c[0], c[1])
+    def group(self, c: list[Token]) -> tuple[Token, Token]:
+        return (c[0], c[1])  # ('@', NAME): both, so the span covers the '@'
 
-    def group(self, meta: Any, c: list[Token]) -> str:
-        return str(c[0])
+    def assign(self, c: list[Any]) -> ast.Assign:
+        name, value = _vals(c)
+        return ast.Assign(str(name), value, span=_span(c), name_span=_tok_span(name))
 
-    def assign(self, meta: Any, c: list[Any]) -> ast.Assign:
-        return ast.Assign(str(c[0]), c[1], span=_span(meta), name_span=_tok_span(c[0]))
+    def output(self, c: list[Any]) -> ast.Output:
+        (value,) = _vals(c)
+        return ast.Output(value, span=_span(c))
 
-    def output(self, meta: Any, c: list[Any]) -> ast.Output:
-        return ast.Output(c[0], span=_span(meta))
+    def pipe(self, c: list[Any]) -> ast.Pipe:
+        left, (call, bare) = _vals(c)
+        target = ast.Call(call.func, (left, *call.args), call.kwargs, span=_span(c), func_span=call.func_span)
+        return ast.Pipe(left, target, bare, span=_span(c))
 
-    def pipe(self, meta: Any, c: list[Any]) -> ast.Pipe:
-        left, (call, bare) = c
-        target = ast.Call(
-            call.func, (left, *call.args), call.kwargs, span=_span(meta), func_span=call.func_span
-        )
-        return ast.Pipe(left, target, bare, span=_span(meta))
+    def target_call(self, c: list[Any]) -> tuple[ast.Call, bool]:
+        return self.call(c), False
 
-    def target_call(self, meta: Any, c: list[Any]) -> tuple[ast.Call, bool]:
-        return self.call(meta, c), False
+    def target_name(self, c: list[Token]) -> tuple[ast.Call, bool]:
+        return ast.Call(str(c[0]), (), (), span=_span(c), func_span=_tok_span(c[0])), True
 
-    def target_name(self, meta: Any, c: list[Token]) -> tuple[ast.Call, bool]:
-        return ast.Call(str(c[0]), (), (), span=_span(meta), func_span=_tok_span(c[0])), True
-
-    def call(self, meta: Any, c: list[Any]) -> ast.Call:
-        name, arguments = c
+    def call(self, c: list[Any]) -> ast.Call:
+        name, arguments = _vals(c)
         items = arguments or []
         args = tuple(a for a in items if not isinstance(a, ast.Keyword))
         kwargs = tuple(a for a in items if isinstance(a, ast.Keyword))
-        return ast.Call(str(name), args, kwargs, span=_span(meta), func_span=_tok_span(name))
+        return ast.Call(str(name), args, kwargs, span=_span(c), func_span=_tok_span(name))
 
-    def arguments(self, meta: Any, c: list[Any]) -> list[Any]:
-        return list(c)
+    def arguments(self, c: list[Any]) -> list[Any]:
+        return _vals(c)
 
-    def kwarg(self, meta: Any, c: list[Any]) -> ast.Keyword:
-        return ast.Keyword(str(c[0]), c[1], span=_span(meta))
+    def kwarg(self, c: list[Any]) -> ast.Keyword:
+        name, value = _vals(c)
+        return ast.Keyword(str(name), value, span=_span(c))
 
-    def or_op(self, meta: Any, c: list[Any]) -> ast.BinOp:
-        return ast.BinOp("or", c[0], c[1], span=_span(meta))
+    def or_op(self, c: list[Any]) -> ast.BinOp:
+        a, b = _vals(c)
+        return ast.BinOp("or", a, b, span=_span(c))
 
-    def and_op(self, meta: Any, c: list[Any]) -> ast.BinOp:
-        return ast.BinOp("and", c[0], c[1], span=_span(meta))
+    def and_op(self, c: list[Any]) -> ast.BinOp:
+        a, b = _vals(c)
+        return ast.BinOp("and", a, b, span=_span(c))
 
-    def not_op(self, meta: Any, c: list[Any]) -> ast.UnaryOp:
-        return ast.UnaryOp("not", c[0], span=_span(meta))
+    def not_op(self, c: list[Any]) -> ast.UnaryOp:
+        (a,) = _vals(c)
+        return ast.UnaryOp("not", a, span=_span(c))
 
-    def compare(self, meta: Any, c: list[Any]) -> ast.BinOp:
-        return ast.BinOp(str(c[1]), c[0], c[2], span=_span(meta))
+    def compare(self, c: list[Any]) -> ast.BinOp:
+        a, op, b = _vals(c)
+        return ast.BinOp(str(op), a, b, span=_span(c))
 
-    def binop(self, meta: Any, c: list[Any]) -> ast.BinOp:
-        return ast.BinOp(str(c[1]), c[0], c[2], span=_span(meta))
+    def binop(self, c: list[Any]) -> ast.BinOp:
+        a, op, b = _vals(c)
+        return ast.BinOp(str(op), a, b, span=_span(c))
 
-    def pow(self, meta: Any, c: list[Any]) -> ast.BinOp:
-        return ast.BinOp("**", c[0], c[1], span=_span(meta))
+    def pow(self, c: list[Any]) -> ast.BinOp:
+        a, b = _vals(c)
+        return ast.BinOp("**", a, b, span=_span(c))
 
-    def neg(self, meta: Any, c: list[Any]) -> ast.UnaryOp:
-        return ast.UnaryOp("-", c[0], span=_span(meta))
+    def neg(self, c: list[Any]) -> ast.UnaryOp:
+        (a,) = _vals(c)
+        return ast.UnaryOp("-", a, span=_span(c))
 
-    def attr(self, meta: Any, c: list[Any]) -> ast.Attr:
-        return ast.Attr(c[0], str(c[1]), span=_span(meta), name_span=_tok_span(c[1]))
+    def attr(self, c: list[Any]) -> ast.Attr:
+        value, name = _vals(c)
+        return ast.Attr(value, str(name), span=_span(c), name_span=_tok_span(name))
 
-    def number(self, meta: Any, c: list[Token]) -> ast.Number:
-        return ast.Number(str(c[0]), span=_span(meta))
+    def number(self, c: list[Token]) -> ast.Number:
+        return ast.Number(str(c[0]), span=_span(c))
 
-    def true(self, meta: Any, c: list[Any]) -> ast.Bool:
-        return ast.Bool(True, span=_span(meta))
+    def true(self, c: list[Any]) -> ast.Bool:
+        return ast.Bool(True, span=_span(c))
 
-    def false(self, meta: Any, c: list[Any]) -> ast.Bool:
-        return ast.Bool(False, span=_span(meta))
+    def false(self, c: list[Any]) -> ast.Bool:
+        return ast.Bool(False, span=_span(c))
 
-    def string(self, meta: Any, c: list[Token]) -> ast.String:
-        return ast.String(_unescape(str(c[0])), span=_span(meta))
+    def string(self, c: list[Token]) -> ast.String:
+        return _string(c[0])
 
-    def name(self, meta: Any, c: list[Token]) -> ast.Name:
-        return ast.Name(str(c[0]), span=_span(meta))
+    def name(self, c: list[Token]) -> ast.Name:
+        return ast.Name(str(c[0]), span=_span(c))
 
-    def vector(self, meta: Any, c: list[Any]) -> ast.Vector:
-        return ast.Vector(c[0], c[1], c[2], span=_span(meta))
+    def vector(self, c: list[Any]) -> ast.Vector:
+        x, y, z = _vals(c)
+        return ast.Vector(x, y, z, span=_span(c))
+
+    def __default__(self, data: Any, children: list[Any], meta: Any) -> Any:
+        # `?atom: "(" expr ")"` keeps its parentheses under keep_all_tokens: unwrap to the expression.
+        vals = _vals(children)
+        return vals[0] if len(vals) == 1 else children
 
 
 def _describe_expected(expected: set[str]) -> str:
@@ -251,12 +300,22 @@ def _token_text(tok: Token) -> str:
 def _syntax_diag(err: UnexpectedInput, source: Source, diags: Diagnostics) -> int:
     """Record one syntax error; return the line it is on (0 at end of file)."""
     if isinstance(err, UnexpectedCharacters):
+        assert err.line is not None and err.column is not None and err.pos_in_stream is not None
         ch = source.text[err.pos_in_stream] if err.pos_in_stream < len(source.text) else "?"
         span = Span.point(err.line, err.column)
-        if ch == '"':
+        rest = source.line_text(err.line)[err.column - 1 :]
+        bad_escape = next((m for m in re.finditer(r"\\(.)", rest) if m.group(1) not in '"\\nt'), None)
+        if ch == '"' and '"' in rest[1:] and bad_escape is not None:
+            diags.error(
+                "PCG003",
+                f"unknown escape '\\{bad_escape.group(1)}' in a string",
+                Span.point(err.line, err.column + bad_escape.start()),
+                'the escapes are \\" \\\\ \\n and \\t',
+            )
+        elif ch == '"':
             diags.error("PCG003", "unterminated string", span, 'close the string with " on the same line')
         elif ch == "'":
-            diags.error("PCG002", "unexpected character \"'\"", span, 'strings use double quotes: "like this"')
+            diags.error("PCG002", 'unexpected character "\'"', span, 'strings use double quotes: "like this"')
         else:
             diags.error(
                 "PCG002",
@@ -285,14 +344,26 @@ def _syntax_diag(err: UnexpectedInput, source: Source, diags: Diagnostics) -> in
     else:
         span = _tok_span(tok)
         if tok.type == "_NL":
-            span = Span.point(tok.line, tok.column)
+            span = Span.point(span.line, span.col)
         line = tok.line
     if tok.type in ("_NL", "$END") and expected & {"NAME", "NUMBER", "LPAR"}:
         message, hint = "expected an expression", "finish the statement on this line"
     elif tok.type in ("_NL", "$END") and "RPAR" in expected:
         message, hint = "unclosed '('", "add the missing ')'"
+    elif tok.type == "COMP_OP" and "COMP_OP" not in expected:
+        message, hint = "comparisons do not chain", "write (a < b) and (b < c)"
+    elif tok.type in KEYWORDS.values() and tok.type not in expected and str(tok) in ("in", "out"):
+        message = f"unexpected '{tok}'"
+        hint = "one statement per line" if tok.column and tok.column > 1 else "a statement cannot start here"
+        if expected == {"NAME"}:
+            message, hint = f"'{tok}' is a keyword and cannot be a name", "choose another name"
+    elif tok.type in KEYWORDS.values() and "NAME" in expected and tok.type not in expected:
+        message, hint = f"'{tok}' is a keyword and cannot be a name", "choose another name"
     elif expected and expected <= {"_NL", "$END"}:
         message, hint = f"unexpected {_token_text(tok)} after a complete statement", "one node per line"
+    elif "_NL" in expected and tok.type in ("NAME", "NUMBER", "STRING", "LPAR"):
+        message = f"unexpected {_token_text(tok)}: the statement already ends here"
+        hint = "one statement per line; or is an operator or a comma missing?"
     elif tok.type == "EQUAL" and "COMP_OP" in expected:
         message, hint = "unexpected '='", "use '==' to compare; a statement is `name = expression`"
     else:

@@ -1,6 +1,6 @@
 """The IR passes, one file each, and the pipeline that runs them in order.
 
-    verify → fold → dce → legalize → fold → dce → specialize → fold → verify → dce
+    verify → fold → verify → dce → legalize → fold → dce → specialize → fold → verify → dce
 
 `legalize` runs when a target is known; `specialize` when parameters are bound (baked targets,
 `--set`). `pcgc ir --after NAME` prints the program right after the first run of pass NAME.
@@ -48,6 +48,7 @@ def run_pipeline(program: Program, opts: PipelineOptions | None = None) -> Progr
     r = _Runner(program, opts)
     r.step(verify.NAME, verify.run)
     r.step(fold.NAME, fold.run)
+    r.step(verify.NAME + "#folded", verify.run)  # folded constants may be out of an input's range
     r.step(dce.NAME, dce.run)
     if opts.native is not None or opts.after == legalize.NAME:
         native = opts.native or frozenset()

@@ -59,6 +59,8 @@ def _pick_branch(op: Op, c: Op, t: Op, f: Op) -> Op | None:
 
 
 def _join(op: Op) -> Op | None:
+    if not op.operands:
+        return empty()
     parts = [o for o in op.operands if o.name != "empty"]
     if len(parts) == len(op.operands) and len(parts) != 1:
         return None
@@ -106,7 +108,7 @@ RULES: tuple[Rule, ...] = (
     Rule("translate-translate", Pat("transform", (Pat("transform", (var("g"), var("t1"), cst(ZERO3), cst(ONE3))),
                                                  var("t2"), cst(ZERO3), cst(ONE3))), _compose_translations),
     Rule("join-trivial",       Pat("join", name="op"), _join),
-    Rule("realize-nothing",    Pat("realize", (var("g"),)), lambda g: g if not g.type.has("instances") else None),  # type: ignore[union-attr]
+    Rule("realize-nothing",    Pat("realize", (var("g"),)), lambda g: g if isinstance(g.type, GeometryType) and not g.type.has("instances") else None),
     Rule("flip-flip",          Pat("flip_faces", (Pat("flip_faces", (var("g"),)),)), lambda g: g),
 )
 # fmt: on

@@ -54,17 +54,22 @@ def check_values(program: Program, values: Mapping[str, object], diags: Diagnost
                 _example(spec),
             )
             continue
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            if (spec.min is not None and value < spec.min) or (spec.max is not None and value > spec.max):
-                diags.error(
-                    "PCG052",
-                    f"{name}={format_value(value)} is outside its range [{spec.min}, {spec.max}]",
-                    _span(spec),
-                    f"choose a value from {spec.min} to {spec.max}",
-                )
-                continue
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if number and _outside(value, spec):
+            diags.error(
+                "PCG052",
+                f"{name}={format_value(value)} is outside its range [{spec.min}, {spec.max}]",
+                _span(spec),
+                f"choose a value from {spec.min} to {spec.max}",
+            )
+            continue
         out[name] = value
     return out
+
+
+def _outside(value: object, spec: ParamSpec) -> bool:
+    assert isinstance(value, int | float)
+    return (spec.min is not None and value < spec.min) or (spec.max is not None and value > spec.max)
 
 
 def _coerce(raw: object, spec: ParamSpec) -> Value | None:
@@ -76,9 +81,9 @@ def _coerce(raw: object, spec: ParamSpec) -> Value | None:
         return raw if isinstance(raw, int) and not isinstance(raw, bool) else None
     if spec.type == FLOAT:
         return float(raw) if isinstance(raw, int | float) and not isinstance(raw, bool) else None
-    if spec.type == VECTOR and isinstance(raw, tuple | list) and len(raw) == 3:
-        if all(isinstance(c, int | float) and not isinstance(c, bool) for c in raw):
-            return (float(raw[0]), float(raw[1]), float(raw[2]))
+    numbers = isinstance(raw, tuple | list) and all(isinstance(c, int | float) and not isinstance(c, bool) for c in raw)
+    if spec.type == VECTOR and numbers and len(raw) == 3:  # type: ignore[arg-type]
+        return (float(raw[0]), float(raw[1]), float(raw[2]))  # type: ignore[index]
     return None
 
 

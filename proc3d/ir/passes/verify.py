@@ -6,11 +6,13 @@ text parser, later passes, extraction, LLM output) and reports constants outside
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from proc3d.diagnostics import Diagnostics, Source, Span
 from proc3d.ir.build import result_type
-from proc3d.ir.core import Op, Program, format_value
+from proc3d.ir.core import Op, ParamSpec, Program, format_value
 from proc3d.ir.table import NODES
-from proc3d.ir.types import FLOAT, INT, ScalarType, assignable
+from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType, assignable
 
 NAME = "verify"
 
@@ -19,14 +21,14 @@ def check(program: Program) -> Diagnostics:
     diags = Diagnostics(program.source)
     params = {p.name: p for p in program.params}
     for p in program.params:
-        if p.min is not None and p.max is not None and isinstance(p.default, int | float):
-            if not p.min <= p.default <= p.max:
-                diags.error(
-                    "PCG030",
-                    f"default {format_value(p.default)} of '{p.name}' is outside its range [{p.min}, {p.max}]",
-                    p.span,
-                    "move the default into the range, or widen the range",
-                )
+        bounded = p.min is not None and p.max is not None and isinstance(p.default, int | float)
+        if bounded and not p.min <= p.default <= p.max:  # type: ignore[operator]
+            diags.error(
+                "PCG030",
+                f"default {format_value(p.default)} of '{p.name}' is outside its range [{p.min}, {p.max}]",
+                p.span,
+                "move the default into the range, or widen the range",
+            )
     for op in program.body:
         _check_op(op, program, params, diags)
     if not any(op is program.output for op in program.body):
@@ -47,7 +49,7 @@ class _IRDiagnostics:
         self.diags.error(code, message, span, hint or (_IR_HINT if code == "PCG061" else None))
 
 
-def _check_op(op: Op, program: Program, params: dict[str, object], raw: Diagnostics) -> None:
+def _check_op(op: Op, program: Program, params: Mapping[str, ParamSpec], raw: Diagnostics) -> None:
     diags = _IRDiagnostics(raw)
     span: Span | None = program.spans.get(op)
     if op.name == "const":
@@ -74,15 +76,40 @@ def _check_op(op: Op, program: Program, params: dict[str, object], raw: Diagnost
             return
     inputs = [nd.inputs[0]] * len(op.operands) if nd.variadic else list(nd.inputs)
     for inp, operand in zip(inputs, op.operands, strict=True):
-        if not assignable(operand.type, inp.type) and not (inp.optional_geometry and operand.name == "empty"):
+        # Geometry of another kind is valid IR: Blender passes it by (fill of a mesh is empty). Source
+        # that can only be wrong was refused in lowering (PCG021); a switch folded by specialize may
+        # legitimately leave, say, fill(mesh).
+        if isinstance(inp.type, GeometryType) and isinstance(operand.type, GeometryType):
+            continue
+        if not assignable(operand.type, inp.type):
             diags.error(
-                "PCG061", f"{op.name}: operand '{inp.name}' expects {inp.type}, got {operand.type}", span, None
+                "PCG061",
+                f"{op.name}: operand '{inp.name}' expects {inp.type}, got {operand.type}",
+                span,
+                None,
             )
             return
-        if operand.is_const and isinstance(inp.type, ScalarType) and inp.type in (FLOAT, INT):
+        if operand.name == "param" and inp.type in (FLOAT, INT):
+            spec = program.param(str(operand.attr("name")))
+            if spec is not None and spec.min is not None and spec.max is not None:
+                low = inp.min is not None and spec.min < inp.min
+                high = inp.max is not None and spec.max > inp.max
+                if low or high:
+                    bound = spec.min if low else spec.max
+                    limit = inp.min if low else inp.max
+                    raw.warning(
+                        "PCG103",
+                        f"parameter '{spec.name}' can be {format_value(bound)}, "
+                        f"but {nd.overload or nd.name}.{inp.name} "
+                        f"needs {'at least' if low else 'at most'} {_b(limit)}",
+                        spec.span,
+                        f"narrow the range of '{spec.name}' to fit [{_b(inp.min)}, {_b(inp.max)}]",
+                    )
+        if operand.is_const and inp.type in (FLOAT, INT, VECTOR):
             v = operand.value
-            assert isinstance(v, int | float)
-            if (inp.min is not None and v < inp.min) or (inp.max is not None and v > inp.max):
+            worst = _outside(v, inp.min, inp.max)
+            if worst is not None:
+                v = worst
                 diags.error(
                     "PCG032",
                     f"{nd.overload or nd.name}: {inp.name}={format_value(v)} is outside [{_b(inp.min)}, {_b(inp.max)}]",
@@ -96,13 +123,24 @@ def _check_op(op: Op, program: Program, params: dict[str, object], raw: Diagnost
         diags.error("PCG061", f"{op.name} gives {want}, but the IR says {op.type}", span, None)
 
 
+def _outside(v: object, lo: float | None, hi: float | None) -> float | None:
+    """The first value (or vector component) outside [lo, hi], or None."""
+    for x in v if isinstance(v, tuple) else (v,):
+        assert isinstance(x, int | float)
+        if (lo is not None and x < lo) or (hi is not None and x > hi):
+            return float(x) if isinstance(v, tuple) else x
+    return None
+
+
 def _b(v: float | None) -> str:
     return "…" if v is None else format_value(v)
 
 
 def run(program: Program) -> Program:
-    check(program).raise_if_errors()
-    return program
+    diags = check(program)
+    diags.raise_if_errors()
+    new = [w for w in diags.warnings if w not in program.warnings]
+    return program.with_(warnings=program.warnings + tuple(new)) if new else program
 
 
 __all__ = ["NAME", "Source", "check", "run"]
