@@ -26,3 +26,31 @@ def test_language_spec_exists_and_covers_the_basics():
     text = (ROOT / "docs" / "language.md").read_text()
     for topic in ("|>", "degrees", "Z-up", "int", "vector", "out", "@", "#"):
         assert topic in text, topic
+
+
+def test_language_examples_still_hold():
+    # Every ```pcg block in the spec compiles cleanly, unless the block after it shows its errors.
+    import re
+
+    import proc3d
+
+    text = (ROOT / "docs" / "language.md").read_text()
+    blocks = re.findall(r"```(\w+)\n(.*?)```", text, re.S)
+    checked = 0
+    for i, (lang, body) in enumerate(blocks):
+        if lang != "pcg":
+            continue
+        shown = blocks[i + 1][1] if i + 1 < len(blocks) and blocks[i + 1][0] == "text" else ""
+        if "error[" in shown:
+            try:
+                proc3d.check(body, filename="doc.pcg")
+            except proc3d.PCGError as err:
+                for code in re.findall(r"error\[(PCG\d+)\]", shown):
+                    assert code in err.codes, (code, body)
+            else:
+                raise AssertionError(f"expected errors from:\n{body}")
+        else:
+            prog = proc3d.check(body, filename="doc.pcg")
+            assert prog.warnings == (), (body, [w.message for w in prog.warnings])
+        checked += 1
+    assert checked >= 8
