@@ -171,3 +171,18 @@ def test_several_files_one_bad(tmp_path):
     bad.write_text("out nothing\n")
     r = run("check", str(TABLE), str(bad), str(EXAMPLES[0]))
     assert r.returncode == 1 and r.stderr.count("error[") == 1
+
+
+def test_output_is_byte_identical_across_processes(tmp_path):
+    # Different hash seeds change set and dict-of-str iteration order; the output must not change.
+    outs = []
+    for seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        for path in EXAMPLES:
+            r = subprocess.run(
+                [*PCGC, "ir", str(path)], capture_output=True, text=True, env=env, timeout=60, check=True
+            )
+            outs.append((seed, path.name, r.stdout))
+    first = {name: text for seed, name, text in outs if seed == "1"}
+    second = {name: text for seed, name, text in outs if seed == "2"}
+    assert first == second
