@@ -20,7 +20,7 @@ import re
 
 from proc3d.diagnostics import Diagnostics, PCGError, Source, Span
 from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, format_value, param
-from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, ScalarType, Type, parse_type
+from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, ScalarType, Type, parse_type, split_top_level
 
 HEADER = "pcg-ir 1"
 
@@ -170,17 +170,7 @@ def _with_operands(body: dict[Op, None]) -> list[Op]:
 
 
 def _split_args(text: str) -> list[str]:
-    parts, depth, cur = [], 0, ""
-    for ch in text:
-        depth += {"(": 1, ")": -1}.get(ch, 0)
-        if ch == "," and depth == 0:
-            parts.append(cur)
-            cur = ""
-        else:
-            cur += ch
-    if cur.strip():
-        parts.append(cur)
-    return parts
+    return [p for p in split_top_level(text, ",", "()") if p.strip()]
 
 
 def _operand(r: _Reader, text: str, env: dict[str, Op], params: list[ParamSpec], line: int) -> Op:

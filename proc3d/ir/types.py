@@ -105,7 +105,7 @@ def parse_type(text: str) -> Type | None:
         return EMPTY
     kinds: set[str] = set()
     inner: set[str] = set()
-    for part in text.split("|") if "<" not in text else _split_top(text):
+    for part in split_top_level(text, "|", "<>"):
         if part.startswith("instances<") and part.endswith(">"):
             kinds.add("instances")
             inner.update(part[len("instances<") : -1].split("|"))
@@ -118,11 +118,12 @@ def parse_type(text: str) -> Type | None:
     return GeometryType(frozenset(kinds), frozenset(inner))
 
 
-def _split_top(text: str) -> list[str]:
+def split_top_level(text: str, sep: str, brackets: str) -> list[str]:
+    """Split on `sep` where it is outside the bracket pair `brackets` ("<>", "()")."""
     parts, depth, cur = [], 0, ""
     for ch in text:
-        depth += {"<": 1, ">": -1}.get(ch, 0)
-        if ch == "|" and depth == 0:
+        depth += {brackets[0]: 1, brackets[1]: -1}.get(ch, 0)
+        if ch == sep and depth == 0:
             parts.append(cur)
             cur = ""
         else:
