@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup demo test lint typecheck docs bench clean
+.PHONY: setup blender-env demo test lint typecheck docs bench clean
 
 setup: $(STAMP)
 
@@ -17,6 +17,10 @@ $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[dev]'
 	@rm -f $(VENV)/.installed-* && touch $@
+
+# Blender (the bpy wheel, ~1 GB) lives in a cache folder outside the checkout, keyed by its version.
+blender-env:
+	@tools/blender_env.sh > /dev/null
 
 demo: setup
 	$(BIN)/pcgc check $(EXAMPLES)
@@ -38,7 +42,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck
+test: lint typecheck blender-env
 	$(BIN)/python -m pytest
 
 docs: setup

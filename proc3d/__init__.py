@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from collections.abc import Mapping
 
     from proc3d.diagnostics import Diagnostic, PCGError
+    from proc3d.geometry.model import Model
     from proc3d.ir.core import Program
     from proc3d.lang.ast import Module
 
@@ -53,6 +54,14 @@ def compile(
     return _compile(source, target, params, filename)
 
 
+def load(path: str) -> Model:
+    """Load a .pcg file for live editing: `.params`, `.set(**values)`, `.mesh()`, `.undo()`, `.redo()`."""
+    from proc3d.driver import check_source, read_source
+    from proc3d.geometry.model import Model
+
+    return Model(check_source(read_source(path)))
+
+
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         import importlib
@@ -62,4 +71,4 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'proc3d' has no attribute {name!r}")
 
 
-__all__ = ["Diagnostic", "PCGError", "Program", "__version__", "check", "compile", "parse"]
+__all__ = ["Diagnostic", "PCGError", "Program", "__version__", "check", "compile", "load", "parse"]

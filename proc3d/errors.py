@@ -269,6 +269,13 @@ CATALOGUE: tuple[Entry, ...] = (
         "out cube()\n",
         kind="target",
     ),
+    Entry(
+        "PCG400",
+        "not computable by the reference evaluator",
+        "The reference evaluator (live edits, mesh output) has no kernel for this node yet. Targets that run the real tool still compile the program.",
+        "out ico_sphere()\n",
+        kind="evaluate",
+    ),
 )
 
 CODES = {e.code: e for e in CATALOGUE}
@@ -295,6 +302,12 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "ir":
             assert entry.example is not None
             verify.run(parse_program(entry.example, "example.pcgir"))
+            return []
+        if entry.kind == "evaluate":
+            from proc3d.geometry.evaluate import evaluate
+
+            assert entry.example is not None
+            evaluate(check_source(Source(entry.example, "example.pcg")))
             return []
         if entry.kind == "deep":
             text = "x = " + "join(" * 5000 + "cube()" + ")" * 5000 + "\nout x\n"

@@ -47,10 +47,15 @@ class Opt:
     prop: str | None = None  # Blender property the option sets
     blender: tuple[str, ...] | tuple[bool, ...] = ()  # Blender's value for each choice (same order)
     doc: str = ""
+    # Blender 5.0 turned some properties into menu sockets, set by display name: (socket, names).
+    menu: tuple[str, tuple[str, ...]] | None = None
 
     def blender_value(self, choice: str | bool) -> str | bool:
         values = self.blender or self.choices
         return values[list(self.choices).index(choice)]
+
+    def menu_label(self, choice: str | bool) -> str | None:
+        return self.menu[1][list(self.choices).index(choice)] if self.menu else None
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,11 @@ class Blender:
     fixed: tuple[tuple[str | int, Value], ...] = ()  # hidden input sockets set to a fixed value
     output_from: str | None = None  # the output socket is named by this option's Blender value
     multi_input: str | None = None  # input whose values all link into one multi-input socket
+    # Fixed properties that Blender 5.0 shows as menu sockets: (property, socket, display name).
+    menus: tuple[tuple[str, str, str], ...] = ()
+    # Inputs that link elsewhere for some option values: (option, values, input, socket). Mesh
+    # Boolean's union and intersect take every operand in its multi-input "Mesh 2".
+    reroute: tuple[tuple[str, tuple[str, ...], str, str], ...] = ()
 
 
 @dataclass(frozen=True)

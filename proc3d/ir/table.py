@@ -335,7 +335,9 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         CURVE,
         aliases=(Alias("fillet_curve"),),
-        blender=Blender("GeometryNodeFilletCurve", output="Curve", props=(("mode", "POLY"),)),
+        blender=Blender(
+            "GeometryNodeFilletCurve", output="Curve", props=(("mode", "POLY"),), menus=(("mode", "Mode", "Poly"),)
+        ),
     ),
     NodeDef(
         "fill",
@@ -343,7 +345,16 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "Fills a closed curve with a flat face.",
         (In("curve", CURVE, socket="Curve"),),
         MESH,
-        options=(Opt("mode", ("ngons", "triangles"), "ngons", prop="mode", blender=("NGONS", "TRIANGLES")),),
+        options=(
+            Opt(
+                "mode",
+                ("ngons", "triangles"),
+                "ngons",
+                prop="mode",
+                blender=("NGONS", "TRIANGLES"),
+                menu=("Mode", ("N-gons", "Triangles")),
+            ),
+        ),
         aliases=(Alias("fill_curve"),),
         blender=Blender("GeometryNodeFillCurve", output="Mesh"),
     ),
@@ -379,7 +390,12 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
             Alias("difference", (("operation", "difference"),)),
             Alias("intersect", (("operation", "intersect"),)),
         ),
-        blender=Blender("GeometryNodeMeshBoolean", output="Mesh", props=(("solver", "EXACT"),)),
+        blender=Blender(
+            "GeometryNodeMeshBoolean",
+            output="Mesh",
+            props=(("solver", "EXACT"),),
+            reroute=(("operation", ("union", "intersect"), "a", "Mesh 2"),),
+        ),
     ),
     NodeDef(
         "flip_faces",

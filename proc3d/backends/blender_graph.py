@@ -1,0 +1,110 @@
+"""A program as a Blender Geometry Nodes graph: plain data, read off the node table.
+
+`blender_graph(program)` turns a legalized program into a JSON-ready description: the group's
+inputs (one per parameter) and one entry per node with its bl_idname, properties, input values and
+links. `proc3d/blender_runner.py` builds it inside Blender (the conformance oracle); the Blender
+target's script template renders the same description.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.passes import PipelineOptions, run_pipeline
+from proc3d.ir.table import NODES
+from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType
+
+_SOCKET_TYPES = {
+    "float": "NodeSocketFloat",
+    "int": "NodeSocketInt",
+    "bool": "NodeSocketBool",
+    "vector": "NodeSocketVector",
+}
+
+
+def _switch_type(op: Op) -> str:
+    if isinstance(op.type, GeometryType):
+        return "GEOMETRY"
+    return {FLOAT: "FLOAT", INT: "INT", BOOL: "BOOLEAN", VECTOR: "VECTOR"}[op.type]
+
+
+def _json_value(v: Value) -> Any:
+    return list(v) if isinstance(v, tuple) else v
+
+
+def output_socket(op: Op) -> str | int:
+    nd = NODES[op.name]
+    assert nd.blender is not None, op.name
+    if nd.blender.output_from:
+        opt = nd.option(nd.blender.output_from)
+        assert opt is not None
+        return str(opt.blender_value(op.attr(opt.name)))
+    return nd.blender.output
+
+
+def blender_graph(program: Program) -> dict[str, Any]:
+    """The graph of a program; nodes without a single Blender node are legalized away first."""
+    program = run_pipeline(program, PipelineOptions(native=frozenset()))
+    ids: dict[Op, str] = {}
+    nodes: list[dict[str, Any]] = []
+    for op in program.body:
+        if op.name in ("const", "param", "empty"):
+            continue
+        nd = NODES[op.name]
+        bl = nd.blender
+        assert bl is not None, f"{op.name} has no Blender node; legalize should have lowered it"
+        ids[op] = f"n{len(nodes)}"
+        props: list[dict[str, Any]] = [{"prop": k, "value": v} for k, v in bl.props]
+        for prop, menu, label in bl.menus:
+            next(p for p in props if p["prop"] == prop).update(menu=menu, label=label)
+        for opt in nd.options:
+            if opt.prop is not None:
+                choice = op.attr(opt.name)
+                entry: dict[str, Any] = {"prop": opt.prop, "value": opt.blender_value(choice)}
+                if opt.menu is not None:
+                    entry.update(menu=opt.menu[0], label=opt.menu_label(choice))
+                props.append(entry)
+        if op.name == "switch":
+            props.append({"prop": "input_type", "value": _switch_type(op)})
+        inputs: list[dict[str, Any]] = [{"socket": s, "value": _json_value(v)} for s, v in bl.fixed]
+        declared = [nd.inputs[0]] * len(op.operands) if nd.variadic else list(nd.inputs)
+        for inp, operand in zip(declared, op.operands, strict=True):
+            socket: str | int | None = inp.socket
+            for option, values, name, target in bl.reroute:
+                if name == inp.name and op.attr(option) in values:
+                    socket = target
+            assert socket is not None, (op.name, inp.name)
+            if operand.name == "const":
+                inputs.append({"socket": socket, "value": _json_value(operand.value)})
+            elif operand.name == "param":
+                inputs.append({"socket": socket, "param": operand.attr("name")})
+            elif operand.name != "empty":
+                inputs.append({"socket": socket, "link": ids[operand], "output": output_socket(operand)})
+        nodes.append(
+            {
+                "id": ids[op],
+                "idname": bl.idname,
+                "label": program.names.get(op, ""),
+                "props": props,
+                "inputs": inputs,
+            }
+        )
+    params = [
+        {
+            "name": p.name,
+            "socket_type": _SOCKET_TYPES[p.type.name],
+            "default": _json_value(p.default),
+            "min": p.min,
+            "max": p.max,
+            "description": p.description or p.display_label,
+        }
+        for p in program.params
+    ]
+    out = program.output
+    output: dict[str, Any] = {}
+    if out.name == "param":
+        output = {"param": out.attr("name")}
+    elif out.name != "empty":
+        output = {"link": ids[out], "output": output_socket(out)}
+    return {"name": program.name, "params": params, "nodes": nodes, "output": output}

@@ -1,0 +1,149 @@
+"""Runs inside Blender's Python (the bpy wheel): builds graphs, evaluates them, saves the meshes.
+
+    python blender_runner.py JOBS.json OUTDIR
+
+JOBS.json is a list of {"graph": <blender_graph(...)>, "settings": [{param: value, ...}, ...]}.
+For job i and setting j it writes OUTDIR/i_j.npz (vertices float64 N×3, face_sizes, corners) or
+OUTDIR/i_j.err with the error text. One process serves a whole batch: starting Blender is the
+expensive part. Only bpy, json and numpy are imported here: proc3d's own packages are not
+installed in Blender's environment.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import traceback
+from typing import Any
+
+import numpy as np
+
+
+def _input(node: Any, key: str | int) -> Any:
+    if isinstance(key, int):
+        return node.inputs[key]
+    for sock in node.inputs:  # identifiers first: the Mix node has three inputs named "A"
+        if sock.identifier == key and sock.enabled:
+            return sock
+    for sock in node.inputs:
+        if sock.name == key and sock.enabled:
+            return sock
+    for sock in node.inputs:  # a hidden socket (Fill Segments without a fill): setting it is harmless
+        if sock.identifier == key or sock.name == key:
+            return sock
+    raise KeyError(f"{node.bl_idname} has no input {key!r}")
+
+
+def _output(node: Any, key: str | int) -> Any:
+    if isinstance(key, int):
+        return node.outputs[key]
+    for sock in node.outputs:
+        if (sock.identifier == key or sock.name == key) and sock.enabled:
+            return sock
+    raise KeyError(f"{node.bl_idname} has no output {key!r}")
+
+
+def build(bpy: Any, graph: dict[str, Any]) -> Any:
+    group = bpy.data.node_groups.new(graph["name"], "GeometryNodeTree")
+    for p in graph["params"]:
+        sock = group.interface.new_socket(name=p["name"], in_out="INPUT", socket_type=p["socket_type"])
+        sock.default_value = p["default"]
+        if p["min"] is not None:
+            sock.min_value = p["min"]
+            sock.max_value = p["max"]
+        sock.description = p["description"]
+    group.interface.new_socket(name="Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    gin = group.nodes.new("NodeGroupInput")
+    gout = group.nodes.new("NodeGroupOutput")
+    made: dict[str, Any] = {}
+    for n in graph["nodes"]:
+        node = group.nodes.new(n["idname"])
+        node.label = n["label"]
+        for p in n["props"]:
+            menu = p.get("menu")
+            sock = next((s for s in node.inputs if s.name == menu and s.bl_idname == "NodeSocketMenu"), None)
+            if sock is not None:
+                sock.default_value = p["label"]
+            else:
+                setattr(node, p["prop"], p["value"])
+        # Blender puts each new link to a multi-input socket (Join Geometry) first: link backwards.
+        multi = [i for i in n["inputs"] if "link" in i and _input(node, i["socket"]).is_multi_input]
+        for i in [i for i in n["inputs"] if i not in multi] + multi[::-1]:
+            sock = _input(node, i["socket"])
+            if "value" in i:
+                sock.default_value = i["value"]
+            elif "param" in i:
+                group.links.new(gin.outputs[i["param"]], sock)
+            else:
+                group.links.new(_output(made[i["link"]], i["output"]), sock)
+        made[n["id"]] = node
+    out = graph["output"]
+    if "param" in out:
+        group.links.new(gin.outputs[out["param"]], gout.inputs[0])
+    elif out:
+        group.links.new(_output(made[out["link"]], out["output"]), gout.inputs[0])
+    return group
+
+
+def evaluate(bpy: Any, group: Any, settings: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    mesh = bpy.data.meshes.new(group.name)
+    obj = bpy.data.objects.new(group.name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    mod = obj.modifiers.new("PCG", "NODES")
+    mod.node_group = group
+    inputs = [i for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"]
+    ids = {item.name: item.identifier for item in inputs}
+    defaults = {item.name: item.default_value for item in inputs}
+    results = []
+    for setting in settings:
+        # Each setting is absolute: parameters it does not name are at their defaults.
+        for name, value in {**defaults, **setting}.items():
+            mod[ids[name]] = tuple(value) if isinstance(value, list) else value
+        obj.update_tag()
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        ev = obj.evaluated_get(depsgraph)
+        m = ev.to_mesh()
+        verts = np.empty(len(m.vertices) * 3, dtype=np.float32)
+        m.vertices.foreach_get("co", verts)
+        sizes = np.empty(len(m.polygons), dtype=np.int64)
+        m.polygons.foreach_get("loop_total", sizes)
+        corners = np.empty(len(m.loops), dtype=np.int64)
+        m.loops.foreach_get("vertex_index", corners)
+        edges = np.empty(len(m.edges) * 2, dtype=np.int64)
+        m.edges.foreach_get("vertices", edges)
+        results.append(
+            {
+                "vertices": verts.reshape(-1, 3).astype(np.float64),
+                "face_sizes": sizes,
+                "corners": corners,
+                "edges": edges.reshape(-1, 2),
+            }
+        )
+        ev.to_mesh_clear()
+    return results
+
+
+def main(argv: list[str]) -> int:
+    import bpy
+
+    jobs_path, outdir = argv
+    with open(jobs_path, encoding="utf-8") as fh:
+        jobs = json.load(fh)
+    os.makedirs(outdir, exist_ok=True)
+    for i, job in enumerate(jobs):
+        try:
+            group = build(bpy, job["graph"])
+            results = evaluate(bpy, group, job["settings"])
+        except Exception:
+            for j in range(len(job["settings"])):
+                with open(os.path.join(outdir, f"{i}_{j}.err"), "w", encoding="utf-8") as fh:
+                    fh.write(traceback.format_exc())
+            continue
+        for j, r in enumerate(results):
+            np.savez(os.path.join(outdir, f"{i}_{j}.npz"), **r)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,148 @@
+"""Geometry values of the reference evaluator: meshes, curves, instances, and sets of them.
+
+A `GeometrySet` mirrors Blender's: at most one mesh, one curve collection and one list of
+instances. Arrays are float64 and immutable by convention (kernels build new arrays), so a value
+can be cached and shared between evaluations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+def _empty_f() -> F64:
+    return np.zeros((0, 3), dtype=np.float64)
+
+
+def _empty_i() -> I64:
+    return np.zeros(0, dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """Vertices (N×3), polygons as `face_sizes` + flat `corners`, loose `edges`, a part per face."""
+
+    vertices: F64 = field(default_factory=_empty_f)
+    face_sizes: I64 = field(default_factory=_empty_i)
+    corners: I64 = field(default_factory=_empty_i)
+    edges: I64 = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))  # edges not in a face
+    face_part: I64 = field(default_factory=_empty_i)  # index into `parts`, one per face
+    parts: tuple[str, ...] = ()
+
+    @property
+    def faces(self) -> list[I64]:
+        if not len(self.face_sizes):
+            return []
+        return np.split(self.corners, np.cumsum(self.face_sizes)[:-1])
+
+    @property
+    def face_parts(self) -> list[str]:
+        """The PCG name of the part each face came from ("" where the part has no name)."""
+        return [self.parts[i] if i >= 0 else "" for i in self.face_part]
+
+    def with_vertices(self, vertices: F64) -> Mesh:
+        return Mesh(vertices, self.face_sizes, self.corners, self.edges, self.face_part, self.parts)
+
+    def labelled(self, part: str) -> Mesh:
+        """Faces without a part get `part` (the innermost name wins, as in the source)."""
+        if not len(self.face_part) or part == "":
+            return self
+        unnamed = self.face_part < 0
+        if not unnamed.any():
+            return self
+        parts = (*self.parts, part) if part not in self.parts else self.parts
+        fp = np.where(unnamed, parts.index(part), self.face_part)
+        return Mesh(self.vertices, self.face_sizes, self.corners, self.edges, fp, parts)
+
+    def to_trimesh(self) -> object:
+        import trimesh  # only here: trimesh is a heavy import
+
+        tris = triangulate(self)
+        return trimesh.Trimesh(vertices=self.vertices, faces=tris, process=False)
+
+
+def triangulate(mesh: Mesh) -> I64:
+    """Fan triangulation of each polygon (exact for the convex faces the primitives make)."""
+    out: list[I64] = []
+    start = 0
+    for n in mesh.face_sizes:
+        f = mesh.corners[start : start + n]
+        start += n
+        if n >= 3:
+            out.append(np.stack([np.full(n - 2, f[0]), f[1:-1], f[2:]], axis=1))
+    return np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class Spline:
+    points: F64
+    cyclic: bool
+
+
+@dataclass(frozen=True, eq=False)
+class Curves:
+    splines: tuple[Spline, ...] = ()
+    part: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class Instances:
+    """Copies of one geometry, each with a 4×4 transform."""
+
+    geometry: GeometrySet
+    transforms: F64  # K×4×4
+
+
+@dataclass(frozen=True, eq=False)
+class GeometrySet:
+    mesh: Mesh | None = None
+    curves: Curves | None = None
+    instances: tuple[Instances, ...] = ()
+
+    @property
+    def is_empty(self) -> bool:
+        return self.mesh is None and self.curves is None and not self.instances
+
+
+EMPTY = GeometrySet()
+
+
+def join_meshes(meshes: Sequence[Mesh]) -> Mesh | None:
+    meshes = [m for m in meshes if len(m.vertices) or len(m.face_sizes)]
+    if not meshes:
+        return None
+    if len(meshes) == 1:
+        return meshes[0]
+    parts: list[str] = []
+    verts: list[F64] = []
+    sizes: list[I64] = []
+    corners: list[I64] = []
+    edges: list[I64] = []
+    fparts: list[I64] = []
+    offset = 0
+    for m in meshes:
+        for p in m.parts:
+            if p not in parts:
+                parts.append(p)
+        remap = np.array([parts.index(p) for p in m.parts], dtype=np.int64)
+        verts.append(m.vertices)
+        sizes.append(m.face_sizes)
+        corners.append(m.corners + offset)
+        edges.append(m.edges + offset)
+        fparts.append(np.where(m.face_part >= 0, remap[np.maximum(m.face_part, 0)] if len(remap) else -1, -1))
+        offset += len(m.vertices)
+    return Mesh(
+        np.concatenate(verts),
+        np.concatenate(sizes),
+        np.concatenate(corners),
+        np.concatenate(edges),
+        np.concatenate(fparts).astype(np.int64),
+        tuple(parts),
+    )

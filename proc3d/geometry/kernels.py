@@ -1,0 +1,55 @@
+"""The reference evaluator's kernel for each geometry node of the table, keyed by node name.
+
+A kernel takes the node's operand values in the table's input order (numbers, vectors, geometry)
+and its options. Value nodes (math, logic, vectors) need no kernel: the table's `fold` functions
+compute them. `tests/test_evaluate.py` checks that every geometry node has a kernel or a lowering.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from proc3d.geometry import operations as ops
+from proc3d.geometry import primitives as prim
+from proc3d.geometry.data import GeometrySet
+
+Kernel = Callable[[list[Any], Mapping[str, Any]], GeometrySet]
+
+
+class NotEvaluableError(Exception):
+    """A node the reference evaluator cannot compute (yet); carries the node name."""
+
+
+def _unsupported(name: str) -> Kernel:
+    def kernel(args: list[Any], attrs: Mapping[str, Any]) -> GeometrySet:
+        raise NotEvaluableError(name)
+
+    return kernel
+
+
+KERNELS: dict[str, Kernel] = {
+    "cube": lambda a, o: prim.cube(a[0], a[1], a[2], a[3]),
+    "cylinder": lambda a, o: prim.cone(a[0], a[0], a[1], a[2], a[3], a[4], str(o["fill"]), -a[1] / 2),
+    # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
+    "cone": lambda a, o: prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0),
+    "uv_sphere": lambda a, o: prim.uv_sphere(a[0], a[1], a[2]),
+    "ico_sphere": _unsupported("ico_sphere"),
+    "grid": lambda a, o: prim.grid(a[0], a[1], a[2], a[3]),
+    "circle": lambda a, o: prim.circle(a[0], a[1], str(o["fill"])),
+    "line": lambda a, o: prim.line(a[0], a[1], a[2]),
+    "rectangle": lambda a, o: prim.rectangle(a[0], a[1]),
+    "curve_circle": lambda a, o: prim.curve_circle(a[0], a[1]),
+    "curve_line": lambda a, o: prim.curve_line(a[0], a[1]),
+    "transform": lambda a, o: ops.transform(a[0], a[1], a[2], a[3]),
+    "join": lambda a, o: ops.join(list(a)),
+    "switch": lambda a, o: a[1] if a[0] else a[2],
+    "instance": lambda a, o: ops.instance(a[0], a[1], a[2], a[3]),
+    "realize": lambda a, o: ops.realize(a[0]),
+    "extrude": lambda a, o: ops.extrude(a[0], a[1], a[2]),
+    "fillet": lambda a, o: ops.fillet(a[0], a[1], a[2], a[3]),
+    "fill": lambda a, o: ops.fill(a[0], str(o["mode"])),
+    "curve_to_mesh": lambda a, o: ops.curve_to_mesh(a[0], a[1], a[2]),
+    "boolean": _unsupported("boolean"),
+    "flip_faces": lambda a, o: ops.flip_faces(a[0]),
+}

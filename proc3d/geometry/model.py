@@ -1,0 +1,85 @@
+"""Live parametric editing: a loaded program, its current parameter values, undo and redo.
+
+model = proc3d.load("examples/table.pcg")
+model.set(leg_height=1.0)      # checked; a bad value raises PCGError and changes nothing
+mesh = model.mesh()            # only what depends on leg_height is recomputed
+model.undo(); model.redo()
+"""
+
+from __future__ import annotations
+
+import builtins
+from typing import Any
+
+from proc3d.diagnostics import Diagnostics
+from proc3d.geometry.data import Mesh
+from proc3d.geometry.evaluate import Evaluator
+from proc3d.geometry.operations import realize
+from proc3d.ir.core import Program, Value
+from proc3d.ir.passes import specialize
+
+
+class Model:
+    def __init__(self, program: Program) -> None:
+        self.program = program
+        self._evaluator = Evaluator(program)
+        self._values: dict[str, Value] = {p.name: p.default for p in program.params}
+        self._undo: list[dict[str, Value]] = []
+        self._redo: list[dict[str, Value]] = []
+        self._pending: builtins.set[str] | None = None  # None: nothing evaluated yet
+        self._mesh: Mesh | None = None
+
+    @property
+    def params(self) -> list[dict[str, object]]:
+        """The same contract as `pcgc params --json`, with each parameter's current value."""
+        return [p.to_dict() | {"value": _jsonable(self._values[p.name])} for p in self.program.params]
+
+    @property
+    def values(self) -> dict[str, Value]:
+        return dict(self._values)
+
+    def set(self, **values: Any) -> None:
+        d = Diagnostics(self.program.source)
+        checked = specialize.check_values(self.program, values, d)
+        d.raise_if_errors()  # nothing has changed yet
+        changed = {k for k, v in checked.items() if self._values[k] != v}
+        if not changed:
+            return
+        self._undo.append(dict(self._values))
+        self._redo.clear()
+        self._apply(checked, changed)
+
+    def undo(self) -> bool:
+        """Step back to the previous parameter state; False when there is none."""
+        if not self._undo:
+            return False
+        self._redo.append(dict(self._values))
+        prev = self._undo.pop()
+        self._apply(prev, {k for k in prev if prev[k] != self._values[k]})
+        return True
+
+    def redo(self) -> bool:
+        if not self._redo:
+            return False
+        self._undo.append(dict(self._values))
+        nxt = self._redo.pop()
+        self._apply(nxt, {k for k in nxt if nxt[k] != self._values[k]})
+        return True
+
+    def _apply(self, values: dict[str, Value], changed: builtins.set[str]) -> None:
+        self._values.update(values)
+        if self._pending is not None:
+            self._pending |= changed
+        self._mesh = None
+
+    def mesh(self) -> Mesh:
+        if self._mesh is None:
+            changed = self._pending if self._pending is not None else None
+            geo = realize(self._evaluator.run(self._values, changed))
+            self._pending = set()
+            self._mesh = geo.mesh if geo.mesh is not None else Mesh()
+        return self._mesh
+
+
+def _jsonable(v: Value) -> object:
+    return list(v) if isinstance(v, tuple) else v
