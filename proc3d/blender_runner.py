@@ -1,6 +1,7 @@
 """Runs inside Blender's Python (the bpy wheel): builds graphs, evaluates them, saves the meshes.
 
     python blender_runner.py JOBS.json OUTDIR
+    python blender_runner.py --bench JOBS.json RESULTS.json   (edit latency; see tools/bench_edit.py)
 
 JOBS.json is a list of {"graph": <blender_graph(...)>, "settings": [{param: value, ...}, ...]}.
 For job i and setting j it writes OUTDIR/i_j.npz (vertices float64 N×3, face_sizes, corners) or
@@ -124,9 +125,50 @@ def evaluate(bpy: Any, group: Any, settings: list[dict[str, Any]]) -> list[dict[
     return results
 
 
+def bench(bpy: Any, group: Any, param: str, values: list[Any]) -> dict[str, Any]:
+    """What a viewer does per edit: set the modifier input, tag, evaluate, read the vertices."""
+    import time
+
+    mesh = bpy.data.meshes.new(group.name)
+    obj = bpy.data.objects.new(group.name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    mod = obj.modifiers.new("PCG", "NODES")
+    t0 = time.perf_counter()
+    mod.node_group = group
+    obj.update_tag()
+
+    def read() -> int:
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        m = ev.to_mesh()
+        verts = np.empty(len(m.vertices) * 3, dtype=np.float32)
+        m.vertices.foreach_get("co", verts)
+        ev.to_mesh_clear()
+        return len(verts) // 3
+
+    count = read()
+    cold = time.perf_counter() - t0
+    ident = next(i.identifier for i in group.interface.items_tree if i.item_type == "SOCKET" and i.name == param)
+    edits = []
+    for v in values:
+        t = time.perf_counter()
+        mod[ident] = v
+        obj.update_tag()
+        read()
+        edits.append(time.perf_counter() - t)
+    return {"cold": cold, "edits": edits, "vertices": count}
+
+
 def main(argv: list[str]) -> int:
     import bpy
 
+    if argv[0] == "--bench":
+        _, jobs_path, out_path = argv
+        with open(jobs_path, encoding="utf-8") as fh:
+            jobs = json.load(fh)
+        results = [bench(bpy, build(bpy, j["graph"]), j["param"], j["values"]) for j in jobs]
+        with open(out_path, "w", encoding="utf-8") as fh:
+            json.dump(results, fh)
+        return 0
     jobs_path, outdir = argv
     with open(jobs_path, encoding="utf-8") as fh:
         jobs = json.load(fh)
