@@ -128,7 +128,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
     NodeDef(
         "cone",
         "mesh primitive",
-        "A cone (or frustum) along Z, centred on the origin.",
+        "A cone (or frustum) along Z standing on the XY plane: from z = 0 up to z = depth, as Blender 5.0 builds it.",
         (
             In("radius_bottom", FLOAT, 1.0, min=0, socket="Radius Bottom"),
             In("radius_top", FLOAT, 0.0, min=0, socket="Radius Top"),
