@@ -24,9 +24,12 @@ class Target:
     emit: Emitter
 
 
-# name -> module defining `TARGET: Target`
-_MODULES: dict[str, str] = {
-    "ir": "proc3d.backends.ir",
+# name -> (module, attribute holding its Target)
+_MODULES: dict[str, tuple[str, str]] = {
+    "ir": ("proc3d.backends.ir", "TARGET"),
+    "obj": ("proc3d.backends.meshfile", "OBJ"),
+    "ply": ("proc3d.backends.meshfile", "PLY"),
+    "stl": ("proc3d.backends.meshfile", "STL"),
 }
 
 
@@ -35,8 +38,9 @@ def available() -> list[str]:
 
 
 def get(name: str) -> Target | None:
-    module = _MODULES.get(name)
-    if module is None:
+    entry = _MODULES.get(name)
+    if entry is None:
         return None
-    target: Target = importlib.import_module(module).TARGET
+    module, attr = entry
+    target: Target = getattr(importlib.import_module(module), attr)
     return target

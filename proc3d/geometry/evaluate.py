@@ -75,7 +75,7 @@ class Evaluator:
                 "PCG400",
                 f"the reference evaluator cannot compute '{err.args[0]}' yet",
                 self.program.spans.get(op),
-                "targets that run the real tool (Blender) still compile it; see docs/targets.md",
+                "the `ir` target still compiles the program; live edits and mesh targets need the evaluator",
             )
             raise PCGError(d.items, self.program.source) from None
         name = self.program.names.get(op)

@@ -299,7 +299,7 @@ def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
 
     The result has Blender's vertices, faces and windings, but new vertices are numbered in the
     order of the vertices they copy and side faces in face-corner order, where Blender numbers
-    them in its internal edge order: compare as sets (see docs/targets.md)."""
+    them in its internal edge order: tests/test_conformance.py compares such results as sets."""
     m = geo.mesh
     if m is None or not len(m.face_sizes):
         return geo
