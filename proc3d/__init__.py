@@ -54,12 +54,14 @@ def compile(
     return _compile(source, target, params, filename)
 
 
-def load(path: str) -> Model:
-    """Load a .pcg file for live editing: `.params`, `.set(**values)`, `.mesh()`, `.undo()`, `.redo()`."""
+def load(path: str, vertex_limit: int = 10_000_000) -> Model:
+    """Load a .pcg file for live editing: `.params`, `.set(**values)`, `.mesh()`, `.undo()`, `.redo()`.
+
+    A mesh that would exceed `vertex_limit` vertices is refused (PCG400) before it is allocated."""
     from proc3d.driver import check_source, read_source
     from proc3d.geometry.model import Model
 
-    return Model(check_source(read_source(path)))
+    return Model(check_source(read_source(path)), vertex_limit)
 
 
 def __getattr__(name: str) -> Any:

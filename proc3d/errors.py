@@ -272,8 +272,8 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG400",
         "not computable by the reference evaluator",
-        "The reference evaluator (live edits, mesh output) has no kernel for this node yet. Targets that run the real tool still compile the program.",
-        "out ico_sphere()\n",
+        "The reference evaluator (live edits, mesh output) refuses the program: a node would make more vertices than its limit (10 million unless set), checked before anything is allocated; or an optional library it needs (manifold3d, for booleans) is missing.",
+        "out grid(vertices_x=10000, vertices_y=5000)\n",
         kind="evaluate",
     ),
 )

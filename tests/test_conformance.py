@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, ROOT
 
-from proc3d import PCGError
 from proc3d.backends.blender_graph import blender_graph
 from proc3d.diagnostics import Diagnostics, Source
 from proc3d.driver import check_source
@@ -26,11 +25,14 @@ from proc3d.ir.core import Program, Value
 from proc3d.ir.passes import specialize
 
 ATOL = 1e-5
+VOLUME_RTOL = 1e-4
 # Nodes whose output the evaluator numbers differently from Blender (Blender's order comes from its
-# internal edge order and its triangulator): their programs are compared order-free.
-ORDER_FREE = {"extrude", "fill"}
-# Examples using nodes the evaluator cannot compute yet (PCG400): tested to say so.
-UNSUPPORTED = {"gear": "boolean", "trash_can": "boolean", "lamp": "ico_sphere", "planter": "ico_sphere"}
+# internal edge order, its subdivision and its triangulator): their programs are compared as vertex
+# sets (every vertex within ATOL of one of the other's, both ways) and face-size multisets.
+ORDER_FREE = {"extrude", "fill", "ico_sphere"}
+# Booleans: manifold3d and Blender's exact solver cut the same solid into different faces, so these
+# programs are compared by bounds (within ATOL) and enclosed volume (within VOLUME_RTOL).
+BY_VOLUME = {"boolean"}
 
 NODE_CASES = [
     "cube()",
@@ -78,6 +80,12 @@ NODE_CASES = [
     'mirror(cube() |> T(1, 0, 0), axis="x")',
     'mirror(cone(vertices=5) |> T(0, 0, 1), axis="z")',
     "array(cube(size=0.5), 4, (1, 0.5, 0))",
+    "ico_sphere()",
+    "ico_sphere(radius=2, subdivisions=3)",
+    'fill(fillet(rectangle(width=2, height=1), radius=0.3, count=3), mode="triangles")',
+    "difference(cube(), uv_sphere(radius=0.6))",
+    "union(cube(), cube() |> T(0.5, 0.5, 0.5))",
+    "intersect(cylinder(vertices=16), cube(size=1.5))",
 ]
 
 
@@ -98,8 +106,6 @@ def _cases() -> list[tuple[str, Program, list[dict[str, Value]]]]:
     for i, expr in enumerate(NODE_CASES):
         cases.append((f"node{i}: {expr}", check_source(Source(f"out {expr}\n", f"node{i}.pcg")), [{}]))
     for path in EXAMPLES:
-        if path.stem in UNSUPPORTED:
-            continue
         prog = check_source(Source(path.read_text(), str(path)))
         cases.append((path.stem, prog, settings_for(prog)))
     return cases
@@ -138,13 +144,30 @@ def blender_meshes(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, 
     return out
 
 
-def _order_free(prog: Program) -> bool:
-    return any(op.name in ORDER_FREE for op in prog.body)
+def _uses(prog: Program, names: set[str]) -> bool:
+    from proc3d.geometry.evaluate import prepare
+
+    return any(op.name in names for op in prepare(prog).body)
 
 
-def _sorted_rows(v: np.ndarray) -> np.ndarray:
-    key = np.round(v, 4)
-    return v[np.lexsort((key[:, 2], key[:, 1], key[:, 0]))]
+def _nearest(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest distance from a point of `a` to its nearest point of `b`."""
+    worst = 0.0
+    for start in range(0, len(a), 512):
+        d = np.linalg.norm(a[start : start + 512, None, :] - b[None, :, :], axis=2)
+        worst = max(worst, float(d.min(axis=1).max()))
+    return worst
+
+
+def _volume(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> float:
+    # Fan triangles give the exact signed volume even for non-convex planar polygons.
+    total, start = 0.0, 0
+    for n in sizes:
+        f = vertices[corners[start : start + n]]
+        start += n
+        for k in range(1, n - 1):
+            total += float(np.dot(f[0], np.cross(f[k], f[k + 1])))
+    return total / 6
 
 
 @pytest.mark.parametrize("index", range(len(CASES)), ids=[c[0] for c in CASES])
@@ -159,22 +182,21 @@ def test_matches_blender(index: int, blender_meshes: dict[tuple[int, int], objec
         assert not d.items
         ours = evaluate(prog, values)
         where = f"{name} at {setting or 'defaults'}"
+        if _uses(prog, BY_VOLUME):
+            tv = theirs["vertices"]
+            np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=ATOL, err_msg=where)
+            np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=ATOL, err_msg=where)
+            mine = _volume(ours.vertices, ours.face_sizes, ours.corners)
+            blender = _volume(tv, theirs["face_sizes"], theirs["corners"])
+            assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
+            continue
         assert len(ours.vertices) == len(theirs["vertices"]), where
         assert len(ours.face_sizes) == len(theirs["face_sizes"]), where
-        if _order_free(prog):
-            np.testing.assert_allclose(
-                _sorted_rows(ours.vertices), _sorted_rows(theirs["vertices"]), atol=ATOL, err_msg=where
-            )
+        if _uses(prog, ORDER_FREE):
+            assert _nearest(ours.vertices, theirs["vertices"]) < ATOL, where
+            assert _nearest(theirs["vertices"], ours.vertices) < ATOL, where
             assert sorted(ours.face_sizes.tolist()) == sorted(theirs["face_sizes"].tolist()), where
         else:
             np.testing.assert_allclose(ours.vertices, theirs["vertices"], atol=ATOL, err_msg=where)
             assert ours.face_sizes.tolist() == theirs["face_sizes"].tolist(), where
             assert ours.corners.tolist() == theirs["corners"].tolist(), where
-
-
-@pytest.mark.parametrize("stem", sorted(UNSUPPORTED))
-def test_unsupported_examples_say_so(stem: str):
-    prog = check_source(Source((ROOT / "examples" / f"{stem}.pcg").read_text(), f"{stem}.pcg"))
-    with pytest.raises(PCGError) as err:
-        evaluate(prog)
-    assert err.value.codes == ["PCG400"] and UNSUPPORTED[stem] in err.value.diagnostics[0].message

@@ -124,3 +124,30 @@ def test_edits_recompute_only_what_depends_on_the_parameter():
     assert changed and unchanged
     assert all(op.name != "fillet" for op in changed)  # the top's outline does not depend on leg_height
     assert set(changed) <= set(ev.users["leg_height"])
+
+
+@pytest.mark.parametrize(
+    "src",
+    ["cube()", "cylinder(vertices=7)", "cone()", "uv_sphere()", "ico_sphere(subdivisions=1)",
+     "ico_sphere(subdivisions=3)", "torus()", "fill(rectangle()) |> extrude(0.3)",
+     "difference(cube(), uv_sphere(radius=0.6))"],
+)  # fmt: skip
+def test_closed_shapes_face_outward(src: str):
+    mesh = evaluate(check(f"out {src}\n"))
+    total, start = 0.0, 0
+    for n in mesh.face_sizes:
+        f = mesh.vertices[mesh.corners[start : start + n]]
+        start += n
+        total += sum(float(np.dot(f[0], np.cross(f[k], f[k + 1]))) for k in range(1, n - 1))
+    assert total > 0
+
+
+def test_vertex_limit_refuses_before_allocating():
+    with pytest.raises(proc3d.PCGError) as err:
+        evaluate(check("out grid(vertices_x=10000, vertices_y=10000)\n"))
+    assert err.value.codes == ["PCG400"] and "100,000,000" in err.value.diagnostics[0].message
+    model = proc3d.load(TABLE, vertex_limit=100)
+    with pytest.raises(proc3d.PCGError) as err:
+        model.mesh()
+    assert err.value.codes == ["PCG400"]
+    assert len(proc3d.load(TABLE).mesh().vertices) == 424

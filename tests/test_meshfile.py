@@ -47,8 +47,10 @@ def test_mesh_targets_reload_with_the_same_geometry(tmp_path, target):
     assert again.read_bytes() == out.read_bytes()  # deterministic
 
 
-def test_unsupported_node_writes_nothing(tmp_path):
-    out = tmp_path / "gear.stl"
-    cmd = [sys.executable, "-m", "proc3d.cli", str(ROOT / "examples" / "gear.pcg"), "--target", "stl", "-o", str(out)]
+def test_refused_mesh_writes_nothing(tmp_path):
+    src = tmp_path / "huge.pcg"
+    src.write_text("out grid(vertices_x=10000, vertices_y=5000)\n")
+    out = tmp_path / "huge.stl"
+    cmd = [sys.executable, "-m", "proc3d.cli", str(src), "--target", "stl", "-o", str(out)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode == 1 and "PCG400" in r.stderr and not out.exists()

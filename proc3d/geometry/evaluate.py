@@ -8,13 +8,13 @@ the ops downstream of them: the basis of live edits.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 from proc3d.diagnostics import Diagnostics, PCGError
 from proc3d.geometry.data import EMPTY, GeometrySet, Instances, Mesh
-from proc3d.geometry.kernels import KERNELS, NotEvaluableError
+from proc3d.geometry.kernels import KERNELS, SIZES, NotEvaluableError
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.passes import PipelineOptions, run_pipeline
@@ -27,8 +27,12 @@ def prepare(program: Program) -> Program:
     return run_pipeline(program, PipelineOptions(native=frozenset()))
 
 
+DEFAULT_VERTEX_LIMIT = 10_000_000
+
+
 class Evaluator:
-    def __init__(self, program: Program) -> None:
+    def __init__(self, program: Program, vertex_limit: int = DEFAULT_VERTEX_LIMIT) -> None:
+        self.vertex_limit = vertex_limit
         self.program = prepare(program)
         self.ops = self.program.live()
         self.values: dict[Op, Any] = {}
@@ -56,6 +60,11 @@ class Evaluator:
         out = self.values[self.program.output]
         return out if isinstance(out, GeometrySet) else EMPTY
 
+    def _refuse(self, op: Op, message: str, hint: str) -> NoReturn:
+        d = Diagnostics(self.program.source)
+        d.error("PCG400", message, self.program.spans.get(op), hint)
+        raise PCGError(d.items, self.program.source)
+
     def _eval(self, op: Op, params: Mapping[str, Value]) -> Any:
         if op.name == "const":
             return _f32(op.value, op)
@@ -67,17 +76,21 @@ class Evaluator:
         nd = NODES[op.name]
         if nd.fold is not None:
             return _f32(nd.fold(*args, *(op.attr(o.name) for o in nd.options)), op)
+        expected = SIZES[op.name](args) if op.name in SIZES else 0
+        if expected > self.vertex_limit:
+            self._refuse(
+                op,
+                f"{op.name} would make {expected:,} vertices, over the limit of {self.vertex_limit:,}",
+                "lower the counts, or raise the limit: proc3d.load(path, vertex_limit=N)",
+            )
         try:
             value = KERNELS[op.name](args, dict(op.attrs))
         except NotEvaluableError as err:
-            d = Diagnostics(self.program.source)
-            d.error(
-                "PCG400",
-                f"the reference evaluator cannot compute '{err.args[0]}' yet",
-                self.program.spans.get(op),
+            self._refuse(
+                op,
+                f"the reference evaluator cannot compute {err.args[0]}",
                 "the `ir` target still compiles the program; live edits and mesh targets need the evaluator",
             )
-            raise PCGError(d.items, self.program.source) from None
         name = self.program.names.get(op)
         return label(value, name) if name and isinstance(value, GeometrySet) else value
 
@@ -103,9 +116,11 @@ def label(geo: GeometrySet, name: str) -> GeometrySet:
     return GeometrySet(mesh, geo.curves, inst)
 
 
-def evaluate(program: Program, params: Mapping[str, Value] | None = None) -> Mesh:
+def evaluate(
+    program: Program, params: Mapping[str, Value] | None = None, vertex_limit: int = DEFAULT_VERTEX_LIMIT
+) -> Mesh:
     """The mesh a program makes at the given (checked) parameter values, instances realized."""
     values = {p.name: p.default for p in program.params}
     values.update(params or {})
-    geo = realize(Evaluator(program).run(values))
+    geo = realize(Evaluator(program, vertex_limit).run(values))
     return geo.mesh if geo.mesh is not None else Mesh()

@@ -21,20 +21,13 @@ class NotEvaluableError(Exception):
     """A node the reference evaluator cannot compute (yet); carries the node name."""
 
 
-def _unsupported(name: str) -> Kernel:
-    def kernel(args: list[Any], attrs: Mapping[str, Any]) -> GeometrySet:
-        raise NotEvaluableError(name)
-
-    return kernel
-
-
 KERNELS: dict[str, Kernel] = {
     "cube": lambda a, o: prim.cube(a[0], a[1], a[2], a[3]),
     "cylinder": lambda a, o: prim.cone(a[0], a[0], a[1], a[2], a[3], a[4], str(o["fill"]), -a[1] / 2),
     # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
     "cone": lambda a, o: prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0),
     "uv_sphere": lambda a, o: prim.uv_sphere(a[0], a[1], a[2]),
-    "ico_sphere": _unsupported("ico_sphere"),
+    "ico_sphere": lambda a, o: prim.ico_sphere(a[0], a[1]),
     "grid": lambda a, o: prim.grid(a[0], a[1], a[2], a[3]),
     "circle": lambda a, o: prim.circle(a[0], a[1], str(o["fill"])),
     "line": lambda a, o: prim.line(a[0], a[1], a[2]),
@@ -50,6 +43,42 @@ KERNELS: dict[str, Kernel] = {
     "fillet": lambda a, o: ops.fillet(a[0], a[1], a[2], a[3]),
     "fill": lambda a, o: ops.fill(a[0], str(o["mode"])),
     "curve_to_mesh": lambda a, o: ops.curve_to_mesh(a[0], a[1], a[2]),
-    "boolean": _unsupported("boolean"),
+    "boolean": lambda a, o: ops.boolean(a[0], a[1], str(o["operation"])),
     "flip_faces": lambda a, o: ops.flip_faces(a[0]),
+}
+
+
+def size(geo: GeometrySet) -> int:
+    """Vertices plus curve points once everything is realized (no arrays are touched)."""
+    n = len(geo.mesh.vertices) if geo.mesh is not None else 0
+    if geo.curves is not None:
+        n += sum(len(s.points) for s in geo.curves.splines)
+    return n + sum(len(i.transforms) * size(i.geometry) for i in geo.instances)
+
+
+def _points(geo: GeometrySet) -> int:
+    return size(GeometrySet(geo.mesh, geo.curves))
+
+
+# The number of vertices (or curve points) a kernel is about to make, from its arguments alone:
+# checked against the evaluator's limit before the kernel allocates anything.
+SIZES: dict[str, Callable[[list[Any]], int]] = {
+    "cube": lambda a: a[1] * a[2] * a[3],
+    "cylinder": lambda a: a[2] * (a[3] + 2 * a[4] + 1) + 2,
+    "cone": lambda a: a[3] * (a[4] + 2 * a[5] + 1) + 2,
+    "uv_sphere": lambda a: a[1] * a[2] + 2,
+    "ico_sphere": lambda a: 10 * 4 ** (max(a[1], 1) - 1) + 2,
+    "grid": lambda a: a[2] * a[3],
+    "circle": lambda a: a[1] + 1,
+    "line": lambda a: max(a[0], 0),
+    "rectangle": lambda a: 4,
+    "curve_circle": lambda a: a[1],
+    "curve_line": lambda a: 2,
+    "instance": lambda a: _points(a[0]) * size(a[1]),
+    "realize": lambda a: size(a[0]),
+    "extrude": lambda a: 2 * size(a[0]),
+    "fillet": lambda a: size(a[0]) * (a[2] + 1),
+    "fill": lambda a: size(a[0]),
+    "curve_to_mesh": lambda a: size(a[0]) * max(size(a[1]), 1),
+    "boolean": lambda a: 2 * (size(a[0]) + size(a[1])),
 }

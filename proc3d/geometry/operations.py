@@ -335,3 +335,42 @@ def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
 def _single_face(m: Mesh, i: int) -> Mesh:
     f = m.faces[i]
     return Mesh(m.vertices[f], np.array([len(f)]), np.arange(len(f)), face_part=m.face_part[i : i + 1], parts=m.parts)
+
+
+def boolean(a: GeometrySet, b: GeometrySet, operation: str) -> GeometrySet:
+    """Mesh boolean through manifold3d (imported here only).
+
+    The result has the volume and surface of Blender's exact solver, but manifold3d triangulates
+    and numbers it its own way: compared by volume and bounds in the conformance tests. Inputs that
+    are not closed manifolds are refused by manifold3d and give an empty mesh."""
+    try:
+        import manifold3d
+    except ImportError:
+        from proc3d.geometry.kernels import NotEvaluableError
+
+        raise NotEvaluableError("boolean (install the mesh extra: pip install 'proc3d[mesh]')") from None
+
+    def to_manifold(g: GeometrySet) -> manifold3d.Manifold:
+        m = g.mesh
+        if m is None or not len(m.face_sizes):
+            return manifold3d.Manifold()
+        from proc3d.geometry.data import triangulate
+
+        mesh = manifold3d.Mesh(
+            vert_properties=m.vertices.astype(np.float32), tri_verts=triangulate(m).astype(np.uint32)
+        )
+        mesh.merge()
+        return manifold3d.Manifold(mesh)
+
+    ma, mb = to_manifold(a), to_manifold(b)
+    out = {"union": ma + mb, "difference": ma - mb, "intersect": ma ^ mb}[operation]
+    res = out.to_mesh()
+    verts = np.asarray(res.vert_properties, dtype=np.float64)[:, :3]
+    tris = np.asarray(res.tri_verts, dtype=np.int64)
+    mesh = Mesh(
+        verts if len(tris) else np.zeros((0, 3)),
+        np.full(len(tris), 3, dtype=np.int64),
+        tris.ravel(),
+        face_part=np.full(len(tris), -1, np.int64),
+    )
+    return GeometrySet(mesh=mesh)

@@ -217,3 +217,61 @@ def curve_circle(radius: float, resolution: int) -> GeometrySet:
 
 def curve_line(start: Vec, end: Vec) -> GeometrySet:
     return GeometrySet(curves=Curves((Spline(np.array([start, end], dtype=np.float64), False),)))
+
+
+# Blender's icosahedron (bmesh's icovert table, for radius 200): a vertex at each pole.
+_ICO_VERTS = np.array(
+    [
+        [0.0, 0.0, -200.0],
+        [144.72, -105.144, -89.443],
+        [-55.277, -170.128, -89.443],
+        [-178.885, 0.0, -89.443],
+        [-55.277, 170.128, -89.443],
+        [144.72, 105.144, -89.443],
+        [55.277, -170.128, 89.443],
+        [-144.72, -105.144, 89.443],
+        [-144.72, 105.144, 89.443],
+        [55.277, 170.128, 89.443],
+        [178.885, 0.0, 89.443],
+        [0.0, 0.0, 200.0],
+    ]
+)
+_ICO_FACES = [
+    [0, 1, 2], [1, 0, 5], [0, 2, 3], [0, 3, 4], [0, 4, 5],
+    [1, 5, 10], [2, 1, 6], [3, 2, 7], [4, 3, 8], [5, 4, 9],
+    [1, 10, 6], [2, 6, 7], [3, 7, 8], [4, 8, 9], [5, 9, 10],
+    [6, 10, 11], [7, 6, 11], [8, 7, 11], [9, 8, 11], [10, 9, 11],
+]  # fmt: skip
+
+
+def ico_sphere(radius: float, subdivisions: int) -> GeometrySet:
+    """Blender's icosphere: each icosahedron face split into n² triangles (n = 2^(subdivisions-1))
+    at once, every vertex pushed onto the sphere; subdivisions = 1 keeps bmesh's raw table.
+
+    Same vertices and faces as Blender's (measured: within 3e-6), not in Blender's order: compared
+    as sets in the conformance tests."""
+    base = _ICO_VERTS / 200.0
+    n = 2 ** (subdivisions - 1)
+    index: dict[tuple[tuple[int, int], ...], int] = {}
+    verts: list[F64] = []
+
+    def vertex(weights: dict[int, int]) -> int:
+        key = tuple(sorted((v, w) for v, w in weights.items() if w))
+        if key not in index:
+            p = sum(base[v] * w for v, w in key) / n
+            verts.append(p / np.linalg.norm(p) if n > 1 else p)
+            index[key] = len(verts) - 1
+        return index[key]
+
+    faces: list[list[int]] = []
+    for a, b, c in _ICO_FACES:
+        grid = {}
+        for i in range(n + 1):
+            for j in range(n + 1 - i):
+                grid[i, j] = vertex({a: n - i - j, b: i, c: j})
+        for i in range(n):
+            for j in range(n - i):
+                faces.append([grid[i, j], grid[i + 1, j], grid[i, j + 1]])
+                if i + j < n - 1:
+                    faces.append([grid[i + 1, j], grid[i + 1, j + 1], grid[i, j + 1]])
+    return _mesh(np.array(verts, dtype=np.float64) * radius, faces)
