@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env demo test lint typecheck docs bench clean
+.PHONY: setup blender-env gltf-validator demo test lint typecheck docs bench clean
 
 setup: $(STAMP)
 
@@ -21,6 +21,10 @@ $(STAMP): pyproject.toml
 # Blender (the bpy wheel, ~1 GB) lives in a cache folder outside the checkout, keyed by its version.
 blender-env:
 	@tools/blender_env.sh > /dev/null
+
+# The Khronos glTF validator (npm), cached the same way.
+gltf-validator:
+	@tools/gltf_validator_env.sh > /dev/null
 
 demo: setup
 	$(BIN)/pcgc check $(EXAMPLES)
@@ -42,7 +46,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck blender-env
+test: lint typecheck blender-env gltf-validator
 	$(BIN)/python -m pytest
 
 docs: setup

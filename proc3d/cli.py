@@ -95,9 +95,12 @@ def cmd_compile(argv: Sequence[str]) -> int:
                 print(f"{name:10} {tgt.description}")
             return 0
         source = read_source(args.file)
-        if backends.get(args.target) is None:
-            raise unknown_target(args.target, source)
-        program, out = compile_program(source, args.target, sets)
+        target = args.target
+        if target == "gltf" and args.output and args.output.lower().endswith(".glb"):
+            target = "glb"  # the extension picks glTF's binary form
+        if backends.get(target) is None:
+            raise unknown_target(target, source)
+        program, out = compile_program(source, target, sets)
         _print_warnings(program.warnings, source)
         if args.output:
             write_atomic(args.output, out)

@@ -26,6 +26,8 @@ class Target:
 
 # name -> (module, attribute holding its Target)
 _MODULES: dict[str, tuple[str, str]] = {
+    "glb": ("proc3d.backends.gltf", "GLB"),
+    "gltf": ("proc3d.backends.gltf", "GLTF"),
     "ir": ("proc3d.backends.ir", "TARGET"),
     "obj": ("proc3d.backends.meshfile", "OBJ"),
     "ply": ("proc3d.backends.meshfile", "PLY"),

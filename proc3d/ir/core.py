@@ -198,6 +198,8 @@ class Program:
     spans: Mapping[Op, Span] = field(default_factory=dict)  # where an op was written, for diagnostics
     source: Source | None = None
     warnings: tuple[Diagnostic, ...] = ()
+    # After baking: each former parameter with the value it was bound to (for targets' metadata).
+    baked: tuple[tuple[ParamSpec, Value], ...] = ()
 
     def param(self, name: str) -> ParamSpec | None:
         return next((p for p in self.params if p.name == name), None)

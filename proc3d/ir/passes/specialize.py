@@ -111,7 +111,8 @@ def run(program: Program, values: Mapping[str, Value], bake: bool = True) -> Pro
         return binding.get(str(op.attr("name")))
 
     prog = graph_rewrite(program, (Rule("bind-param", Pat("param", name="op"), bind),))
-    return prog.with_(params=())
+    baked = tuple((p, values.get(p.name, p.default)) for p in program.params)
+    return prog.with_(params=(), baked=program.baked + baked)
 
 
 __all__ = ["NAME", "check_values", "param", "parse_value", "run"]
