@@ -96,10 +96,12 @@ def test_ir_after_each_pass():
 def test_unknown_target_lists_the_available_ones(tmp_path):
     r = run(str(TABLE), "--target", "blendr", "-o", str(tmp_path / "x"))
     assert r.returncode == 1
-    assert "error[PCG300]: unknown target 'blendr'" in r.stderr and "targets: ir" in r.stderr
+    assert "error[PCG300]: unknown target 'blendr'" in r.stderr
+    listed = r.stderr.split("targets: ", 1)[1].split("\n", 1)[0].split(", ")
+    assert {"ir", "gltf", "glb", "obj", "stl", "ply"} <= set(listed) and listed == sorted(listed)
     assert not (tmp_path / "x").exists()
     r = run(str(TABLE), "--target", "help")
-    assert r.returncode == 0 and r.stdout.startswith("ir ")
+    assert r.returncode == 0 and [line.split()[0] for line in r.stdout.splitlines()] == sorted(listed)
 
 
 def test_compile_writes_whole_file_or_nothing(tmp_path):
