@@ -2,6 +2,7 @@
 
     python blender_runner.py JOBS.json OUTDIR
     python blender_runner.py --bench JOBS.json RESULTS.json   (edit latency; see tools/bench_edit.py)
+    python blender_runner.py --render JOB.json OUT.png        (`pcgc render`)
 
 JOBS.json is a list of {"graph": <blender_graph(...)>, "settings": [{param: value, ...}, ...]}.
 For job i and setting j it writes OUTDIR/i_j.npz (vertices float64 N×3, face_sizes, corners) or
@@ -158,9 +159,88 @@ def bench(bpy: Any, group: Any, param: str, values: list[Any]) -> dict[str, Any]
     return {"cold": cold, "edits": edits, "vertices": count}
 
 
+def render(bpy: Any, job: dict[str, Any], out_path: str) -> None:
+    """Workbench renders of the evaluated object from `views` directions, tiled into one PNG."""
+    import math
+
+    import mathutils
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)  # no default cube, camera or light
+    scene = bpy.context.scene
+    group = build(bpy, job["graph"])
+    mesh = bpy.data.meshes.new(group.name)
+    obj = bpy.data.objects.new(group.name, mesh)
+    scene.collection.objects.link(obj)
+    mod = obj.modifiers.new("PCG", "NODES")
+    mod.node_group = group
+    ids = {i.name: i.identifier for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
+    for name, value in job["setting"].items():
+        mod[ids[name]] = tuple(value) if isinstance(value, list) else value
+    obj.update_tag()
+    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    corners = [ev.matrix_world @ mathutils.Vector(c) for c in ev.bound_box]
+    center = sum(corners, mathutils.Vector()) / 8
+    radius = max(max((c - center).length for c in corners), 1e-3)
+
+    scene.render.engine = "BLENDER_WORKBENCH"
+    scene.render.resolution_x, scene.render.resolution_y = job["width"], job["height"]
+    scene.render.film_transparent = False
+    scene.display.shading.light = "STUDIO"
+    scene.display.shading.color_type = "SINGLE"
+    scene.display.shading.single_color = (0.8, 0.55, 0.35)
+    scene.display.shading.show_cavity = True
+    scene.display.shading.show_object_outline = True
+    scene.display.shading.background_type = "VIEWPORT"
+    scene.display.shading.background_color = (1.0, 1.0, 1.0)
+    cam_data = bpy.data.cameras.new("camera")
+    cam = bpy.data.objects.new("camera", cam_data)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    fov = cam_data.angle
+    distance = radius / math.sin(fov / 2) * 1.1
+    views = job["views"]
+    tiles = []
+    for k in range(views):
+        azimuth = math.radians(-60 + 360 * k / views)
+        elevation = math.radians(25)
+        direction = mathutils.Vector(
+            (math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth), math.sin(elevation))
+        )
+        cam.location = center + direction * distance
+        cam.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
+        cam_data.clip_end = distance * 4
+        path = f"{out_path}.view{k}.png"
+        scene.render.filepath = path
+        bpy.ops.render.render(write_still=True)
+        img = bpy.data.images.load(path)
+        px = np.empty(img.size[0] * img.size[1] * 4, dtype=np.float32)
+        img.pixels.foreach_get(px)
+        tiles.append(px.reshape(img.size[1], img.size[0], 4))
+        bpy.data.images.remove(img)
+        os.remove(path)
+    cols = math.ceil(math.sqrt(views))
+    rows = math.ceil(views / cols)
+    h, w = tiles[0].shape[:2]
+    sheet = np.ones((rows * h, cols * w, 4), dtype=np.float32)
+    for k, tile in enumerate(tiles):
+        r, c = divmod(k, cols)
+        y0 = (rows - 1 - r) * h  # Blender's pixel rows start at the bottom
+        sheet[y0 : y0 + h, c * w : (c + 1) * w] = tile
+    out = bpy.data.images.new("sheet", width=cols * w, height=rows * h, alpha=True)
+    out.pixels.foreach_set(sheet.ravel())
+    out.filepath_raw = out_path
+    out.file_format = "PNG"
+    out.save()
+
+
 def main(argv: list[str]) -> int:
     import bpy
 
+    if argv[0] == "--render":
+        _, job_path, out_path = argv
+        with open(job_path, encoding="utf-8") as fh:
+            render(bpy, json.load(fh), out_path)
+        return 0
     if argv[0] == "--bench":
         _, jobs_path, out_path = argv
         with open(jobs_path, encoding="utf-8") as fh:

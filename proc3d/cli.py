@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from proc3d.diagnostics import Diagnostic, PCGError, Source
 
-COMMANDS = ("check", "ir", "params", "fmt")
+COMMANDS = ("check", "ir", "params", "fmt", "render")
 PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize")
 
 _DESCRIPTION = """\
@@ -31,6 +31,7 @@ usage:
   pcgc ir FILE [--after PASS] [--target T]              print the typed SSA IR
   pcgc params FILE [--json]                             list the exposed parameters
   pcgc fmt FILE... [--check|--diff|--stdout]            format canonically
+  pcgc render FILE -o OUT.png [--views N] [--set ...]   a shaded picture (Blender Workbench)
 
 Run `pcgc COMMAND --help` for a command's options. Targets: `pcgc FILE --target help`.
 Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code).
@@ -269,6 +270,40 @@ def cmd_fmt(argv: Sequence[str]) -> int:
     return _guard(run)
 
 
+def cmd_render(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc render", description="Render a program with Blender's Workbench engine.")
+    p.add_argument("file")
+    p.add_argument("-o", "--output", required=True, help="the PNG to write")
+    p.add_argument("--views", type=int, default=1, help="tile N views around the shape (default 1)")
+    p.add_argument("--size", default="640x480", help="size of each view, WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    args = p.parse_args(argv)
+    sets = _parse_sets(args.set, p)
+    try:
+        width, height = (int(x) for x in args.size.lower().split("x"))
+    except ValueError:
+        p.error(f"--size expects WIDTHxHEIGHT, got '{args.size}'")
+    if not (1 <= args.views <= 64 and 16 <= width <= 4096 and 16 <= height <= 4096):
+        p.error("--views is 1 to 64; each side of --size is 16 to 4096")
+
+    def run() -> int:
+        from proc3d.diagnostics import Diagnostics
+        from proc3d.driver import check_source, read_source
+        from proc3d.ir.passes import specialize
+        from proc3d.render import render
+
+        source = read_source(args.file)
+        program = check_source(source)
+        d = Diagnostics(source)
+        values = specialize.check_values(program, sets, d)
+        d.raise_if_errors()
+        render(program, args.output, values, args.views, (width, height))
+        print(f"wrote {args.output}", file=sys.stderr)
+        return 0
+
+    return _guard(run)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
@@ -279,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(f"pcgc {__version__}")
         return 0
-    handlers = {"check": cmd_check, "ir": cmd_ir, "params": cmd_params, "fmt": cmd_fmt}
+    handlers = {"check": cmd_check, "ir": cmd_ir, "params": cmd_params, "fmt": cmd_fmt, "render": cmd_render}
     try:
         if argv[0] in handlers:
             return handlers[argv[0]](argv[1:])

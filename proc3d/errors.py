@@ -270,6 +270,13 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="target",
     ),
     Entry(
+        "PCG310",
+        "Blender could not render",
+        "`pcgc render` runs Blender (the bpy wheel) in its own environment; this says it failed, with Blender's last line. PROC3D_BLENDER_PYTHON names that environment's python when it is not the one tools/blender_env.sh sets up.",
+        "out cube()\n",
+        kind="render",
+    ),
+    Entry(
         "PCG400",
         "not computable by the reference evaluator",
         "The reference evaluator (live edits, mesh output) refuses the program: a node would make more vertices than its limit (10 million unless set), checked before anything is allocated; or an optional library it needs (manifold3d, for booleans) is missing.",
@@ -302,6 +309,24 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "ir":
             assert entry.example is not None
             verify.run(parse_program(entry.example, "example.pcgir"))
+            return []
+        if entry.kind == "render":
+            import sys
+
+            from proc3d.render import render
+
+            assert entry.example is not None
+            program = check_source(Source(entry.example, "example.pcg"))
+            saved = os.environ.get("PROC3D_BLENDER_PYTHON")
+            os.environ["PROC3D_BLENDER_PYTHON"] = sys.executable  # a python without bpy
+            try:
+                with tempfile.TemporaryDirectory() as tmp:
+                    render(program, os.path.join(tmp, "out.png"))
+            finally:
+                if saved is None:
+                    del os.environ["PROC3D_BLENDER_PYTHON"]
+                else:
+                    os.environ["PROC3D_BLENDER_PYTHON"] = saved
             return []
         if entry.kind == "evaluate":
             from proc3d.geometry.evaluate import evaluate

@@ -1,0 +1,83 @@
+"""`pcgc render`: a shaded picture of a program, made by Blender's Workbench engine (headless bpy).
+
+Blender builds the program's own node graph (proc3d.backends.blender_graph) and renders it from
+`views` directions around the shape, tiled into one PNG (the multi-view sheet the paper's data
+pipeline renders for captioning). Blender runs from its cached environment, tools/blender_env.sh.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+import tempfile
+from collections.abc import Mapping
+
+from proc3d.backends.blender_graph import blender_graph
+from proc3d.diagnostics import Diagnostics, PCGError, Source
+from proc3d.ir.core import Program, Value
+
+_ROOT = pathlib.Path(__file__).resolve().parent
+
+
+def blender_python() -> str:
+    """The Blender environment's python, set up on first use."""
+    script = _ROOT.parent / "tools" / "blender_env.sh"
+    env_python = os.environ.get("PROC3D_BLENDER_PYTHON")
+    if env_python:
+        return env_python
+    if not script.exists():
+        raise FileNotFoundError("set PROC3D_BLENDER_PYTHON to a python that has the bpy module")
+    out = subprocess.run([str(script)], capture_output=True, text=True, check=True)
+    return out.stdout.strip().splitlines()[-1]
+
+
+def render(
+    program: Program,
+    out_path: str,
+    values: Mapping[str, Value] | None = None,
+    views: int = 1,
+    size: tuple[int, int] = (640, 480),
+) -> None:
+    job = {
+        "graph": blender_graph(program),
+        "setting": {k: list(v) if isinstance(v, tuple) else v for k, v in (values or {}).items()},
+        "views": views,
+        "width": size[0],
+        "height": size[1],
+    }
+    folder = os.path.dirname(os.path.abspath(out_path))
+    with tempfile.TemporaryDirectory() as tmp:
+        job_path = os.path.join(tmp, "job.json")
+        with open(job_path, "w", encoding="utf-8") as fh:
+            json.dump(job, fh)
+        fd, tmp_png = tempfile.mkstemp(prefix=".pcgc-", suffix=".png", dir=folder)
+        os.close(fd)
+        try:
+            run = subprocess.run(
+                [blender_python(), str(_ROOT / "blender_runner.py"), "--render", job_path, tmp_png],
+                capture_output=True,
+                text=True,
+                timeout=600,
+            )
+            if run.returncode != 0 or not os.path.getsize(tmp_png):
+                d = Diagnostics(program.source)
+                tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
+                d.error(
+                    "PCG310",
+                    f"Blender could not render the program: {tail[0]}",
+                    None,
+                    "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON",
+                )
+                raise PCGError(d.items, program.source)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp_png, 0o666 & ~umask)
+            os.replace(tmp_png, out_path)  # whole picture or nothing
+        finally:
+            if os.path.exists(tmp_png):
+                os.unlink(tmp_png)
+
+
+__all__ = ["Source", "blender_python", "render"]
