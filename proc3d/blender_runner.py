@@ -128,15 +128,8 @@ def evaluate(bpy: Any, group: Any, settings: list[dict[str, Any]]) -> list[dict[
 
 def bench(bpy: Any, group: Any, param: str, values: list[Any]) -> dict[str, Any]:
     """What a viewer does per edit: set the modifier input, tag, evaluate, read the vertices."""
+    import statistics
     import time
-
-    mesh = bpy.data.meshes.new(group.name)
-    obj = bpy.data.objects.new(group.name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    mod = obj.modifiers.new("PCG", "NODES")
-    t0 = time.perf_counter()
-    mod.node_group = group
-    obj.update_tag()
 
     def read() -> int:
         ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
@@ -146,8 +139,18 @@ def bench(bpy: Any, group: Any, param: str, values: list[Any]) -> dict[str, Any]
         ev.to_mesh_clear()
         return len(verts) // 3
 
-    count = read()
-    cold = time.perf_counter() - t0
+    colds = []
+    for _ in range(5):  # cold: a new object each time; the median of five
+        mesh = bpy.data.meshes.new(group.name)
+        obj = bpy.data.objects.new(group.name, mesh)
+        bpy.context.scene.collection.objects.link(obj)
+        mod = obj.modifiers.new("PCG", "NODES")
+        t0 = time.perf_counter()
+        mod.node_group = group
+        obj.update_tag()
+        count = read()
+        colds.append(time.perf_counter() - t0)
+    cold = statistics.median(colds)
     ident = next(i.identifier for i in group.interface.items_tree if i.item_type == "SOCKET" and i.name == param)
     edits = []
     for v in values:

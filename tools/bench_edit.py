@@ -4,7 +4,7 @@
 
 For each example the evaluator can compute, and for generated PartNet-style chairs of 25, 100 and
 400 cube parts, it measures in one run:
-- cold: load/build and first evaluation, up to the vertex array;
+- cold: load/build and first evaluation, up to the vertex array (median of 5 fresh models/objects);
 - edit: one float parameter moved, up to the updated vertex array (median of --edits edits).
 Blender's side (the bpy wheel, via proc3d/blender_runner.py) does what a viewer does: set the
 modifier input, update_tag, evaluate, read the vertices. Ratios are ours / Blender's (< 1: faster).
@@ -58,10 +58,13 @@ def float_param(prog: Program) -> tuple[str, list[float]] | None:
 
 
 def ours(prog: Program, param: str, values: list[float]) -> tuple[float, float]:
-    t = time.perf_counter()
-    model = Model(prog)
-    model.mesh()
-    cold = time.perf_counter() - t
+    colds = []
+    for _ in range(5):  # cold: a new model each time; the median of five, as on Blender's side
+        t = time.perf_counter()
+        model = Model(prog)
+        model.mesh()
+        colds.append(time.perf_counter() - t)
+    cold = statistics.median(colds)
     times = []
     for v in values:
         t = time.perf_counter()

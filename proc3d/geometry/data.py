@@ -13,8 +13,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from proc3d.geometry.topology import IdentityCache
+
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+
+
+# One shared "no loose edges" array: topology caches key on array identity, so a fresh empty array
+# per mesh would defeat them.
+NO_EDGES: I64 = np.zeros((0, 2), dtype=np.int64)
+NO_EDGES.setflags(write=False)
 
 
 def _empty_f() -> F64:
@@ -32,7 +40,7 @@ class Mesh:
     vertices: F64 = field(default_factory=_empty_f)
     face_sizes: I64 = field(default_factory=_empty_i)
     corners: I64 = field(default_factory=_empty_i)
-    edges: I64 = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))  # edges not in a face
+    edges: I64 = field(default_factory=lambda: NO_EDGES)  # edges not in a face
     face_part: I64 = field(default_factory=_empty_i)  # index into `parts`, one per face
     parts: tuple[str, ...] = ()
 
@@ -54,12 +62,18 @@ class Mesh:
         """Faces without a part get `part` (the innermost name wins, as in the source)."""
         if not len(self.face_part) or part == "":
             return self
-        unnamed = self.face_part < 0
-        if not unnamed.any():
+
+        def make() -> tuple[I64, tuple[str, ...]] | None:
+            unnamed = self.face_part < 0
+            if not unnamed.any():
+                return None
+            parts = (*self.parts, part) if part not in self.parts else self.parts
+            return np.where(unnamed, parts.index(part), self.face_part), parts
+
+        labels = _LABELS.get((self.face_part,), (self.parts, part), make)
+        if labels is None:
             return self
-        parts = (*self.parts, part) if part not in self.parts else self.parts
-        fp = np.where(unnamed, parts.index(part), self.face_part)
-        return Mesh(self.vertices, self.face_sizes, self.corners, self.edges, fp, parts)
+        return Mesh(self.vertices, self.face_sizes, self.corners, self.edges, labels[0], labels[1])
 
     def to_trimesh(self) -> object:
         import trimesh  # only here: trimesh is a heavy import
@@ -114,14 +128,25 @@ class GeometrySet:
 EMPTY = GeometrySet()
 
 
+_LABELS = IdentityCache(16384)
+_JOINS = IdentityCache(1024)
+
+
 def join_meshes(meshes: Sequence[Mesh]) -> Mesh | None:
     meshes = [m for m in meshes if len(m.vertices) or len(m.face_sizes)]
     if not meshes:
         return None
     if len(meshes) == 1:
         return meshes[0]
+    # The joined topology depends only on the inputs' topology: reuse it while that is unchanged.
+    objects = tuple(a for m in meshes for a in (m.face_sizes, m.corners, m.edges, m.face_part))
+    extra = tuple((m.parts, len(m.vertices)) for m in meshes)
+    topo = _JOINS.get(objects, extra, lambda: _join_topology(meshes))
+    return Mesh(np.concatenate([m.vertices for m in meshes]), *topo)
+
+
+def _join_topology(meshes: Sequence[Mesh]) -> tuple[I64, I64, I64, I64, tuple[str, ...]]:
     parts: list[str] = []
-    verts: list[F64] = []
     sizes: list[I64] = []
     corners: list[I64] = []
     edges: list[I64] = []
@@ -132,14 +157,12 @@ def join_meshes(meshes: Sequence[Mesh]) -> Mesh | None:
             if p not in parts:
                 parts.append(p)
         remap = np.array([parts.index(p) for p in m.parts], dtype=np.int64)
-        verts.append(m.vertices)
         sizes.append(m.face_sizes)
         corners.append(m.corners + offset)
         edges.append(m.edges + offset)
         fparts.append(np.where(m.face_part >= 0, remap[np.maximum(m.face_part, 0)] if len(remap) else -1, -1))
         offset += len(m.vertices)
-    return Mesh(
-        np.concatenate(verts),
+    return (
         np.concatenate(sizes),
         np.concatenate(corners),
         np.concatenate(edges),

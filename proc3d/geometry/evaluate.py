@@ -7,24 +7,36 @@ the ops downstream of them: the basis of live edits.
 
 from __future__ import annotations
 
+import math
+import struct
+import weakref
 from collections.abc import Iterable, Mapping
 from typing import Any, NoReturn
-
-import numpy as np
 
 from proc3d.diagnostics import Diagnostics, PCGError
 from proc3d.geometry.data import EMPTY, GeometrySet, Instances, Mesh
 from proc3d.geometry.kernels import KERNELS, SIZES, NotEvaluableError
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program, Value
-from proc3d.ir.passes import PipelineOptions, run_pipeline
+from proc3d.ir.passes import dce, fold, legalize
 from proc3d.ir.table import NODES
 from proc3d.ir.types import FLOAT, VECTOR
 
 
 def prepare(program: Program) -> Program:
-    """Legalize for the evaluator: every node with a lowering is expanded to kernels it has."""
-    return run_pipeline(program, PipelineOptions(native=frozenset()))
+    """Legalize for the evaluator: every node with a lowering is expanded to kernels it has.
+
+    The program is already checked and folded (`proc3d.check`), so when it has nothing to lower it
+    is used as it is: that keeps the cold start of a live edit short."""
+    if not any(NODES[op.name].lowering is not None for op in program.body if op.name in NODES):
+        return program
+    done = _PREPARED.get(program)
+    if done is None:
+        done = _PREPARED[program] = dce.run(fold.run(legalize.run(program, frozenset())))
+    return done
+
+
+_PREPARED: weakref.WeakKeyDictionary[Program, Program] = weakref.WeakKeyDictionary()
 
 
 DEFAULT_VERTEX_LIMIT = 10_000_000
@@ -47,36 +59,58 @@ class Evaluator:
             for n in names:
                 users.setdefault(n, []).append(op)
         self.users = users
+        # The dirty ops of each parameter, in evaluation order, as positions into `self.ops`.
+        self._order = {op: i for i, op in enumerate(self.ops)}
+        self._labels: dict[Op, tuple[Any, Any, tuple[str, ...]]] = {}
+        self._steps = [self._step(op) for op in self.ops]
+        self._dirty = {name: [self._order[op] for op in ops] for name, ops in users.items()}
 
     def run(self, params: Mapping[str, Value], changed: Iterable[str] | None = None) -> GeometrySet:
         """Evaluate with `params`; with `changed`, only what depends on those parameters."""
         if changed is None or not self.values:
-            todo: Iterable[Op] = self.ops
+            todo: Iterable[int] = range(len(self.ops))
         else:
-            dirty = {op for name in changed for op in self.users.get(name, ())}
-            todo = [op for op in self.ops if op in dirty]
-        for op in todo:
-            self.values[op] = self._eval(op, params)
-        out = self.values[self.program.output]
+            names = list(changed)
+            if len(names) == 1:  # a slider moved: its ops, already in order
+                todo = self._dirty.get(names[0], [])
+            else:
+                todo = sorted({i for name in names for i in self._dirty.get(name, ())})
+        values, ops, steps = self.values, self.ops, self._steps
+        for i in todo:
+            values[ops[i]] = steps[i](params)
+        out = values[self.program.output]
         return out if isinstance(out, GeometrySet) else EMPTY
+
+    def _step(self, op: Op) -> Any:
+        """A closure computing `op` from the current values: the per-op dispatch, done once."""
+        values = self.values
+        operands = op.operands
+        if op.name == "const":
+            v = _f32(op.value, op)
+            return lambda params: v
+        if op.name == "param":
+            pname = str(op.attr("name"))
+            return lambda params: _f32(params[pname], op)
+        if op.name == "empty":
+            return lambda params: EMPTY
+        nd = NODES[op.name]
+        if nd.fold is not None:
+            fold, options = nd.fold, [op.attr(o.name) for o in nd.options]
+            if op.type == FLOAT:
+                return lambda params: _to_f32(fold(*[values[o] for o in operands], *options))  # type: ignore[arg-type]
+            return lambda params: _f32(fold(*[values[o] for o in operands], *options), op)
+        kernel, attrs = KERNELS[op.name], dict(op.attrs)
+        size = SIZES.get(op.name)
+        name = self.program.names.get(op)
+        return lambda params: self._eval(op, [values[o] for o in operands], kernel, attrs, size, name)
 
     def _refuse(self, op: Op, message: str, hint: str) -> NoReturn:
         d = Diagnostics(self.program.source)
         d.error("PCG400", message, self.program.spans.get(op), hint)
         raise PCGError(d.items, self.program.source)
 
-    def _eval(self, op: Op, params: Mapping[str, Value]) -> Any:
-        if op.name == "const":
-            return _f32(op.value, op)
-        if op.name == "param":
-            return _f32(params[str(op.attr("name"))], op)
-        if op.name == "empty":
-            return EMPTY
-        args = [self.values[o] for o in op.operands]
-        nd = NODES[op.name]
-        if nd.fold is not None:
-            return _f32(nd.fold(*args, *(op.attr(o.name) for o in nd.options)), op)
-        expected = SIZES[op.name](args) if op.name in SIZES else 0
+    def _eval(self, op: Op, args: list[Any], kernel: Any, attrs: dict[str, Any], size: Any, name: str | None) -> Any:
+        expected = size(args) if size is not None else 0
         if expected > self.vertex_limit:
             self._refuse(
                 op,
@@ -84,15 +118,36 @@ class Evaluator:
                 "lower the counts, or raise the limit: proc3d.load(path, vertex_limit=N)",
             )
         try:
-            value = KERNELS[op.name](args, dict(op.attrs))
+            value = kernel(args, attrs)
         except NotEvaluableError as err:
             self._refuse(
                 op,
                 f"the reference evaluator cannot compute {err.args[0]}",
                 "the `ir` target still compiles the program; live edits and mesh targets need the evaluator",
             )
-        name = self.program.names.get(op)
-        return label(value, name) if name and isinstance(value, GeometrySet) else value
+        if not name or not isinstance(value, GeometrySet):
+            return value
+        mesh = value.mesh
+        if mesh is not None and value.curves is None and not value.instances:
+            # Live edits give the same faces again: reuse this op's labels when they are the same object.
+            last = self._labels.get(op)
+            if last is None or last[0] is not mesh.face_part:
+                labelled = mesh.labelled(name)
+                last = (mesh.face_part, labelled.face_part, labelled.parts)
+                self._labels[op] = last
+            return GeometrySet(Mesh(mesh.vertices, mesh.face_sizes, mesh.corners, mesh.edges, last[1], last[2]))
+        return label(value, name)
+
+
+_F32 = struct.Struct("f")
+_F32X3 = struct.Struct("fff")
+
+
+def _to_f32(v: float) -> float:
+    try:
+        return float(_F32.unpack(_F32.pack(v))[0])
+    except OverflowError:  # beyond float32: Blender would hold inf
+        return math.copysign(math.inf, v)
 
 
 def _f32(v: Any, op: Op) -> Any:
@@ -102,9 +157,12 @@ def _f32(v: Any, op: Op) -> Any:
     agree with it where it matters, such as ceil(2.7 / 0.18), which is 16 in float64 but 15 in
     Blender. (Constant folding at compile time stays in float64.)"""
     if op.type == FLOAT:
-        return float(np.float32(v))
+        return _to_f32(v)
     if op.type == VECTOR:
-        x, y, z = np.asarray(v, dtype=np.float32).tolist()
+        try:
+            x, y, z = _F32X3.unpack(_F32X3.pack(*v))
+        except OverflowError:
+            x, y, z = (_to_f32(c) for c in v)
         return (x, y, z)
     return v
 

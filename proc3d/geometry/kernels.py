@@ -7,12 +7,16 @@ compute them. `tests/test_evaluate.py` checks that every geometry node has a ker
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import numpy as np
+
 from proc3d.geometry import operations as ops
 from proc3d.geometry import primitives as prim
-from proc3d.geometry.data import GeometrySet
+from proc3d.geometry.data import GeometrySet, Mesh
+from proc3d.geometry.topology import ValueCache
 
 Kernel = Callable[[list[Any], Mapping[str, Any]], GeometrySet]
 
@@ -21,15 +25,50 @@ class NotEvaluableError(Exception):
     """A node the reference evaluator cannot compute (yet); carries the node name."""
 
 
+@functools.lru_cache(maxsize=512)
+def _unit(name: str, *topology: Any) -> Mesh:
+    """A primitive at unit size: its faces are shared by every size made from it."""
+    make: Callable[..., GeometrySet] = {
+        "cube": lambda nx, ny, nz: prim.cube((1.0, 1.0, 1.0), nx, ny, nz),
+        "cylinder": lambda n, side, fs, fill: prim.cone(1.0, 1.0, 1.0, n, side, fs, fill, -0.5),
+        "uv_sphere": lambda seg, rings: prim.uv_sphere(1.0, seg, rings),
+        "ico_sphere": lambda sub: prim.ico_sphere(1.0, sub),
+        "grid": lambda nx, ny: prim.grid(1.0, 1.0, nx, ny),
+        "circle": lambda n, fill: prim.circle(1.0, n, fill),
+    }[name]
+    mesh: Mesh | None = make(*topology).mesh
+    assert mesh is not None
+    return mesh
+
+
+_TOPOLOGY = ValueCache()
+
+
+def _interned(geo: GeometrySet) -> GeometrySet:
+    # A cone's positions are not linear in one size, so it is rebuilt; interning its faces still lets
+    # everything downstream reuse its own cached topology.
+    m = geo.mesh
+    if m is None:
+        return geo
+    sizes, corners, edges, parts = _TOPOLOGY.intern((m.face_sizes, m.corners, m.edges, m.face_part))
+    return GeometrySet(mesh=Mesh(m.vertices, sizes, corners, edges, parts, m.parts))
+
+
+def _scaled(name: str, scale: tuple[float, float, float], *topology: Any) -> GeometrySet:
+    # Positions of these primitives are linear in their sizes: scale the cached unit shape.
+    unit = _unit(name, *topology)
+    return GeometrySet(mesh=unit.with_vertices(unit.vertices * np.asarray(scale, dtype=np.float64)))
+
+
 KERNELS: dict[str, Kernel] = {
-    "cube": lambda a, o: prim.cube(a[0], a[1], a[2], a[3]),
-    "cylinder": lambda a, o: prim.cone(a[0], a[0], a[1], a[2], a[3], a[4], str(o["fill"]), -a[1] / 2),
+    "cube": lambda a, o: _scaled("cube", a[0], a[1], a[2], a[3]),
+    "cylinder": lambda a, o: _scaled("cylinder", (a[0], a[0], a[1]), a[2], a[3], a[4], str(o["fill"])),
     # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
-    "cone": lambda a, o: prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0),
-    "uv_sphere": lambda a, o: prim.uv_sphere(a[0], a[1], a[2]),
-    "ico_sphere": lambda a, o: prim.ico_sphere(a[0], a[1]),
-    "grid": lambda a, o: prim.grid(a[0], a[1], a[2], a[3]),
-    "circle": lambda a, o: prim.circle(a[0], a[1], str(o["fill"])),
+    "cone": lambda a, o: _interned(prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0)),
+    "uv_sphere": lambda a, o: _scaled("uv_sphere", (a[0], a[0], a[0]), a[1], a[2]),
+    "ico_sphere": lambda a, o: _scaled("ico_sphere", (a[0], a[0], a[0]), a[1]),
+    "grid": lambda a, o: _scaled("grid", (a[0], a[1], 1.0), a[2], a[3]),
+    "circle": lambda a, o: _scaled("circle", (a[0], a[0], 1.0), a[1], str(o["fill"])),
     "line": lambda a, o: prim.line(a[0], a[1], a[2]),
     "rectangle": lambda a, o: prim.rectangle(a[0], a[1]),
     "curve_circle": lambda a, o: prim.curve_circle(a[0], a[1]),

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from proc3d.geometry.data import F64, Curves, GeometrySet, Instances, Mesh, Spline, join_meshes
+from proc3d.geometry.data import F64, I64, Curves, GeometrySet, Instances, Mesh, Spline, join_meshes
+from proc3d.geometry.topology import IdentityCache
 
 Vec = tuple[float, float, float]
 
@@ -24,7 +26,10 @@ def euler_matrix(r: Vec) -> F64:
 
 def trs_matrix(t: Vec, r: Vec, s: Vec) -> F64:
     m = np.eye(4)
-    m[:3, :3] = euler_matrix(r) * np.asarray(s, dtype=np.float64)[None, :]
+    if r == (0.0, 0.0, 0.0):  # most transforms only move or scale: no trigonometry
+        m[0, 0], m[1, 1], m[2, 2] = s
+    else:
+        m[:3, :3] = euler_matrix(r) * np.asarray(s, dtype=np.float64)[None, :]
     m[:3, 3] = t
     return m
 
@@ -44,6 +49,10 @@ def transform_matrix(geo: GeometrySet, m: F64) -> GeometrySet:
 
 
 def transform(geo: GeometrySet, t: Vec, r: Vec, s: Vec) -> GeometrySet:
+    if r == (0.0, 0.0, 0.0) and s == (1.0, 1.0, 1.0) and not geo.instances and geo.curves is None:
+        if geo.mesh is None:
+            return geo
+        return GeometrySet(mesh=geo.mesh.with_vertices(geo.mesh.vertices + np.asarray(t)))  # a move: no matrix
     return transform_matrix(geo, trs_matrix(t, r, s))
 
 
@@ -83,8 +92,34 @@ def realize(geo: GeometrySet) -> GeometrySet:
     pieces = [GeometrySet(geo.mesh, geo.curves)]
     for inst in geo.instances:
         inner = realize(inst.geometry)
-        pieces += [transform_matrix(inner, m) for m in inst.transforms]
+        if inner.curves is None and inner.mesh is not None:
+            pieces.append(GeometrySet(mesh=_tile(inner.mesh, inst.transforms)))
+        else:
+            pieces += [transform_matrix(inner, m) for m in inst.transforms]
     return join(pieces)
+
+
+_TILES = IdentityCache(4096)
+
+
+def _tile(mesh: Mesh, mats: F64) -> Mesh:
+    """K transformed copies of one mesh in one array operation; the copies' faces are cached."""
+    k, n = len(mats), len(mesh.vertices)
+    verts = np.matmul(mesh.vertices, mats[:, :3, :3].transpose(0, 2, 1)) + mats[:, None, :3, 3]
+
+    def topology() -> tuple[I64, I64, I64, I64]:
+        shift = (np.arange(k, dtype=np.int64) * n)[:, None]
+        return (
+            np.tile(mesh.face_sizes, k),
+            (mesh.corners[None, :] + shift).ravel(),
+            (mesh.edges[None, :, :] + shift[:, :, None]).reshape(-1, 2),
+            np.tile(mesh.face_part, k),
+        )
+
+    sizes, corners, edges, parts = _TILES.get(
+        (mesh.face_sizes, mesh.corners, mesh.edges, mesh.face_part), (k, n), topology
+    )
+    return Mesh(verts.reshape(-1, 3), sizes, corners, edges, parts, mesh.parts)
 
 
 def flip_faces(geo: GeometrySet) -> GeometrySet:
@@ -92,41 +127,50 @@ def flip_faces(geo: GeometrySet) -> GeometrySet:
     m = geo.mesh
     if m is None or not len(m.face_sizes):
         return geo
-    starts = np.concatenate([[0], np.cumsum(m.face_sizes)[:-1]])
-    corners = m.corners.copy()
-    for s, n in zip(starts, m.face_sizes, strict=True):
-        corners[s + 1 : s + n] = m.corners[s + 1 : s + n][::-1]
+    corners = _FLIPS.get((m.face_sizes, m.corners), None, lambda: _flipped_corners(m.face_sizes, m.corners))
     flipped = Mesh(m.vertices, m.face_sizes, corners, m.edges, m.face_part, m.parts)
     return GeometrySet(flipped, geo.curves, geo.instances)
+
+
+_FLIPS = IdentityCache(1024)
+
+
+def _flipped_corners(sizes: I64, corners: I64) -> I64:
+    starts = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    local = np.arange(len(corners)) - starts
+    n = np.repeat(sizes, sizes)
+    out: I64 = corners[starts + np.where(local == 0, 0, n - local)]
+    return out
 
 
 def fill(geo: GeometrySet, mode: str) -> GeometrySet:
     """One n-gon per cyclic spline (mode "ngons"); Blender's n-gon starts at the second point.
 
-    Triangle mode uses fan triangulation, which covers the same area as Blender's constrained
+    Triangle mode fans from that point, which covers the same area as Blender's constrained
     Delaunay triangulation for convex outlines but not with the same triangles."""
     if geo.curves is None:
         return GeometrySet()
-    verts, faces = [], []
+    splines = [s for s in geo.curves.splines if len(s.points) >= 3]
+    if not splines:
+        return GeometrySet()
+    sizes, corners, parts = _fill_topology(tuple(len(s.points) for s in splines), mode)
+    verts = np.concatenate([s.points for s in splines])
+    return GeometrySet(mesh=Mesh(verts, sizes, corners, face_part=parts))
+
+
+@functools.lru_cache(maxsize=1024)
+def _fill_topology(lengths: tuple[int, ...], mode: str) -> tuple[I64, I64, I64]:
+    faces: list[list[int]] = []
     offset = 0
-    for s in geo.curves.splines:
-        n = len(s.points)
-        if n < 3:
-            continue
-        verts.append(s.points)
+    for n in lengths:
         ring = [offset + (i + 1) % n for i in range(n)]
         if mode == "ngons":
             faces.append(ring)
         else:
             faces += [[ring[0], ring[i], ring[i + 1]] for i in range(1, n - 1)]
         offset += n
-    if not verts:
-        return GeometrySet()
-    v = np.concatenate(verts)
     sizes = np.array([len(f) for f in faces], dtype=np.int64)
-    return GeometrySet(
-        mesh=Mesh(v, sizes, np.concatenate(faces).astype(np.int64), face_part=np.full(len(faces), -1, np.int64))
-    )
+    return sizes, np.concatenate(faces).astype(np.int64), np.full(len(faces), -1, np.int64)
 
 
 def curve_to_mesh(curve: GeometrySet, profile: GeometrySet, fill_caps: bool) -> GeometrySet:
@@ -145,18 +189,25 @@ def curve_to_mesh(curve: GeometrySet, profile: GeometrySet, fill_caps: bool) -> 
 
 
 def _wire(s: Spline) -> Mesh:
-    n = len(s.points)
+    return Mesh(s.points, edges=_wire_edges(len(s.points), s.cyclic))
+
+
+@functools.lru_cache(maxsize=1024)
+def _wire_edges(n: int, cyclic: bool) -> I64:
     idx = np.arange(n)
     edges = np.stack([idx[:-1], idx[1:]], axis=1)
-    if s.cyclic and n > 2:
+    if cyclic and n > 2:
         edges = np.concatenate([edges, [[n - 1, 0]]])
-    return Mesh(s.points, edges=edges.astype(np.int64))
+    out: I64 = edges.astype(np.int64)
+    return out
 
 
 def _frames(s: Spline) -> tuple[F64, F64]:
-    """Tangents and normals of a poly spline, minimum-twist style, seeded from cross(T, Z)."""
+    """Tangents and normals of a poly spline, minimum-twist style, seeded from cross(T, Z).
+
+    The parallel transport is sequential, so it runs on plain floats (numpy per 3-vector costs more
+    than the arithmetic). Cyclic curves get no end-to-end twist correction: exact for planar ones."""
     p = s.points
-    n = len(p)
     if s.cyclic:
         d = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
     else:
@@ -165,51 +216,60 @@ def _frames(s: Spline) -> tuple[F64, F64]:
         d[0] = p[1] - p[0]
         d[-1] = p[-1] - p[-2]
     tangents = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-30)
-    normals = np.empty_like(p)
-    first = np.cross(tangents[0], [0.0, 0.0, 1.0])
+    first = _cross(tangents[0], np.array([0.0, 0.0, 1.0]))
     if np.linalg.norm(first) < 1e-12:
-        first = np.cross(tangents[0], [0.0, 1.0, 0.0])  # a tangent along Z
+        first = _cross(tangents[0], np.array([0.0, 1.0, 0.0]))  # a tangent along Z
         first = np.array([1.0, 0.0, 0.0]) if np.linalg.norm(first) < 1e-12 else -first
-    normals[0] = first / np.linalg.norm(first)
-    for i in range(1, n):  # parallel transport: rotate the last normal by the change in tangent
-        a, b = tangents[i - 1], tangents[i]
-        axis = np.cross(a, b)
-        sin = np.linalg.norm(axis)
-        cos = float(np.dot(a, b))
-        v = normals[i - 1]
+    first = first / np.linalg.norm(first)
+    t = tangents.tolist()
+    vx, vy, vz = first.tolist()
+    out = [(vx, vy, vz)]
+    for i in range(1, len(t)):  # rotate the last normal by the change in tangent (Rodrigues)
+        (ax, ay, az), (bx, by, bz) = t[i - 1], t[i]
+        kx, ky, kz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+        sin = math.sqrt(kx * kx + ky * ky + kz * kz)
         if sin > 1e-12:
-            k = axis / sin
-            v = v * cos + np.cross(k, v) * sin + k * np.dot(k, v) * (1 - cos)
-        normals[i] = v / np.linalg.norm(v)
-    return tangents, normals
+            cos = ax * bx + ay * by + az * bz
+            kx, ky, kz = kx / sin, ky / sin, kz / sin
+            dot = (kx * vx + ky * vy + kz * vz) * (1 - cos)
+            cx, cy, cz = ky * vz - kz * vy, kz * vx - kx * vz, kx * vy - ky * vx
+            vx, vy, vz = vx * cos + cx * sin + kx * dot, vy * cos + cy * sin + ky * dot, vz * cos + cz * sin + kz * dot
+            n = math.sqrt(vx * vx + vy * vy + vz * vz)
+            vx, vy, vz = vx / n, vy / n, vz / n
+        out.append((vx, vy, vz))
+    return tangents, np.array(out)
 
 
 def _sweep(path: Spline, profile: Spline, caps: bool) -> Mesh:
     tangents, normals = _frames(path)
-    binormals = np.cross(tangents, normals)
-    px, py = profile.points[:, 0], profile.points[:, 1]
+    binormals = _cross(tangents, normals)
+    px, py, pz = profile.points[:, 0], profile.points[:, 1], profile.points[:, 2]
     verts = (
         path.points[:, None, :]
         + px[None, :, None] * normals[:, None, :]
         + py[None, :, None] * binormals[:, None, :]
-        + profile.points[None, :, 2:3] * tangents[:, None, :]
+        + pz[None, :, None] * tangents[:, None, :]
     ).reshape(-1, 3)
-    n_path, n_prof = len(path.points), len(profile.points)
-    faces = []
-    rows = n_path if path.cyclic else n_path - 1
-    cols = n_prof if profile.cyclic else n_prof - 1
-    for i in range(rows):
-        i2 = (i + 1) % n_path
-        for j in range(cols):
-            j2 = (j + 1) % n_prof
-            faces.append([i * n_prof + j, i * n_prof + j2, i2 * n_prof + j2, i2 * n_prof + j])
-    if caps and profile.cyclic and not path.cyclic and n_prof > 2:
-        faces.append(list(range(n_prof - 1, -1, -1)))
+    sizes, corners, parts = _sweep_topology(len(path.points), path.cyclic, len(profile.points), profile.cyclic, caps)
+    return Mesh(verts, sizes, corners, face_part=parts)
+
+
+@functools.lru_cache(maxsize=1024)
+def _sweep_topology(n_path: int, path_cyclic: bool, n_prof: int, prof_cyclic: bool, caps: bool) -> tuple[I64, I64, I64]:
+    rows = n_path if path_cyclic else n_path - 1
+    cols = n_prof if prof_cyclic else n_prof - 1
+    i = np.arange(rows)[:, None]
+    j = np.arange(cols)[None, :]
+    i2, j2 = (i + 1) % n_path, (j + 1) % n_prof
+    quads = np.stack([i * n_prof + j, i * n_prof + j2, i2 * n_prof + j2, i2 * n_prof + j], axis=-1).reshape(-1, 4)
+    faces = [quads.ravel()]
+    sizes = [np.full(len(quads), 4, dtype=np.int64)]
+    if caps and prof_cyclic and not path_cyclic and n_prof > 2:
         last = (n_path - 1) * n_prof
-        faces.append([last + j for j in range(n_prof)])
-    sizes = np.array([len(f) for f in faces], dtype=np.int64)
-    corners = np.concatenate(faces).astype(np.int64) if faces else np.zeros(0, np.int64)
-    return Mesh(verts, sizes, corners, face_part=np.full(len(faces), -1, np.int64))
+        faces += [np.arange(n_prof - 1, -1, -1), last + np.arange(n_prof)]
+        sizes.append(np.array([n_prof, n_prof], dtype=np.int64))
+    size = np.concatenate(sizes)
+    return size, np.concatenate(faces).astype(np.int64), np.full(len(size), -1, np.int64)
 
 
 def fillet(geo: GeometrySet, radius: float, count: int, limit_radius: bool) -> GeometrySet:
@@ -221,77 +281,106 @@ def fillet(geo: GeometrySet, radius: float, count: int, limit_radius: bool) -> G
 
 
 def _fillet_spline(s: Spline, radius: float, count: int, limit: bool) -> Spline:
+    """All corners at once: each becomes `count + 1` points from its tangent point on the incoming
+    segment, around the arc's centre, to its tangent point on the outgoing one."""
     p = s.points
     n = len(p)
     if n < 3:
         return s
-    out: list[F64] = []
-    for i in range(n):
-        if not s.cyclic and i in (0, n - 1):
-            out.append(p[i : i + 1])
-            continue
-        prev, cur, nxt = p[(i - 1) % n], p[i], p[(i + 1) % n]
-        a, b = prev - cur, nxt - cur
-        la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
-        if la < 1e-12 or lb < 1e-12:
-            out.append(np.repeat(cur[None], count + 1, axis=0))
-            continue
-        a, b = a / la, b / lb
-        turn = math.pi - math.acos(max(-1.0, min(1.0, float(np.dot(a, b)))))
-        r = radius
-        d = r * math.tan(turn / 2)
-        if limit and d > 0:
-            # Keep each tangent point within half of its segment (Blender's Limit Radius).
-            d_max = min(la, lb) / 2
-            if d > d_max:
-                r *= d_max / d
-                d = d_max
-        if turn < 1e-9 or r <= 0:
-            out.append(np.repeat(cur[None], count + 1, axis=0))
-            continue
-        start = cur + a * d
-        bisector = a + b
-        center = cur + bisector / np.linalg.norm(bisector) * math.hypot(r, d)
-        axis = np.cross(a, b)
-        axis = -axis / np.linalg.norm(axis)
-        v0 = start - center
-        pts = []
-        for j in range(count + 1):
-            ang = turn * j / count
-            c, sn = math.cos(ang), math.sin(ang)
-            pts.append(center + v0 * c + np.cross(axis, v0) * sn + axis * np.dot(axis, v0) * (1 - c))
-        out.append(np.array(pts))
-    return Spline(np.concatenate(out), s.cyclic)
+    a = np.roll(p, 1, axis=0) - p  # towards the previous point
+    b = np.roll(p, -1, axis=0) - p  # towards the next point
+    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    ok = (la > 1e-12) & (lb > 1e-12)
+    a = a / np.where(ok, la, 1.0)[:, None]
+    b = b / np.where(ok, lb, 1.0)[:, None]
+    turn = np.pi - np.arccos(np.clip(np.einsum("ij,ij->i", a, b), -1.0, 1.0))
+    d = radius * np.tan(turn / 2)
+    r = np.full(n, float(radius))
+    if limit:
+        # Keep each tangent point within half of its segment (Blender's Limit Radius).
+        d_max = np.minimum(la, lb) / 2
+        over = d > d_max
+        r = np.where(over & (d > 0), r * d_max / np.where(d > 0, d, 1.0), r)
+        d = np.where(over, d_max, d)
+    ok &= (turn > 1e-9) & (r > 0)
+    if not s.cyclic:
+        ok[[0, -1]] = False
+    bis = a + b
+    bis /= np.maximum(np.linalg.norm(bis, axis=1, keepdims=True), 1e-30)
+    center = p + bis * np.hypot(r, d)[:, None]
+    axis = _cross(b, a)
+    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-30)
+    v0 = p + a * d[:, None] - center
+    ang = turn[:, None] * (np.arange(count + 1) / count)[None, :]  # n × (count+1)
+    c, sn = np.cos(ang)[..., None], np.sin(ang)[..., None]
+    kv = np.einsum("ij,ij->i", axis, v0)[:, None, None]
+    arcs = center[:, None] + v0[:, None] * c + _cross(axis, v0)[:, None] * sn + axis[:, None] * kv * (1 - c)
+    arcs = np.where(ok[:, None, None], arcs, p[:, None, :])  # straight or degenerate corners repeat the point
+    # An open spline's ends stay single points.
+    pts = arcs.reshape(-1, 3) if s.cyclic else np.concatenate([p[:1], arcs[1:-1].reshape(-1, 3), p[-1:]])
+    return Spline(pts, s.cyclic)
+
+
+def _cross(a: F64, b: F64) -> F64:
+    # np.cross spends more time checking and moving axes than computing, for N×3 arrays.
+    out: F64 = np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+    return out
+
+
+_CORNER_RINGS = IdentityCache(1024)
+
+
+def _corner_rings(sizes: I64, corners: I64) -> tuple[I64, I64, I64]:
+    """For each corner: the next and previous corner's vertex in its face, and the face index."""
+    starts = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    local = np.arange(len(corners)) - starts
+    n = np.repeat(sizes, sizes)
+    face = np.repeat(np.arange(len(sizes)), sizes)
+    return corners[starts + (local + 1) % n], corners[starts + (local - 1) % n], face
 
 
 def vertex_normals(m: Mesh) -> F64:
-    """Angle-weighted vertex normals (Blender's), from Newell face normals."""
+    """Angle-weighted vertex normals (Blender's), from Newell face normals; vectorised over corners."""
+    if not len(m.face_sizes):
+        return np.zeros_like(m.vertices)
+    nxt, prv, face = _CORNER_RINGS.get((m.face_sizes, m.corners), None, lambda: _corner_rings(m.face_sizes, m.corners))
+    p, pn, pp = m.vertices[m.corners], m.vertices[nxt], m.vertices[prv]
+    newell = np.stack(
+        [
+            (p[:, 1] - pn[:, 1]) * (p[:, 2] + pn[:, 2]),
+            (p[:, 2] - pn[:, 2]) * (p[:, 0] + pn[:, 0]),
+            (p[:, 0] - pn[:, 0]) * (p[:, 1] + pn[:, 1]),
+        ],
+        axis=1,
+    )
+    if len(m.face_sizes) == 1:  # one face (a filled outline): every vertex has its normal
+        fn1 = newell.sum(axis=0)
+        fn1 /= max(float(np.linalg.norm(fn1)), 1e-30)
+        out1: F64 = np.zeros_like(m.vertices)
+        out1[m.corners] = fn1
+        return out1
+    fn = np.zeros((len(m.face_sizes), 3))
+    np.add.at(fn, face, newell)
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-30)
+    e1, e2 = pn - p, pp - p
+    denom = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    cos = np.clip(np.einsum("ij,ij->i", e1, e2) / np.maximum(denom, 1e-30), -1.0, 1.0)
+    angle = np.where(denom > 0, np.arccos(cos), 0.0)
     normals = np.zeros_like(m.vertices)
-    start = 0
-    for size in m.face_sizes:
-        f = m.corners[start : start + size]
-        start += size
-        pts = m.vertices[f]
-        nxt = np.roll(pts, -1, axis=0)
-        fn = np.array(
-            [
-                np.sum((pts[:, 1] - nxt[:, 1]) * (pts[:, 2] + nxt[:, 2])),
-                np.sum((pts[:, 2] - nxt[:, 2]) * (pts[:, 0] + nxt[:, 0])),
-                np.sum((pts[:, 0] - nxt[:, 0]) * (pts[:, 1] + nxt[:, 1])),
-            ]
-        )
-        length = np.linalg.norm(fn)
-        if length < 1e-30:
-            continue
-        fn /= length
-        for k in range(size):
-            e1 = pts[(k + 1) % size] - pts[k]
-            e2 = pts[k - 1] - pts[k]
-            denom = np.linalg.norm(e1) * np.linalg.norm(e2)
-            angle = math.acos(max(-1.0, min(1.0, float(np.dot(e1, e2) / denom)))) if denom > 0 else 0.0
-            normals[f[k]] += fn * angle
+    np.add.at(normals, m.corners, fn[face] * angle[:, None])
     lengths = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.where(lengths > 0, normals / np.maximum(lengths, 1e-30), 0.0)
+    out: F64 = np.where(lengths > 0, normals / np.maximum(lengths, 1e-30), 0.0)
+    return out
+
+
+_EXTRUSIONS = IdentityCache(1024)
 
 
 def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
@@ -306,30 +395,34 @@ def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
     if individual:
         return join([extrude(GeometrySet(_single_face(m, i)), height, False) for i in range(len(m.face_sizes))])
     offsets = vertex_normals(m) * height
-    edge_count: dict[tuple[int, int], int] = {}
-    for f in m.faces:
-        for u, v in zip(f, np.roll(f, -1), strict=True):
-            key = (min(u, v), max(u, v))
-            edge_count[key] = edge_count.get(key, 0) + 1
-    # Boundary vertices are copied (the originals stay as the bottom rim); interior ones just move.
-    boundary = np.unique([i for e, c in edge_count.items() if c == 1 for i in e]).astype(np.int64)
-    interior = np.setdiff1d(np.unique(m.corners), boundary)
-    new_index = np.arange(len(m.vertices), dtype=np.int64)
-    new_index[boundary] = len(m.vertices) + np.arange(len(boundary))
+    boundary, interior, sizes, corners, parts = _EXTRUSIONS.get(
+        (m.face_sizes, m.corners, m.face_part), len(m.vertices), lambda: _extrude_topology(m)
+    )
     moved = m.vertices.copy()
     moved[interior] += offsets[interior]
     verts = np.concatenate([moved, m.vertices[boundary] + offsets[boundary]])
-    faces = [new_index[f] for f in m.faces]
-    sides = []
-    for f in m.faces:
-        for u, v in zip(f, np.roll(f, -1), strict=True):
-            if edge_count[(min(u, v), max(u, v))] == 1:
-                sides.append(np.array([new_index[v], new_index[u], u, v], dtype=np.int64))
-    all_faces = faces + sides
-    parts = np.concatenate([m.face_part, np.full(len(sides), -1, np.int64)])
-    sizes = np.array([len(f) for f in all_faces], dtype=np.int64)
-    mesh = Mesh(verts, sizes, np.concatenate(all_faces), m.edges, parts, m.parts)
+    mesh = Mesh(verts, sizes, corners, m.edges, parts, m.parts)
     return GeometrySet(mesh, geo.curves, geo.instances)
+
+
+def _extrude_topology(m: Mesh) -> tuple[I64, I64, I64, I64, I64]:
+    starts = np.repeat(np.cumsum(m.face_sizes) - m.face_sizes, m.face_sizes)
+    local = np.arange(len(m.corners)) - starts
+    nxt = m.corners[starts + (local + 1) % np.repeat(m.face_sizes, m.face_sizes)]
+    edges = np.sort(np.stack([m.corners, nxt], axis=1), axis=1)
+    _, inverse, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
+    on_boundary = counts[inverse.ravel()] == 1  # per corner: its edge to the next corner is a boundary
+    # Boundary vertices are copied (the originals stay as the bottom rim); interior ones just move.
+    boundary = np.unique(edges[on_boundary])
+    interior = np.setdiff1d(np.unique(m.corners), boundary)
+    new_index = np.arange(len(m.vertices), dtype=np.int64)
+    new_index[boundary] = len(m.vertices) + np.arange(len(boundary))
+    u, v = m.corners[on_boundary], nxt[on_boundary]
+    sides = np.stack([new_index[v], new_index[u], u, v], axis=1)
+    corners = np.concatenate([new_index[m.corners], sides.ravel()])
+    sizes = np.concatenate([m.face_sizes, np.full(len(sides), 4, dtype=np.int64)])
+    parts = np.concatenate([m.face_part, np.full(len(sides), -1, np.int64)])
+    return boundary.astype(np.int64), interior.astype(np.int64), sizes, corners.astype(np.int64), parts
 
 
 def _single_face(m: Mesh, i: int) -> Mesh:

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from proc3d.geometry.data import F64, I64, Curves, GeometrySet, Mesh, Spline
+from proc3d.geometry.data import F64, I64, NO_EDGES, Curves, GeometrySet, Mesh, Spline
 
 Vec = tuple[float, float, float]
 
@@ -20,7 +20,7 @@ def _mesh(verts: list[F64] | F64, faces: list[list[int]] | list[I64], edges: I64
     v = np.concatenate(verts) if isinstance(verts, list) else verts
     sizes = np.array([len(f) for f in faces], dtype=np.int64)
     corners = np.concatenate([np.asarray(f, dtype=np.int64) for f in faces]) if faces else np.zeros(0, np.int64)
-    e = edges if edges is not None else np.zeros((0, 2), dtype=np.int64)
+    e = edges if edges is not None else NO_EDGES
     return GeometrySet(mesh=Mesh(v.astype(np.float64), sizes, corners, e, np.full(len(faces), -1, np.int64)))
 
 
