@@ -28,15 +28,15 @@ class NotEvaluableError(Exception):
 @functools.lru_cache(maxsize=512)
 def _unit(name: str, *topology: Any) -> Mesh:
     """A primitive at unit size: its faces are shared by every size made from it."""
-    make: Callable[..., GeometrySet] = {
+    makers: dict[str, Callable[..., GeometrySet]] = {
         "cube": lambda nx, ny, nz: prim.cube((1.0, 1.0, 1.0), nx, ny, nz),
         "cylinder": lambda n, side, fs, fill: prim.cone(1.0, 1.0, 1.0, n, side, fs, fill, -0.5),
         "uv_sphere": lambda seg, rings: prim.uv_sphere(1.0, seg, rings),
         "ico_sphere": lambda sub: prim.ico_sphere(1.0, sub),
         "grid": lambda nx, ny: prim.grid(1.0, 1.0, nx, ny),
         "circle": lambda n, fill: prim.circle(1.0, n, fill),
-    }[name]
-    mesh: Mesh | None = make(*topology).mesh
+    }
+    mesh: Mesh | None = makers[name](*topology).mesh
     assert mesh is not None
     return mesh
 
