@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env gltf-validator demo test lint typecheck docs bench clean
+.PHONY: setup blender-env infinigen-env gltf-validator demo test lint typecheck docs bench clean
 
 setup: $(STAMP)
 
@@ -21,6 +21,10 @@ $(STAMP): pyproject.toml
 # Blender (the bpy wheel, ~1 GB) lives in a cache folder outside the checkout, keyed by its version.
 blender-env:
 	@tools/blender_env.sh > /dev/null
+
+# The second Blender: bpy 4.2.0 with the real infinigen 1.15.5, cached the same way (~2 GB).
+infinigen-env:
+	@tools/infinigen_env.sh > /dev/null
 
 # The Khronos glTF validator (npm), cached the same way.
 gltf-validator:
@@ -46,7 +50,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck blender-env gltf-validator
+test: lint typecheck blender-env infinigen-env gltf-validator
 	$(BIN)/python -m pytest
 
 docs: setup

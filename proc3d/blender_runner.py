@@ -19,82 +19,58 @@ import sys
 import traceback
 from typing import Any
 
+import blender_support as bs  # beside this file; Blender's Python has no proc3d package
 import numpy as np
 
 
-def _input(node: Any, key: str | int) -> Any:
-    if isinstance(key, int):
-        return node.inputs[key]
-    for sock in node.inputs:  # identifiers first: the Mix node has three inputs named "A"
-        if sock.identifier == key and sock.enabled:
-            return sock
-    for sock in node.inputs:
-        if sock.name == key and sock.enabled:
-            return sock
-    for sock in node.inputs:  # a hidden socket (Fill Segments without a fill): setting it is harmless
-        if sock.identifier == key or sock.name == key:
-            return sock
-    raise KeyError(f"{node.bl_idname} has no input {key!r}")
-
-
-def _output(node: Any, key: str | int) -> Any:
-    if isinstance(key, int):
-        return node.outputs[key]
-    for sock in node.outputs:
-        if (sock.identifier == key or sock.name == key) and sock.enabled:
-            return sock
-    raise KeyError(f"{node.bl_idname} has no output {key!r}")
-
-
 def build(bpy: Any, graph: dict[str, Any]) -> Any:
-    group = bpy.data.node_groups.new(graph["name"], "GeometryNodeTree")
+    """Build a `blender_graph(...)` description with the same helpers the generated scripts use."""
+    bs.require_version()
+    group = bs.new_group(graph["name"])
     for p in graph["params"]:
-        sock = group.interface.new_socket(name=p["name"], in_out="INPUT", socket_type=p["socket_type"])
-        sock.default_value = p["default"]
-        if p["min"] is not None:
-            sock.min_value = p["min"]
-            sock.max_value = p["max"]
-        sock.description = p["description"]
-    group.interface.new_socket(name="Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
-    gin = group.nodes.new("NodeGroupInput")
-    gout = group.nodes.new("NodeGroupOutput")
+        bs.add_input(group, p["name"], p["socket_type"], p["default"], p["min"], p["max"], p["description"])
+    bs.add_output(group)
+    gin = bs.new_node(group, "NodeGroupInput", "", (-300.0, 0.0))
+    gout = bs.new_node(group, "NodeGroupOutput", "", (300.0, 0.0))
     made: dict[str, Any] = {}
     for n in graph["nodes"]:
-        node = group.nodes.new(n["idname"])
-        node.label = n["label"]
+        node = bs.new_node(group, n["idname"], n["label"], (0.0, 0.0))
         for p in n["props"]:
-            menu = p.get("menu")
-            sock = next((s for s in node.inputs if s.name == menu and s.bl_idname == "NodeSocketMenu"), None)
-            if sock is not None:
-                sock.default_value = p["label"]
-            else:
-                setattr(node, p["prop"], p["value"])
-        # Blender puts each new link to a multi-input socket (Join Geometry) first: link backwards.
-        multi = [i for i in n["inputs"] if "link" in i and _input(node, i["socket"]).is_multi_input]
-        for i in [i for i in n["inputs"] if i not in multi] + multi[::-1]:
-            sock = _input(node, i["socket"])
+            bs.set_prop(node, p["prop"], p["value"], p.get("menu"), p.get("label"))
+        multi: dict[str | int, list[tuple[Any, str | int]]] = {}
+        for i in n["inputs"]:
             if "value" in i:
-                sock.default_value = i["value"]
+                bs.set_input(node, i["socket"], i["value"])
             elif "param" in i:
-                group.links.new(gin.outputs[i["param"]], sock)
+                bs.link(group, gin, i["param"], node, i["socket"])
+            elif bs.input_socket(node, i["socket"]).is_multi_input:
+                multi.setdefault(i["socket"], []).append((made[i["link"]], i["output"]))
             else:
-                group.links.new(_output(made[i["link"]], i["output"]), sock)
+                bs.link(group, made[i["link"]], i["output"], node, i["socket"])
+        for key, sources in multi.items():
+            bs.link_all(group, sources, node, key)
         made[n["id"]] = node
     out = graph["output"]
     if "param" in out:
-        group.links.new(gin.outputs[out["param"]], gout.inputs[0])
+        bs.link(group, gin, out["param"], gout, 0)
     elif out:
-        group.links.new(_output(made[out["link"]], out["output"]), gout.inputs[0])
+        bs.link(group, made[out["link"]], out["output"], gout, 0)
     return group
 
 
 def evaluate(bpy: Any, group: Any, settings: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    mesh = bpy.data.meshes.new(group.name)
-    obj = bpy.data.objects.new(group.name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    mod = obj.modifiers.new("PCG", "NODES")
-    mod.node_group = group
-    inputs = [i for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"]
+    obj = bs.add_object(group, group.name)
+    return evaluate_object(bpy, obj, obj.modifiers["PCG"], settings)
+
+
+def evaluate_object(bpy: Any, obj: Any, mod: Any, settings: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each setting through the modifier (`mod[identifier] = value`, `update_tag`), then the mesh."""
+    group = mod.node_group
+    inputs = [
+        i
+        for i in group.interface.items_tree
+        if i.item_type == "SOCKET" and i.in_out == "INPUT" and hasattr(i, "default_value")  # not Geometry
+    ]
     ids = {item.name: item.identifier for item in inputs}
     defaults = {item.name: item.default_value for item in inputs}
     results = []
@@ -236,9 +212,43 @@ def render(bpy: Any, job: dict[str, Any], out_path: str) -> None:
     out.save()
 
 
+def run_script(bpy: Any, job: dict[str, Any]) -> list[dict[str, Any]]:
+    """Run a generated script (blender or infinigen target) as a user would, then evaluate it."""
+    with open(job["script"], encoding="utf-8") as fh:
+        code = compile(fh.read(), job["script"], "exec")
+    namespace: dict[str, Any] = {"__name__": "pcgc_generated"}
+    exec(code, namespace)  # the code under test: pcgc's own output
+    if job["kind"] == "blender":
+        obj = namespace["main"]([])
+        mod = obj.modifiers["PCG"]
+    else:
+        mesh = bpy.data.meshes.new(namespace["GROUP_NAME"])
+        obj = bpy.data.objects.new(namespace["GROUP_NAME"], mesh)
+        bpy.context.scene.collection.objects.link(obj)
+        mod = namespace["apply"](obj)
+    return evaluate_object(bpy, obj, mod, job["settings"])
+
+
 def main(argv: list[str]) -> int:
     import bpy
 
+    if argv[0] == "--scripts":
+        _, jobs_path, outdir = argv
+        with open(jobs_path, encoding="utf-8") as fh:
+            jobs = json.load(fh)
+        os.makedirs(outdir, exist_ok=True)
+        for i, job in enumerate(jobs):
+            bpy.ops.wm.read_factory_settings(use_empty=True)
+            try:
+                results = run_script(bpy, job)
+            except BaseException:  # a script's SystemExit is a result too
+                for j in range(len(job["settings"])):
+                    with open(os.path.join(outdir, f"{i}_{j}.err"), "w", encoding="utf-8") as fh:
+                        fh.write(traceback.format_exc())
+                continue
+            for j, r in enumerate(results):
+                np.savez(os.path.join(outdir, f"{i}_{j}.npz"), **r)
+        return 0
     if argv[0] == "--render":
         _, job_path, out_path = argv
         with open(job_path, encoding="utf-8") as fh:

@@ -128,7 +128,23 @@ def compile_program(
     )
     with gc_paused():
         program = run_pipeline(program, opts)
+    if target in ("blender", "infinigen"):
+        program = program.with_(warnings=program.warnings + tuple(_unbounded_sliders(program, target)))
     return program, tgt.emit(program)
+
+
+def _unbounded_sliders(program: Program, target: str) -> list[Diagnostic]:
+    return [
+        Diagnostic(
+            "PCG320",
+            f"parameter '{p.name}' has no range: its {target} slider will be unbounded",
+            p.span,
+            f"give it one: in {p.name} = {p.default} [min, max]",
+            severity="warning",
+        )
+        for p in program.params
+        if p.type.name in ("float", "int") and p.min is None
+    ]
 
 
 def compile(

@@ -277,6 +277,13 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="render",
     ),
     Entry(
+        "PCG320",
+        "slider without a range",
+        "Warning, for the Blender and Infinigen targets: a number parameter without [min, max] becomes a slider without bounds on the modifier.",
+        "in height = 1.0\nout cylinder(depth=height)\n",
+        kind="blender",
+    ),
+    Entry(
         "PCG400",
         "not computable by the reference evaluator",
         "The reference evaluator (live edits, mesh output) refuses the program: a node would make more vertices than its limit (10 million unless set), checked before anything is allocated; or an optional library it needs (manifold3d, for booleans) is missing.",
@@ -302,6 +309,9 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             assert entry.example is not None
             compile_program(Source(entry.example, "example.pcg"), "ir", dict(entry.params))
             return []
+        if entry.kind == "blender":
+            assert entry.example is not None
+            return list(compile_program(Source(entry.example, "example.pcg"), "blender")[0].warnings)
         if entry.kind == "target":
             assert entry.example is not None
             compile_program(Source(entry.example, "example.pcg"), "gltf-bad")

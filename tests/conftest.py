@@ -34,3 +34,50 @@ def codes(text: str) -> list[str]:
 def example(request: pytest.FixtureRequest) -> pathlib.Path:
     path: pathlib.Path = request.param
     return path
+
+
+def _env_python(script: str) -> str:
+    """The python of a cached tool environment (tools/*.sh sets it up); never skipped under CI."""
+    import os
+    import subprocess
+
+    env = subprocess.run([str(ROOT / "tools" / script)], capture_output=True, text=True)
+    if env.returncode != 0:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"tools/{script} failed:\n{env.stderr[-2000:]}")
+        pytest.skip(f"tools/{script} could not set up its environment here")
+    return env.stdout.strip().splitlines()[-1]
+
+
+@pytest.fixture(scope="session")
+def blender_python() -> str:
+    return _env_python("blender_env.sh")
+
+
+@pytest.fixture(scope="session")
+def infinigen_python() -> str:
+    return _env_python("infinigen_env.sh")
+
+
+def run_blender(python: str, args: list[str], timeout: int = 900) -> None:
+    import subprocess
+
+    run = subprocess.run(
+        [python, str(ROOT / "proc3d" / "blender_runner.py"), *args], capture_output=True, text=True, timeout=timeout
+    )
+    assert run.returncode == 0, run.stderr[-4000:]
+
+
+def load_results(outdir: pathlib.Path, counts: list[int]) -> dict[tuple[int, int], object]:
+    import numpy as np
+
+    out: dict[tuple[int, int], object] = {}
+    for i, n in enumerate(counts):
+        for j in range(n):
+            base = outdir / f"{i}_{j}"
+            if base.with_suffix(".err").exists():
+                out[(i, j)] = base.with_suffix(".err").read_text()
+            else:
+                z = np.load(base.with_suffix(".npz"))
+                out[(i, j)] = {k: z[k] for k in z.files}
+    return out

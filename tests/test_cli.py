@@ -97,7 +97,8 @@ def test_unknown_target_lists_the_available_ones(tmp_path):
     r = run(str(TABLE), "--target", "blendr", "-o", str(tmp_path / "x"))
     assert r.returncode == 1
     assert "error[PCG300]: unknown target 'blendr'" in r.stderr
-    listed = r.stderr.split("targets: ", 1)[1].split("\n", 1)[0].split(", ")
+    assert "did you mean 'blender'?" in r.stderr
+    listed = r.stderr.split("targets: ", 1)[1].split("\n", 1)[0].rstrip(")").split(", ")
     assert {"ir", "gltf", "glb", "obj", "stl", "ply"} <= set(listed) and listed == sorted(listed)
     assert not (tmp_path / "x").exists()
     r = run(str(TABLE), "--target", "help")

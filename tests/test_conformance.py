@@ -10,12 +10,10 @@ compared as sorted sets and faces by their sizes.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 
-import numpy as np
 import pytest
-from conftest import EXAMPLES, ROOT
+from conftest import EXAMPLES, load_results, run_blender
+from meshcompare import assert_same
 
 from proc3d.backends.blender_graph import blender_graph
 from proc3d.diagnostics import Diagnostics, Source
@@ -23,16 +21,6 @@ from proc3d.driver import check_source
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Program, Value
 from proc3d.ir.passes import specialize
-
-ATOL = 1e-5
-VOLUME_RTOL = 1e-4
-# Nodes whose output the evaluator numbers differently from Blender (Blender's order comes from its
-# internal edge order, its subdivision and its triangulator): their programs are compared as vertex
-# sets (every vertex within ATOL of one of the other's, both ways) and face-size multisets.
-ORDER_FREE = {"extrude", "fill", "ico_sphere"}
-# Booleans: manifold3d and Blender's exact solver cut the same solid into different faces, so these
-# programs are compared by bounds (within ATOL) and enclosed volume (within VOLUME_RTOL).
-BY_VOLUME = {"boolean"}
 
 NODE_CASES = [
     "cube()",
@@ -115,59 +103,12 @@ CASES = _cases()
 
 
 @pytest.fixture(scope="session")
-def blender_meshes(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, int], object]:
-    env = subprocess.run([str(ROOT / "tools" / "blender_env.sh")], capture_output=True, text=True)
-    if env.returncode != 0:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"the Blender environment could not be set up:\n{env.stderr[-2000:]}")
-        pytest.skip("the Blender environment (tools/blender_env.sh) is not available")
-    python = env.stdout.strip().splitlines()[-1]
+def blender_meshes(tmp_path_factory: pytest.TempPathFactory, blender_python: str) -> dict[tuple[int, int], object]:
     tmp = tmp_path_factory.mktemp("blender")
     jobs = [{"graph": blender_graph(prog), "settings": settings} for _, prog, settings in CASES]
     (tmp / "jobs.json").write_text(json.dumps(jobs))
-    run = subprocess.run(
-        [python, str(ROOT / "proc3d" / "blender_runner.py"), str(tmp / "jobs.json"), str(tmp / "out")],
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert run.returncode == 0, run.stderr[-4000:]
-    out: dict[tuple[int, int], object] = {}
-    for i, (_, _, settings) in enumerate(CASES):
-        for j in range(len(settings)):
-            base = tmp / "out" / f"{i}_{j}"
-            if (base.with_suffix(".err")).exists():
-                out[(i, j)] = (base.with_suffix(".err")).read_text()
-            else:
-                z = np.load(base.with_suffix(".npz"))
-                out[(i, j)] = {k: z[k] for k in z.files}
-    return out
-
-
-def _uses(prog: Program, names: set[str]) -> bool:
-    from proc3d.geometry.evaluate import prepare
-
-    return any(op.name in names for op in prepare(prog).body)
-
-
-def _nearest(a: np.ndarray, b: np.ndarray) -> float:
-    """The largest distance from a point of `a` to its nearest point of `b`."""
-    worst = 0.0
-    for start in range(0, len(a), 512):
-        d = np.linalg.norm(a[start : start + 512, None, :] - b[None, :, :], axis=2)
-        worst = max(worst, float(d.min(axis=1).max()))
-    return worst
-
-
-def _volume(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> float:
-    # Fan triangles give the exact signed volume even for non-convex planar polygons.
-    total, start = 0.0, 0
-    for n in sizes:
-        f = vertices[corners[start : start + n]]
-        start += n
-        for k in range(1, n - 1):
-            total += float(np.dot(f[0], np.cross(f[k], f[k + 1])))
-    return total / 6
+    run_blender(blender_python, [str(tmp / "jobs.json"), str(tmp / "out")])
+    return load_results(tmp / "out", [len(s) for _, _, s in CASES])
 
 
 @pytest.mark.parametrize("index", range(len(CASES)), ids=[c[0] for c in CASES])
@@ -181,22 +122,4 @@ def test_matches_blender(index: int, blender_meshes: dict[tuple[int, int], objec
         values = specialize.check_values(prog, setting, d)
         assert not d.items
         ours = evaluate(prog, values)
-        where = f"{name} at {setting or 'defaults'}"
-        if _uses(prog, BY_VOLUME):
-            tv = theirs["vertices"]
-            np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=ATOL, err_msg=where)
-            np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=ATOL, err_msg=where)
-            mine = _volume(ours.vertices, ours.face_sizes, ours.corners)
-            blender = _volume(tv, theirs["face_sizes"], theirs["corners"])
-            assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
-            continue
-        assert len(ours.vertices) == len(theirs["vertices"]), where
-        assert len(ours.face_sizes) == len(theirs["face_sizes"]), where
-        if _uses(prog, ORDER_FREE):
-            assert _nearest(ours.vertices, theirs["vertices"]) < ATOL, where
-            assert _nearest(theirs["vertices"], ours.vertices) < ATOL, where
-            assert sorted(ours.face_sizes.tolist()) == sorted(theirs["face_sizes"].tolist()), where
-        else:
-            np.testing.assert_allclose(ours.vertices, theirs["vertices"], atol=ATOL, err_msg=where)
-            assert ours.face_sizes.tolist() == theirs["face_sizes"].tolist(), where
-            assert ours.corners.tolist() == theirs["corners"].tolist(), where
+        assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'}")

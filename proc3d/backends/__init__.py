@@ -26,8 +26,10 @@ class Target:
 
 # name -> (module, attribute holding its Target)
 _MODULES: dict[str, tuple[str, str]] = {
+    "blender": ("proc3d.backends.blender", "TARGET"),
     "glb": ("proc3d.backends.gltf", "GLB"),
     "gltf": ("proc3d.backends.gltf", "GLTF"),
+    "infinigen": ("proc3d.backends.infinigen", "TARGET"),
     "ir": ("proc3d.backends.ir", "TARGET"),
     "obj": ("proc3d.backends.meshfile", "OBJ"),
     "ply": ("proc3d.backends.meshfile", "PLY"),

@@ -15,6 +15,14 @@ from proc3d.ir.passes import PipelineOptions, run_pipeline
 from proc3d.ir.table import NODES
 from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType
 
+# Layout in node-editor units: columns wide enough for a node, heights estimated from socket counts
+# (Blender draws about 22 units per socket row) with room to spare, so nodes never overlap.
+_COLUMN_WIDTH = 260.0
+_NODE_WIDTH = 200.0
+_NODE_BASE_HEIGHT = 60.0
+_SOCKET_HEIGHT = 24.0
+_NODE_GAP = 40.0
+
 _SOCKET_TYPES = {
     "float": "NodeSocketFloat",
     "int": "NodeSocketInt",
@@ -48,13 +56,23 @@ def blender_graph(program: Program) -> dict[str, Any]:
     program = run_pipeline(program, PipelineOptions(native=frozenset()))
     ids: dict[Op, str] = {}
     nodes: list[dict[str, Any]] = []
+    depth: dict[Op, int] = {}
+    column_height: dict[int, float] = {}
     for op in program.body:
         if op.name in ("const", "param", "empty"):
+            depth[op] = 0
             continue
         nd = NODES[op.name]
         bl = nd.blender
         assert bl is not None, f"{op.name} has no Blender node; legalize should have lowered it"
         ids[op] = f"n{len(nodes)}"
+        # Layout: a column per depth (longest path from an input), stacked by estimated height.
+        depth[op] = 1 + max((depth[o] for o in op.operands), default=0)
+        col = depth[op]
+        height = _NODE_BASE_HEIGHT + _SOCKET_HEIGHT * (len(nd.inputs) + len(bl.fixed) + 2 + len(nd.options))
+        top = column_height.get(col, 0.0)
+        column_height[col] = top + height + _NODE_GAP
+        location = (col * _COLUMN_WIDTH, -top if top else 0.0)
         props: list[dict[str, Any]] = [{"prop": k, "value": v} for k, v in bl.props]
         for prop, menu, label in bl.menus:
             next(p for p in props if p["prop"] == prop).update(menu=menu, label=label)
@@ -67,9 +85,12 @@ def blender_graph(program: Program) -> dict[str, Any]:
                 props.append(entry)
         if op.name == "switch":
             props.append({"prop": "input_type", "value": _switch_type(op)})
-        inputs: list[dict[str, Any]] = [{"socket": s, "value": _json_value(v)} for s, v in bl.fixed]
+        inputs: list[dict[str, Any]] = [{"socket": s, "value": _json_value(v), "fixed": True} for s, v in bl.fixed]
         declared = [nd.inputs[0]] * len(op.operands) if nd.variadic else list(nd.inputs)
+        hidden = {name for option, values, name in bl.hidden if op.attr(option) in values}
         for inp, operand in zip(declared, op.operands, strict=True):
+            if inp.name in hidden and operand.name == "const":
+                continue
             socket: str | int | None = inp.socket
             for option, values, name, target in bl.reroute:
                 if name == inp.name and op.attr(option) in values:
@@ -80,7 +101,10 @@ def blender_graph(program: Program) -> dict[str, Any]:
             elif operand.name == "param":
                 inputs.append({"socket": socket, "param": operand.attr("name")})
             elif operand.name != "empty":
-                inputs.append({"socket": socket, "link": ids[operand], "output": output_socket(operand)})
+                entry = {"socket": socket, "link": ids[operand], "output": output_socket(operand)}
+                if nd.variadic or any(target == socket for _, _, _, target in bl.reroute):
+                    entry["multi"] = True  # several links into one multi-input socket
+                inputs.append(entry)
         nodes.append(
             {
                 "id": ids[op],
@@ -88,6 +112,8 @@ def blender_graph(program: Program) -> dict[str, Any]:
                 "label": program.names.get(op, ""),
                 "props": props,
                 "inputs": inputs,
+                "location": location,
+                "size": (_NODE_WIDTH, height),
             }
         )
     params = [
@@ -107,4 +133,12 @@ def blender_graph(program: Program) -> dict[str, Any]:
         output = {"param": out.attr("name")}
     elif out.name != "empty":
         output = {"link": ids[out], "output": output_socket(out)}
-    return {"name": program.name, "params": params, "nodes": nodes, "output": output}
+    last = max(column_height, default=0) + 1
+    return {
+        "name": program.name,
+        "params": params,
+        "nodes": nodes,
+        "output": output,
+        "input_location": (0.0, 0.0),
+        "output_location": (last * _COLUMN_WIDTH, 0.0),
+    }

@@ -73,6 +73,9 @@ class Blender:
     # Inputs that link elsewhere for some option values: (option, values, input, socket). Mesh
     # Boolean's union and intersect take every operand in its multi-input "Mesh 2".
     reroute: tuple[tuple[str, tuple[str, ...], str, str], ...] = ()
+    # Inputs Blender hides for some option values: (option, values, input). Their values are not
+    # set (Infinigen's NodeWrangler refuses a hidden socket).
+    hidden: tuple[tuple[str, tuple[str, ...], str], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         MESH,
         options=(FILL_TYPE,),
-        blender=Blender("GeometryNodeMeshCylinder", output="Mesh"),
+        blender=Blender("GeometryNodeMeshCylinder", output="Mesh", hidden=(("fill", ("none",), "fill_segments"),)),
     ),
     NodeDef(
         "cone",
@@ -139,7 +139,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         MESH,
         options=(FILL_TYPE,),
-        blender=Blender("GeometryNodeMeshCone", output="Mesh"),
+        blender=Blender("GeometryNodeMeshCone", output="Mesh", hidden=(("fill", ("none",), "fill_segments"),)),
     ),
     NodeDef(
         "uv_sphere",

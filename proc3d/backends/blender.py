@@ -1,0 +1,69 @@
+"""Target `blender`: a Python script that builds the program as a Geometry Nodes group.
+
+The script (templates/blender/script.py.j2) is self-contained: it carries proc3d/blender_support.py
+for the version-dependent details, then one line per node, property, value and link, read off
+`blender_graph`. Parameters become the group's inputs, so they show on the modifier as sliders
+(floats, ints), checkboxes (bools) and vector fields, with their defaults, ranges and descriptions.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any
+
+from proc3d import __version__
+from proc3d.backends import Target
+from proc3d.backends.blender_graph import blender_graph
+from proc3d.backends.templating import render
+from proc3d.ir.core import Program
+
+SUPPORT = pathlib.Path(__file__).resolve().parent.parent / "blender_support.py"
+
+
+def _inputs(node: dict[str, Any]) -> list[dict[str, Any]]:
+    """Input entries in emission order; links into one multi-input socket grouped (kept in order)."""
+    out: list[dict[str, Any]] = []
+    multi: dict[Any, dict[str, Any]] = {}
+    for i in node["inputs"]:
+        if "value" in i:
+            out.append({"kind": "value", **i})
+        elif "param" in i:
+            out.append({"kind": "param", **i})
+        elif i.get("multi"):
+            entry = multi.get(i["socket"])
+            if entry is None:
+                entry = multi[i["socket"]] = {"kind": "links", "socket": i["socket"], "sources": []}
+                out.append(entry)
+            entry["sources"].append((i["link"], i["output"]))
+        else:
+            out.append({"kind": "link", **i})
+    return out
+
+
+def emit(program: Program) -> str:
+    graph = blender_graph(program)
+    nodes = [{**n, "inputs": _inputs(n)} for n in graph["nodes"]]
+    source_name = program.source.filename if program.source else "<input>"
+    return render(
+        "blender/script.py.j2",
+        version=__version__,
+        source_name=pathlib.PurePath(source_name).name,
+        script_name=f"{program.name}.py",
+        support=SUPPORT.read_text(encoding="utf-8"),
+        name=graph["name"],
+        params=graph["params"],
+        nodes=nodes,
+        output=graph["output"],
+        input_location=graph["input_location"],
+        output_location=graph["output_location"],
+    )
+
+
+TARGET = Target(
+    name="blender",
+    description="Blender Python building a Geometry Nodes group; parameters are modifier inputs",
+    extension=".py",
+    baked=False,
+    native=frozenset(),
+    emit=emit,
+)

@@ -1,0 +1,123 @@
+"""Target `infinigen`: Infinigen NodeWrangler code, in the style of Infinigen's own node transpiler.
+
+A `geometry_nodes(nw)` function exposes every parameter and makes one `nw.new_node(...)` per node;
+`apply(obj, **params)` adds it with `surface.add_geomod`. Infinigen 1.15.5 (on Blender 4.2) has two
+known problems, worked around here: its `Nodes` enum lacks some nodes (those are created by
+bl_idname), and exposing a bool with a default raises, so defaults, ranges and descriptions are
+set on the group interface afterwards. The graph is `blender_graph`'s, the same as the blender
+target's.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any
+
+from proc3d import __version__
+from proc3d.backends import Target
+from proc3d.backends.blender_graph import blender_graph
+from proc3d.backends.templating import py, render
+from proc3d.ir.core import Program
+
+# bl_idname -> the attribute of infinigen 1.15.5's `Nodes` that holds it (checked against the real
+# package by tests/test_blender_targets.py). Nodes missing from the enum are created by bl_idname.
+NODES_ENUM = {
+    "FunctionNodeBooleanMath": "BooleanMath",
+    "FunctionNodeCompare": "Compare",
+    "FunctionNodeFloatToInt": "FloatToInt",
+    "GeometryNodeCurvePrimitiveCircle": "CurveCircle",
+    "GeometryNodeCurvePrimitiveLine": "CurveLine",
+    "GeometryNodeCurveToMesh": "CurveToMesh",
+    "GeometryNodeExtrudeMesh": "ExtrudeMesh",
+    "GeometryNodeFillCurve": "FillCurve",
+    "GeometryNodeFilletCurve": "FilletCurve",
+    "GeometryNodeFlipFaces": "FlipFaces",
+    "GeometryNodeInstanceOnPoints": "InstanceOnPoints",
+    "GeometryNodeJoinGeometry": "JoinGeometry",
+    "GeometryNodeMeshBoolean": "MeshBoolean",
+    "GeometryNodeMeshCircle": "MeshCircle",
+    "GeometryNodeMeshCube": "MeshCube",
+    "GeometryNodeMeshGrid": "MeshGrid",
+    "GeometryNodeMeshIcoSphere": "MeshIcoSphere",
+    "GeometryNodeMeshLine": "MeshLine",
+    "GeometryNodeMeshUVSphere": "MeshUVSphere",
+    "GeometryNodeRealizeInstances": "RealizeInstances",
+    "GeometryNodeSwitch": "Switch",
+    "GeometryNodeTransform": "Transform",
+    "ShaderNodeClamp": "Clamp",
+    "ShaderNodeCombineXYZ": "CombineXYZ",
+    "ShaderNodeMapRange": "MapRange",
+    "ShaderNodeMath": "Math",
+    "ShaderNodeMix": "Mix",
+    "ShaderNodeSeparateXYZ": "SeparateXYZ",
+    "ShaderNodeVectorMath": "VectorMath",
+}
+# NodeWrangler finds inputs by their (enabled) name; the Mix node's identifiers are not names.
+_SOCKET_NAMES = {"A_Float": "A", "B_Float": "B", "Factor_Float": "Factor", "A_Vector": "A", "B_Vector": "B"}
+
+
+def _source(entry: dict[str, Any]) -> str:
+    return f"_out({entry['link']}, {py(entry['output'])})"
+
+
+def _node(n: dict[str, Any]) -> dict[str, Any]:
+    inputs: list[dict[str, Any]] = []
+    multi: dict[Any, list[str]] = {}
+    for i in n["inputs"]:
+        if i.get("fixed"):
+            continue  # hidden inputs at Blender's defaults: Infinigen's style leaves them out
+        key = _SOCKET_NAMES.get(i["socket"], i["socket"]) if isinstance(i["socket"], str) else i["socket"]
+        if "value" in i:
+            inputs.append({"key": key, "value": py(i["value"])})
+        elif "param" in i:
+            inputs.append({"key": key, "value": f"group_input.outputs[{py(i['param'])}]"})
+        elif i.get("multi"):
+            if key not in multi:
+                multi[key] = []
+                inputs.append({"key": key, "multi": True})
+            multi[key].append(_source(i))
+        else:
+            inputs.append({"key": key, "value": _source(i)})
+    for entry in inputs:
+        if entry.pop("multi", False):
+            # Blender puts each new link to a multi-input socket first: list them last to first.
+            entry["value"] = "[" + ", ".join(reversed(multi[entry["key"]])) + "]"
+    attrs = [(p["prop"], p["value"]) for p in n["props"]]
+    enum = NODES_ENUM.get(n["idname"])
+    node_type = f"Nodes.{enum}" if enum else py(n["idname"])
+    return {"id": n["id"], "node_type": node_type, "label": n["label"], "inputs": inputs, "attrs": attrs}
+
+
+def emit(program: Program) -> str:
+    graph = blender_graph(program)
+    source_name = program.source.filename if program.source else "<input>"
+    out = graph["output"]
+    if "link" in out:
+        output = _source(out)
+    elif "param" in out:
+        output = f"group_input.outputs[{py(out['param'])}]"
+    else:
+        output = "None"
+    first = graph["params"][0] if graph["params"] else None
+    example = f"{first['name']}={py(first['default'])}" if first else ""
+    return render(
+        "infinigen/module.py.j2",
+        version=__version__,
+        source_name=pathlib.PurePath(source_name).name,
+        module_name=program.name,
+        example_kwarg=example,
+        name=graph["name"],
+        params=graph["params"],
+        nodes=[_node(n) for n in graph["nodes"]],
+        output=output,
+    )
+
+
+TARGET = Target(
+    name="infinigen",
+    description="Infinigen NodeWrangler code (geometry_nodes(nw), apply(obj, **params))",
+    extension=".py",
+    baked=False,
+    native=frozenset(),
+    emit=emit,
+)
