@@ -127,5 +127,14 @@ def add_object(group: Any, name: str) -> Any:
     return obj
 
 
+def reset_inputs(mod: Any) -> None:
+    """Set the modifier's inputs to the group's defaults (after the group was rebuilt in place)."""
+    for item in mod.node_group.interface.items_tree:
+        if item.item_type == "SOCKET" and item.in_out == "INPUT" and hasattr(item, "default_value"):
+            value = item.default_value
+            mod[item.identifier] = tuple(value) if hasattr(value, "__len__") else value
+    mod.id_data.update_tag()
+
+
 def input_identifiers(group: Any) -> dict[str, str]:
     return {i.name: i.identifier for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}

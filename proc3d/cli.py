@@ -82,8 +82,13 @@ def cmd_compile(argv: Sequence[str]) -> int:
     p.add_argument("--target", "-t", required=True, help="output target; 'help' lists them")
     p.add_argument("-o", "--output", help="output file (default: standard output)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
+    p.add_argument(
+        "--blend", metavar="OUT.blend", help="with --target blender: also run the script in Blender, save a .blend"
+    )
     args = p.parse_args(argv)
     sets = _parse_sets(args.set, p)
+    if args.blend and args.target != "blender":
+        p.error("--blend goes with --target blender")
 
     def run() -> int:
         from proc3d import backends
@@ -105,10 +110,16 @@ def cmd_compile(argv: Sequence[str]) -> int:
         _print_warnings(program.warnings, source)
         if args.output:
             write_atomic(args.output, out)
-        elif isinstance(out, bytes):
-            sys.stdout.buffer.write(out)
-        else:
-            sys.stdout.write(out)
+        elif not args.blend:
+            if isinstance(out, bytes):
+                sys.stdout.buffer.write(out)
+            else:
+                sys.stdout.write(out)
+        if args.blend:
+            from proc3d.render import save_blend
+
+            save_blend(program, str(out), args.blend)
+            print(f"wrote {args.blend}", file=sys.stderr)
         return 0
 
     return _guard(run)

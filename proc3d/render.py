@@ -80,4 +80,39 @@ def render(
                 os.unlink(tmp_png)
 
 
-__all__ = ["Source", "blender_python", "render"]
+def save_blend(program: Program, script: str, out_path: str) -> None:
+    """Run a generated Blender script in Blender and save the result as a .blend, whole or not at all."""
+    folder = os.path.dirname(os.path.abspath(out_path))
+    with tempfile.TemporaryDirectory() as tmp:
+        script_path = os.path.join(tmp, f"{program.name}.py")
+        with open(script_path, "w", encoding="utf-8") as fh:
+            fh.write(script)
+        fd, tmp_blend = tempfile.mkstemp(prefix=".pcgc-", suffix=".blend", dir=folder)
+        os.close(fd)
+        try:
+            run = subprocess.run(
+                [blender_python(), script_path, "--", "--empty", "--blend", tmp_blend],
+                capture_output=True,
+                text=True,
+                timeout=600,
+            )
+            if run.returncode != 0 or not os.path.getsize(tmp_blend):
+                d = Diagnostics(program.source)
+                tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
+                d.error(
+                    "PCG310",
+                    f"Blender could not run the script: {tail[0]}",
+                    None,
+                    "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON",
+                )
+                raise PCGError(d.items, program.source)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp_blend, 0o666 & ~umask)
+            os.replace(tmp_blend, out_path)
+        finally:
+            if os.path.exists(tmp_blend):
+                os.unlink(tmp_blend)
+
+
+__all__ = ["Source", "blender_python", "render", "save_blend"]

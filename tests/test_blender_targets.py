@@ -222,3 +222,26 @@ def test_infinigen_nodes_enum_mapping_is_real(infinigen_python):
     out = subprocess.run([infinigen_python, "-c", code], capture_output=True, text=True, timeout=300, check=True)
     found = json.loads(out.stdout.strip().splitlines()[-1])
     assert found == {k: k for k in NODES_ENUM}
+
+
+def test_blend_file_and_running_twice(tmp_path, blender_python):
+    import subprocess
+    import sys
+
+    script, blend = tmp_path / "table.py", tmp_path / "table.blend"
+    cmd = [sys.executable, "-m", "proc3d.cli", str(ROOT / "examples" / "table.pcg"), "--target", "blender"]
+    r = subprocess.run([*cmd, "-o", str(script), "--blend", str(blend)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    probe = (
+        "import bpy, runpy\n"
+        f"bpy.ops.wm.open_mainfile(filepath={str(blend)!r})\n"
+        "for _ in range(2):\n"  # running the script again in the same file replaces, never duplicates
+        f"    runpy.run_path({str(script)!r}, run_name='__main__')\n"
+        "groups = [g.name for g in bpy.data.node_groups]\n"
+        "objs = [o.name for o in bpy.data.objects]\n"
+        "o = bpy.data.objects['table']\n"
+        "ev = o.evaluated_get(bpy.context.evaluated_depsgraph_get())\n"
+        "print(groups, objs, len(ev.to_mesh().vertices))\n"
+    )
+    out = subprocess.run([blender_python, "-c", probe], capture_output=True, text=True, timeout=600, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "['table'] ['table'] 424"
