@@ -185,6 +185,14 @@ try:
     bs.require_version((99, 0, 0))
 except SystemExit as e:
     report["refusal"] = str(e)
+try:
+    bs.new_node(group, "GeometryNodeNoSuchNode", "legs", (0.0, 0.0))
+except SystemExit as e:
+    report["missing_node"] = str(e)
+try:
+    bs.set_input(group.nodes.new("GeometryNodeMeshCube"), "Radius", 1.0)
+except SystemExit as e:
+    report["missing_socket"] = str(e)
 print(json.dumps(report))
 """
 
@@ -207,6 +215,10 @@ def test_node_table_exists_in_each_blender(env, request):
     # Menu sockets (5.0) and hidden sockets aside, every socket the table names exists.
     assert report["missing"] == [], report
     assert "needs Blender 99.0.0 or newer" in report["refusal"]
+    version = ".".join(str(v) for v in report["version"])
+    # At run time, one readable line naming the node (and its PCG name) and the Blender version.
+    assert report["missing_node"] == f"pcgc: Blender {version} has no node GeometryNodeNoSuchNode (needed for 'legs')"
+    assert report["missing_socket"].startswith(f"pcgc: in Blender {version}, node GeometryNodeMeshCube")
 
 
 def test_infinigen_nodes_enum_mapping_is_real(infinigen_python):
