@@ -229,54 +229,45 @@ def run_script(bpy: Any, job: dict[str, Any]) -> list[dict[str, Any]]:
     return evaluate_object(bpy, obj, mod, job["settings"])
 
 
-def main(argv: list[str]) -> int:
-    import bpy
-
-    if argv[0] == "--scripts":
-        _, jobs_path, outdir = argv
-        with open(jobs_path, encoding="utf-8") as fh:
-            jobs = json.load(fh)
-        os.makedirs(outdir, exist_ok=True)
-        for i, job in enumerate(jobs):
-            bpy.ops.wm.read_factory_settings(use_empty=True)
-            try:
-                results = run_script(bpy, job)
-            except BaseException:  # a script's SystemExit is a result too
-                for j in range(len(job["settings"])):
-                    with open(os.path.join(outdir, f"{i}_{j}.err"), "w", encoding="utf-8") as fh:
-                        fh.write(traceback.format_exc())
-                continue
-            for j, r in enumerate(results):
-                np.savez(os.path.join(outdir, f"{i}_{j}.npz"), **r)
-        return 0
-    if argv[0] == "--render":
-        _, job_path, out_path = argv
-        with open(job_path, encoding="utf-8") as fh:
-            render(bpy, json.load(fh), out_path)
-        return 0
-    if argv[0] == "--bench":
-        _, jobs_path, out_path = argv
-        with open(jobs_path, encoding="utf-8") as fh:
-            jobs = json.load(fh)
-        results = [bench(bpy, build(bpy, j["graph"]), j["param"], j["values"]) for j in jobs]
-        with open(out_path, "w", encoding="utf-8") as fh:
-            json.dump(results, fh)
-        return 0
-    jobs_path, outdir = argv
-    with open(jobs_path, encoding="utf-8") as fh:
-        jobs = json.load(fh)
+def run_batch(jobs: list[dict[str, Any]], outdir: str, make: Any, fresh: Any = None) -> None:
+    """Results (or the error) of each job's settings as OUTDIR/i_j.npz (or .err); one failure stops
+    only its own job."""
     os.makedirs(outdir, exist_ok=True)
     for i, job in enumerate(jobs):
+        if fresh is not None:
+            fresh()
         try:
-            group = build(bpy, job["graph"])
-            results = evaluate(bpy, group, job["settings"])
-        except Exception:
+            results = make(job)
+        except BaseException:  # a generated script's SystemExit is a result too
             for j in range(len(job["settings"])):
                 with open(os.path.join(outdir, f"{i}_{j}.err"), "w", encoding="utf-8") as fh:
                     fh.write(traceback.format_exc())
             continue
         for j, r in enumerate(results):
             np.savez(os.path.join(outdir, f"{i}_{j}.npz"), **r)
+
+
+def _load(path: str) -> Any:
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def main(argv: list[str]) -> int:
+    import bpy
+
+    mode = argv[0] if argv[0].startswith("--") else "--graphs"
+    args = argv[1:] if mode != "--graphs" else argv
+    if mode == "--scripts":
+        fresh = lambda: bpy.ops.wm.read_factory_settings(use_empty=True)  # noqa: E731
+        run_batch(_load(args[0]), args[1], lambda job: run_script(bpy, job), fresh)
+    elif mode == "--render":
+        render(bpy, _load(args[0]), args[1])
+    elif mode == "--bench":
+        results = [bench(bpy, build(bpy, j["graph"]), j["param"], j["values"]) for j in _load(args[0])]
+        with open(args[1], "w", encoding="utf-8") as fh:
+            json.dump(results, fh)
+    else:
+        run_batch(_load(args[0]), args[1], lambda job: evaluate(bpy, build(bpy, job["graph"]), job["settings"]))
     return 0
 
 

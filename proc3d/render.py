@@ -12,7 +12,7 @@ import os
 import pathlib
 import subprocess
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from proc3d.backends.blender_graph import blender_graph
 from proc3d.diagnostics import Diagnostics, PCGError, Source
@@ -47,72 +47,50 @@ def render(
         "width": size[0],
         "height": size[1],
     }
-    folder = os.path.dirname(os.path.abspath(out_path))
     with tempfile.TemporaryDirectory() as tmp:
         job_path = os.path.join(tmp, "job.json")
         with open(job_path, "w", encoding="utf-8") as fh:
             json.dump(job, fh)
-        fd, tmp_png = tempfile.mkstemp(prefix=".pcgc-", suffix=".png", dir=folder)
-        os.close(fd)
-        try:
-            run = subprocess.run(
-                [blender_python(), str(_ROOT / "blender_runner.py"), "--render", job_path, tmp_png],
-                capture_output=True,
-                text=True,
-                timeout=600,
-            )
-            if run.returncode != 0 or not os.path.getsize(tmp_png):
-                d = Diagnostics(program.source)
-                tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
-                d.error(
-                    "PCG310",
-                    f"Blender could not render the program: {tail[0]}",
-                    None,
-                    "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON",
-                )
-                raise PCGError(d.items, program.source)
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp_png, 0o666 & ~umask)
-            os.replace(tmp_png, out_path)  # whole picture or nothing
-        finally:
-            if os.path.exists(tmp_png):
-                os.unlink(tmp_png)
+        _blender_to_file(
+            program,
+            lambda out: [str(_ROOT / "blender_runner.py"), "--render", job_path, out],
+            out_path,
+            "render the program",
+        )
 
 
 def save_blend(program: Program, script: str, out_path: str) -> None:
     """Run a generated Blender script in Blender and save the result as a .blend, whole or not at all."""
-    folder = os.path.dirname(os.path.abspath(out_path))
     with tempfile.TemporaryDirectory() as tmp:
         script_path = os.path.join(tmp, f"{program.name}.py")
         with open(script_path, "w", encoding="utf-8") as fh:
             fh.write(script)
-        fd, tmp_blend = tempfile.mkstemp(prefix=".pcgc-", suffix=".blend", dir=folder)
-        os.close(fd)
-        try:
-            run = subprocess.run(
-                [blender_python(), script_path, "--", "--empty", "--blend", tmp_blend],
-                capture_output=True,
-                text=True,
-                timeout=600,
-            )
-            if run.returncode != 0 or not os.path.getsize(tmp_blend):
-                d = Diagnostics(program.source)
-                tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
-                d.error(
-                    "PCG310",
-                    f"Blender could not run the script: {tail[0]}",
-                    None,
-                    "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON",
-                )
-                raise PCGError(d.items, program.source)
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp_blend, 0o666 & ~umask)
-            os.replace(tmp_blend, out_path)
-        finally:
-            if os.path.exists(tmp_blend):
-                os.unlink(tmp_blend)
+        _blender_to_file(
+            program, lambda out: [script_path, "--", "--empty", "--blend", out], out_path, "run the script"
+        )
+
+
+def _blender_to_file(program: Program, args: Callable[[str], list[str]], out_path: str, what: str) -> None:
+    """Run Blender to write a file: into a temporary file beside `out_path`, renamed only when
+    Blender succeeded, so the output is whole or not there (PCG310 says why)."""
+    folder = os.path.dirname(os.path.abspath(out_path))
+    fd, tmp = tempfile.mkstemp(prefix=".pcgc-", suffix=os.path.splitext(out_path)[1], dir=folder)
+    os.close(fd)
+    try:
+        run = subprocess.run([blender_python(), *args(tmp)], capture_output=True, text=True, timeout=600)
+        if run.returncode != 0 or not os.path.getsize(tmp):
+            d = Diagnostics(program.source)
+            tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
+            hint = "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON"
+            d.error("PCG310", f"Blender could not {what}: {tail[0]}", None, hint)
+            raise PCGError(d.items, program.source)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; an output file gets the usual mode
+        os.replace(tmp, out_path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 __all__ = ["Source", "blender_python", "render", "save_blend"]
