@@ -38,9 +38,13 @@ demo: setup
 	  n=$$(basename $$f .pcg); \
 	  $(BIN)/pcgc params $$f --json > out/$$n.params.json && \
 	  $(BIN)/pcgc ir $$f > out/$$n.pcgir && \
-	  $(BIN)/pcgc $$f --target ir -o out/$$n.baked.pcgir || exit 1; \
+	  $(BIN)/pcgc $$f --target blender -o out/$$n.blender.py 2>/dev/null && \
+	  $(BIN)/pcgc $$f --target infinigen -o out/$$n.infinigen.py 2>/dev/null && \
+	  $(BIN)/pcgc $$f --target gltf -o out/$$n.glb && \
+	  $(BIN)/pcgc $$f --target stl -o out/$$n.stl || exit 1; \
 	done
-	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/ (params JSON, IR, baked IR)"
+	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/:"
+	@echo "      parameters (.params.json), IR (.pcgir), Blender scripts, Infinigen code, glTF (.glb), STL"
 	$(BIN)/pcgc params examples/table.pcg
 
 lint: setup

@@ -151,3 +151,42 @@ def test_vertex_limit_refuses_before_allocating():
         model.mesh()
     assert err.value.codes == ["PCG400"]
     assert len(proc3d.load(TABLE).mesh().vertices) == 424
+
+
+EXAMPLE_PROGRAMS = {p.stem: check(p.read_text()) for p in sorted((ROOT / "examples").glob("*.pcg"))}
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_PROGRAMS))
+def test_any_in_range_setting_evaluates(name: str):
+    # Property: every parameter setting the UI allows gives a valid mesh (or a clear PCG error).
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from proc3d.diagnostics import Diagnostics
+    from proc3d.ir.passes import specialize
+
+    prog = EXAMPLE_PROGRAMS[name]
+    fields = {}
+    for p in prog.params:
+        if p.type.name == "bool":
+            fields[p.name] = st.booleans()
+        elif p.type.name == "int" and p.min is not None:
+            fields[p.name] = st.integers(int(p.min), int(p.max))
+        elif p.type.name == "float" and p.min is not None:
+            fields[p.name] = st.floats(float(p.min), float(p.max), allow_nan=False)
+
+    @settings(max_examples=15, deadline=None)
+    @given(st.fixed_dictionaries(fields))
+    def run(values):
+        checked = specialize.check_values(prog, values, d := Diagnostics())
+        assert not d.items
+        try:
+            mesh = evaluate(prog, checked)
+        except proc3d.PCGError as err:
+            assert err.codes == ["PCG400"]
+            return
+        assert np.isfinite(mesh.vertices).all()
+        assert int(mesh.face_sizes.sum()) == len(mesh.corners)
+        assert not len(mesh.corners) or int(mesh.corners.max()) < len(mesh.vertices)
+
+    run()

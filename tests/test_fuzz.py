@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from proc3d import PCGError
 from proc3d.diagnostics import Source
 from proc3d.driver import check_source, compile_program
+from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.text import parse_program, print_program
 from proc3d.lang.formatter import format_source
 
@@ -37,6 +38,14 @@ def _run(text: str) -> None:
         compile_program(Source(text, "fuzz.pcg"), "ir")
     except PCGError as err:
         assert err.codes and "PCG102" in [w.code for w in prog.warnings]
+    # The evaluator takes whatever checks: a valid mesh or a diagnostic (the vertex limit), never a crash.
+    try:
+        mesh = evaluate(prog, vertex_limit=200_000)
+    except PCGError as err:
+        assert err.codes == ["PCG400"]
+    else:
+        assert mesh.vertices.shape[1] == 3 and int(mesh.face_sizes.sum()) == len(mesh.corners)
+        assert not len(mesh.corners) or int(mesh.corners.max()) < len(mesh.vertices)
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
