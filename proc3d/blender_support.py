@@ -134,7 +134,3 @@ def reset_inputs(mod: Any) -> None:
             value = item.default_value
             mod[item.identifier] = tuple(value) if hasattr(value, "__len__") else value
     mod.id_data.update_tag()
-
-
-def input_identifiers(group: Any) -> dict[str, str]:
-    return {i.name: i.identifier for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}

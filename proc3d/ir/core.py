@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from proc3d.diagnostics import Diagnostic, Source, Span
-from proc3d.ir.types import BOOL, EMPTY, FLOAT, INT, VECTOR, GeometryType, ScalarType, Type
+from proc3d.ir.types import BOOL, EMPTY, FLOAT, INT, VECTOR, ScalarType, Type
 
 AttrValue = str | bool | int | float | tuple[float, float, float]
 Value = bool | int | float | tuple[float, float, float]
@@ -231,10 +231,6 @@ def toposort(roots: Iterable[Op], known: Container[Op] = ()) -> Iterator[Op]:
             elif op not in seen:
                 seen.add(op)
                 yield op
-
-
-def geometry_type(t: Type) -> GeometryType | None:
-    return t if isinstance(t, GeometryType) else None
 
 
 __all__ = [

@@ -67,7 +67,6 @@ class Blender:
     props: tuple[tuple[str, str | bool], ...] = ()  # fixed node properties (operation, mode, data_type)
     fixed: tuple[tuple[str | int, Value], ...] = ()  # hidden input sockets set to a fixed value
     output_from: str | None = None  # the output socket is named by this option's Blender value
-    multi_input: str | None = None  # input whose values all link into one multi-input socket
     # Fixed properties that Blender 5.0 shows as menu sockets: (property, socket, display name).
     menus: tuple[tuple[str, str, str], ...] = ()
     # Inputs that link elsewhere for some option values: (option, values, input, socket). Mesh

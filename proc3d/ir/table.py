@@ -266,7 +266,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         _join,
         "the union of its inputs' kinds",
         variadic=True,
-        blender=Blender("GeometryNodeJoinGeometry", output="Geometry", multi_input="geometry"),
+        blender=Blender("GeometryNodeJoinGeometry", output="Geometry"),  # variadic: one multi-input socket
     ),
     NodeDef(
         "switch",

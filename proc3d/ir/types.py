@@ -75,10 +75,6 @@ EMPTY = geo()
 Type = ScalarType | GeometryType
 
 
-def is_geometry(t: Type) -> bool:
-    return isinstance(t, GeometryType)
-
-
 def assignable(actual: Type, expected: Type) -> bool:
     """Can a value of `actual` feed an input of `expected` without an explicit conversion?
 
