@@ -98,7 +98,7 @@ def test_int_folds_stay_ints():
     st.floats(-1e6, 1e6, allow_nan=False),
     st.sampled_from(["+", "-", "*", "/", "%", "min", "max"]),
 )
-def test_folding_matches_python_on_random_constants(a: float, b: float, op: str):
+def test_folding_matches_blender_float32_on_random_constants(a: float, b: float, op: str):
     from proc3d.ir import safe_math as sm
 
     expr = (
@@ -107,9 +107,11 @@ def test_folding_matches_python_on_random_constants(a: float, b: float, op: str)
         else f"({format_value(a)}) {op} ({format_value(b)})"
     )
     _, text = folded(f"cube(size={expr})")
+    a, b = sm.f32(a), sm.f32(b)  # folding computes what Blender would: in float32
     want = {
         "+": a + b, "-": a - b, "*": a * b, "/": sm.divide(a, b), "%": sm.fmod(a, b),
         "min": min(a, b), "max": max(a, b),
     }[op]  # fmt: skip
+    want = sm.f32(want)
     if math.isfinite(want):
         assert f"({format_value(float(want))}, {format_value(float(want))}, {format_value(float(want))})" in text

@@ -34,6 +34,7 @@ _MODULES: dict[str, tuple[str, str]] = {
     "obj": ("proc3d.backends.meshfile", "OBJ"),
     "ply": ("proc3d.backends.meshfile", "PLY"),
     "stl": ("proc3d.backends.meshfile", "STL"),
+    "usd": ("proc3d.backends.usd", "TARGET"),
 }
 
 

@@ -47,6 +47,9 @@ def environment() -> jinja2.Environment:
         autoescape=False,  # Python, not HTML: values go through the `py` filter instead
     )
     env.filters["py"] = py
+    from proc3d.backends.usd import usd_string
+
+    env.filters["usd"] = usd_string
     return env
 
 

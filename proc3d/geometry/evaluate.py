@@ -7,8 +7,6 @@ the ops downstream of them: the basis of live edits.
 
 from __future__ import annotations
 
-import math
-import struct
 import weakref
 from collections.abc import Iterable, Mapping
 from typing import Any, NoReturn
@@ -19,6 +17,7 @@ from proc3d.geometry.kernels import KERNELS, SIZES, NotEvaluableError
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.passes import dce, fold, legalize
+from proc3d.ir.safe_math import f32, f32x3
 from proc3d.ir.table import NODES
 from proc3d.ir.types import FLOAT, VECTOR
 
@@ -97,7 +96,7 @@ class Evaluator:
         if nd.fold is not None:
             fold, options = nd.fold, [op.attr(o.name) for o in nd.options]
             if op.type == FLOAT:
-                return lambda params: _to_f32(fold(*[values[o] for o in operands], *options))  # type: ignore[arg-type]
+                return lambda params: f32(fold(*[values[o] for o in operands], *options))  # type: ignore[arg-type]
             return lambda params: _f32(fold(*[values[o] for o in operands], *options), op)
         kernel, attrs = KERNELS[op.name], dict(op.attrs)
         size = SIZES.get(op.name)
@@ -139,31 +138,16 @@ class Evaluator:
         return label(value, name)
 
 
-_F32 = struct.Struct("f")
-_F32X3 = struct.Struct("fff")
-
-
-def _to_f32(v: float) -> float:
-    try:
-        return float(_F32.unpack(_F32.pack(v))[0])
-    except OverflowError:  # beyond float32: Blender would hold inf
-        return math.copysign(math.inf, v)
-
-
 def _f32(v: Any, op: Op) -> Any:
     """Round a number or vector to float32, as a Blender socket holds it.
 
     Blender computes math nodes in float32; rounding each result the same way makes the evaluator
     agree with it where it matters, such as ceil(2.7 / 0.18), which is 16 in float64 but 15 in
-    Blender. (Constant folding at compile time stays in float64.)"""
+    Blender. Constant folding rounds the same way (proc3d/ir/passes/fold.py)."""
     if op.type == FLOAT:
-        return _to_f32(v)
+        return f32(v)
     if op.type == VECTOR:
-        try:
-            x, y, z = _F32X3.unpack(_F32X3.pack(*v))
-        except OverflowError:
-            x, y, z = (_to_f32(c) for c in v)
-        return (x, y, z)
+        return f32x3(v)
     return v
 
 

@@ -7,6 +7,7 @@ so on. Constant folding must agree with Blender, so the fold functions live here
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable
 
 Vec = tuple[float, float, float]
@@ -137,3 +138,25 @@ def normalize(a: Vec) -> Vec:
 
 def scale(a: Vec, s: float) -> Vec:
     return (a[0] * s, a[1] * s, a[2] * s)
+
+
+# ── float32, as Blender's sockets hold numbers ─────────────────────────────────────────────────
+
+_F32 = struct.Struct("f")
+_F32X3 = struct.Struct("fff")
+
+
+def f32(v: float) -> float:
+    """`v` rounded to float32 (beyond its range: ±inf, as Blender would hold)."""
+    try:
+        return float(_F32.unpack(_F32.pack(v))[0])
+    except OverflowError:
+        return math.copysign(math.inf, v)
+
+
+def f32x3(v: Vec) -> Vec:
+    try:
+        x, y, z = _F32X3.unpack(_F32X3.pack(*v))
+    except OverflowError:
+        x, y, z = (f32(c) for c in v)
+    return (x, y, z)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from proc3d.ir import safe_math as sm
 from proc3d.ir.build import node
 from proc3d.ir.core import Op, Program, Value, const, empty
 from proc3d.ir.rewrite import Pat, Rule, cst, graph_rewrite, var
@@ -29,7 +30,10 @@ def fold_constants(op: Op) -> Op | None:
     nd = NODES.get(op.name)
     if nd is None or nd.fold is None or not op.operands or not all(o.is_const for o in op.operands):
         return None
-    args = [o.value for o in op.operands] + [op.attr(o.name) for o in nd.options]
+    # Blender holds every number in float32: fold what it would compute, operands and result
+    # rounded alike (or ceil(2.7 / 0.18) would fold to 16 where Blender makes 15).
+    operands = [_as_f32(o.value, o.type) for o in op.operands]
+    args = operands + [op.attr(o.name) for o in nd.options]
     try:
         value = nd.fold(*args)
     except (ArithmeticError, ValueError):
@@ -43,7 +47,18 @@ def fold_constants(op: Op) -> Op | None:
     if op.type == FLOAT and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     assert op.type in (FLOAT, INT, VECTOR) or isinstance(value, bool)
+    value = _as_f32(value, op.type)
+    if not _finite(value):
+        return None
     return const(value, op.type)  # type: ignore[arg-type]
+
+
+def _as_f32(v: Value, t: object) -> Value:
+    if t == FLOAT and isinstance(v, float):
+        return sm.f32(v)
+    if t == VECTOR and isinstance(v, tuple):
+        return sm.f32x3(v)
+    return v
 
 
 def _same_type(x: Op, like: Op) -> Op | None:

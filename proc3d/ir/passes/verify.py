@@ -112,7 +112,7 @@ def _check_op(op: Op, program: Program, params: Mapping[str, ParamSpec], raw: Di
                 v = worst
                 diags.error(
                     "PCG032",
-                    f"{nd.overload or nd.name}: {inp.name}={format_value(v)} is outside [{_b(inp.min)}, {_b(inp.max)}]",
+                    f"{nd.overload or nd.name}: {inp.name}={_show(v)} is outside [{_b(inp.min)}, {_b(inp.max)}]",
                     span,
                     f"use a value in the range{f'; the minimum is {_b(inp.min)}' if inp.min is not None else ''}",
                 )
@@ -130,6 +130,11 @@ def _outside(v: object, lo: float | None, hi: float | None) -> float | None:
         if (lo is not None and x < lo) or (hi is not None and x > hi):
             return float(x) if isinstance(v, tuple) else x
     return None
+
+
+def _show(v: float) -> str:
+    # Messages show what Blender would hold (float32) to 6 digits: -0.1, not -0.10000000894069672.
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def _b(v: float | None) -> str:
