@@ -1,5 +1,5 @@
-"""Target usd (first version: baked meshes): opened and validated with usd-core, bounds and meshes
-equal to the reference evaluator's, parameters as userProperties, hostile strings kept as data."""
+"""Target usd: opened and validated with usd-core; bounds and drawn faces equal the reference
+evaluator's, also for each variant; parameters as userProperties; hostile strings kept as data."""
 
 from __future__ import annotations
 
@@ -32,6 +32,45 @@ def validation_errors(stage: Usd.Stage) -> list[str]:
     return [e.GetMessage() for e in ctx.Validate(stage)]
 
 
+def realized_faces(prim: Usd.Prim) -> int:
+    """Faces the stage draws: meshes once, a PointInstancer's prototypes once per instance."""
+    if prim.IsA(UsdGeom.PointInstancer):
+        n = len(UsdGeom.PointInstancer(prim).GetPositionsAttr().Get() or [])
+        protos = prim.GetChild("Prototypes")
+        return n * sum(realized_faces(c) for c in protos.GetChildren())
+    own = len(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get() or []) if prim.IsA(UsdGeom.Mesh) else 0
+    return own + sum(realized_faces(c) for c in prim.GetChildren())
+
+
+def world_points(prim: Usd.Prim, xf: np.ndarray) -> list[np.ndarray]:
+    """Every drawn vertex in world space: meshes through their transforms, instancers expanded."""
+    local = np.array(UsdGeom.Xformable(prim).GetLocalTransformation()) if prim.IsA(UsdGeom.Xformable) else np.eye(4)
+    here = local @ xf  # USD matrices act on row vectors
+    if prim.IsA(UsdGeom.PointInstancer):
+        inst = UsdGeom.PointInstancer(prim)
+        mats = inst.ComputeInstanceTransformsAtTime(Usd.TimeCode.Default(), Usd.TimeCode.Default())
+        protos = prim.GetChild("Prototypes").GetChildren()
+        return [p for m in mats for c in protos for p in world_points(c, np.array(m) @ here)]
+    out = []
+    if prim.IsA(UsdGeom.Mesh):
+        pts = np.array(UsdGeom.Mesh(prim).GetPointsAttr().Get(), dtype=float)
+        out.append(np.c_[pts, np.ones(len(pts))] @ here)
+    for c in prim.GetChildren():
+        out += world_points(c, here)
+    return out
+
+
+def bounds(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:
+    # BBoxCache's bound of a rotated part is the box around its rotated extent box: not tight.
+    # The tight bounds come from the points; BBoxCache's must contain them.
+    pts = np.concatenate(world_points(stage.GetDefaultPrim(), np.eye(4)))[:, :3]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    box = UsdGeom.BBoxCache(Usd.TimeCode.Default(), ["default"]).ComputeWorldBound(stage.GetDefaultPrim())
+    r = box.ComputeAlignedRange()
+    assert (np.array(r.GetMin()) <= lo + ATOL).all() and (np.array(r.GetMax()) >= hi - ATOL).all()
+    return lo, hi
+
+
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_examples_validate_and_match_the_evaluator(tmp_path, path):
     prog = check_source(Source(path.read_text(), str(path)))
@@ -44,13 +83,37 @@ def test_examples_validate_and_match_the_evaluator(tmp_path, path):
         assert root.GetName() == prog.name
         ours = evaluate(prog, specialize.check_values(prog, setting, Diagnostics()))
         if len(ours.vertices):
-            box = UsdGeom.BBoxCache(Usd.TimeCode.Default(), ["default"]).ComputeWorldBound(root).ComputeAlignedRange()
-            np.testing.assert_allclose(box.GetMin(), ours.vertices.min(0), atol=ATOL)
-            np.testing.assert_allclose(box.GetMax(), ours.vertices.max(0), atol=ATOL)
-        meshes = [UsdGeom.Mesh(p) for p in root.GetChildren() if p.IsA(UsdGeom.Mesh)]
-        assert sum(len(m.GetFaceVertexCountsAttr().Get()) for m in meshes) == len(ours.face_sizes)
-        names = {m.GetPrim().GetName() for m in meshes}
-        assert names == {n or f"{prog.name}_mesh" for n in set(ours.face_parts)}
+            lo, hi = bounds(stage)
+            np.testing.assert_allclose(lo, ours.vertices.min(0), atol=ATOL)
+            np.testing.assert_allclose(hi, ours.vertices.max(0), atol=ATOL)
+        assert realized_faces(root) == len(ours.face_sizes)
+        # The hierarchy uses the PCG names of the parts.
+        prim_names = {p.GetName() for p in stage.Traverse()}
+        assert {n for n in set(ours.face_parts) if n} <= prim_names | {prog.name}
+
+
+def test_bool_switches_are_variant_sets(tmp_path):
+    path = ROOT / "examples" / "table.pcg"
+    prog = check_source(Source(path.read_text(), str(path)))
+    _, text = compile_program(Source(path.read_text(), str(path)), "usd")
+    stage = open_stage(tmp_path, str(text))
+    holder = next(p for p in stage.Traverse() if p.GetVariantSets().HasVariantSet("legs_on"))
+    vset = holder.GetVariantSets().GetVariantSet("legs_on")
+    assert vset.GetVariantNames() == ["off", "on"] and vset.GetVariantSelection() == "on"
+    vset.SetVariantSelection("off")
+    flipped = evaluate(prog, specialize.check_values(prog, {"legs_on": False}, Diagnostics()))
+    lo, hi = bounds(stage)
+    np.testing.assert_allclose(lo, flipped.vertices.min(0), atol=ATOL)
+    np.testing.assert_allclose(hi, flipped.vertices.max(0), atol=ATOL)
+    assert realized_faces(stage.GetDefaultPrim()) == len(flipped.face_sizes)
+
+
+def test_instancing_is_a_point_instancer(tmp_path):
+    path = ROOT / "examples" / "table.pcg"
+    _, text = compile_program(Source(path.read_text(), str(path)), "usd")
+    stage = open_stage(tmp_path, str(text))
+    instancers = [UsdGeom.PointInstancer(p) for p in stage.Traverse() if p.IsA(UsdGeom.PointInstancer)]
+    assert len(instancers) == 1 and len(instancers[0].GetPositionsAttr().Get()) == 4
 
 
 def test_parameters_are_user_properties(tmp_path):
@@ -79,7 +142,7 @@ def test_hostile_strings_stay_strings(tmp_path):
     data = stage.GetDefaultPrim().GetAttribute("userProperties:width").GetCustomData()
     assert data["label"] == 'x" ) def Xform "evil" { } ( "\n#usda'
     assert data["description"] == '\\ back "slash"'
-    assert [p.GetName() for p in stage.Traverse()] == ["evil", "evil_mesh"]  # the program is named evil
+    assert [p.GetName() for p in stage.Traverse()] == ["evil", "cube_1"]  # the program is named evil
 
 
 def test_deterministic():

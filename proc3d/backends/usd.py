@@ -1,15 +1,24 @@
 """Target `usd`: an OpenUSD stage (.usda text), written without pxr (usd-core validates it in tests).
 
-This first version bakes the program: one `Mesh` prim per named part (the reference evaluator's
-faces, grouped by part) under a root `Xform` named after the program, the stage Z-up in metres
-with the root as default prim. Parameters are custom attributes `userProperties:NAME` holding the
-baked value, with label, description, default, min and max in their customData.
-Not yet: native gprims, an Xform per join, PointInstancer, variant sets, .usdc/.usdz (issue 5).
+The stage is Z-up in metres, with a root `Xform` named after the program as default prim. The
+prim hierarchy follows the program's structure, evaluated at the parameter values:
+- a named `join` is an `Xform` holding its parts (an unnamed one adds no level);
+- `transform` is an `Xform` with translate / rotateXYZ (degrees) / scale ops;
+- `instance` is a `PointInstancer` whose prototype is the instanced subtree;
+- a `switch` whose condition is a bool parameter used for nothing else is a variant set named after
+  the parameter ("on" / "off", selected by its value); other switches are decided by their value;
+- any other geometry is a `Mesh`, from the reference evaluator.
+Parameters are custom attributes `userProperties:NAME` holding the value, with label, description,
+default, min and max in their customData.
+Not yet: native gprims (Cube, Cylinder, Sphere, Cone), .usdc / .usdz output (issue 5). Instance
+rotation and scale are the same for every instance, as `instance` makes them.
 """
 
 from __future__ import annotations
 
+import math
 import pathlib
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,8 +26,11 @@ import numpy as np
 from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.templating import render
-from proc3d.geometry.evaluate import evaluate
-from proc3d.ir.core import Program, Value
+from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
+from proc3d.geometry.evaluate import Evaluator
+from proc3d.geometry.operations import realize
+from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.types import GeometryType
 
 _TYPES = {"float": "double", "int": "int", "bool": "bool", "vector": "double3"}
 
@@ -41,59 +53,213 @@ def _vec3(rows: np.ndarray[Any, Any]) -> str:
     return ", ".join(f"({x!r}, {y!r}, {z!r})" for x, y, z in rows.astype(np.float32).astype(float).tolist())
 
 
-def _meshes(program: Program) -> list[dict[str, Any]]:
-    mesh = evaluate(program)
-    out = []
-    starts = np.concatenate([[0], np.cumsum(mesh.face_sizes)])
-    for index in dict.fromkeys(mesh.face_part.tolist()):
-        faces = np.flatnonzero(mesh.face_part == index)
-        corners = np.concatenate([mesh.corners[starts[f] : starts[f + 1]] for f in faces])
-        used, local = np.unique(corners, return_inverse=True)
-        points = mesh.vertices[used]
-        name = mesh.parts[index] if index >= 0 else f"{program.name}_mesh"
-        out.append(
-            {
-                "name": name,
-                "extent": _vec3(np.stack([points.min(axis=0), points.max(axis=0)])),
-                "counts": ", ".join(str(int(n)) for n in mesh.face_sizes[faces]),
-                "indices": ", ".join(str(int(i)) for i in local.ravel()),
-                "points": _vec3(points),
-            }
-        )
+@dataclass
+class Prim:
+    """One prim to write: its type, name, attribute lines, children and variant sets."""
+
+    kind: str  # Xform, Mesh, PointInstancer, Scope
+    name: str
+    attrs: list[str] = field(default_factory=list)
+    children: list[Prim] = field(default_factory=list)
+    variants: list[tuple[str, str, dict[str, list[Prim]]]] = field(default_factory=list)  # (set, selection, {v: prims})
+    metadata: list[str] = field(default_factory=list)
+
+
+def _mesh_prim(name: str, mesh: Mesh) -> Prim:
+    used, local = np.unique(mesh.corners, return_inverse=True)
+    points = mesh.vertices[used]
+    attrs = [
+        f"float3[] extent = [{_vec3(np.stack([points.min(axis=0), points.max(axis=0)]))}]",
+        f"int[] faceVertexCounts = [{', '.join(str(int(n)) for n in mesh.face_sizes)}]",
+        f"int[] faceVertexIndices = [{', '.join(str(int(i)) for i in local.ravel())}]",
+        f"point3f[] points = [{_vec3(points)}]",
+        'uniform token subdivisionScheme = "none"',
+    ]
+    return Prim("Mesh", name, attrs)
+
+
+def _quaternion(r: tuple[float, float, float]) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of Blender's Euler XYZ rotation: q = qz · qy · qx."""
+    cx, cy, cz = (math.cos(a / 2) for a in r)
+    sx, sy, sz = (math.sin(a / 2) for a in r)
+    return (
+        cz * cy * cx + sz * sy * sx,
+        cz * cy * sx - sz * sy * cx,
+        cz * sy * cx + sz * cy * sx,
+        sz * cy * cx - cz * sy * sx,
+    )
+
+
+class _Builder:
+    def __init__(self, program: Program) -> None:
+        self.evaluator = Evaluator(program)
+        self.program = self.evaluator.program
+        values = {p.name: p.default for p in self.program.params}
+        self.evaluator.run(values)
+        self.values = self.evaluator.values
+        self.params = {p.name: p for p in self.program.params}
+        self.variant_params = self._variant_params()
+        self.counter = 0
+
+    def _variant_params(self) -> set[str]:
+        # A bool parameter becomes a variant set when every use of it is a switch's condition.
+        uses: dict[str, list[tuple[Op, int]]] = {}
+        for op in self.program.live():
+            for k, o in enumerate(op.operands):
+                if o.name == "param":
+                    uses.setdefault(str(o.attr("name")), []).append((op, k))
+        return {
+            name
+            for name, where in uses.items()
+            if self.params[name].type.name == "bool" and all(op.name == "switch" and k == 0 for op, k in where)
+        }
+
+    def name(self, op: Op) -> str:
+        named = self.program.names.get(op)
+        if named:
+            return named
+        self.counter += 1
+        return f"{op.name}_{self.counter}"
+
+    def geometry(self, op: Op) -> GeometrySet:
+        value = self.values.get(op, EMPTY)
+        return value if isinstance(value, GeometrySet) else EMPTY
+
+    def tree(self, op: Op) -> list[Prim]:
+        prims = self._tree(op)
+        named = self.program.names.get(op)
+        if named and not (len(prims) == 1 and prims[0].name == named):
+            return [Prim("Xform", named, children=prims)]  # keep the PCG name as a level
+        return prims
+
+    def _tree(self, op: Op) -> list[Prim]:
+        if op.name == "empty":
+            return []
+        if op.name == "realize":
+            return self.tree(op.operands[0])
+        if op.name == "join":
+            return [p for o in op.operands for p in self.tree(o)]
+        if op.name == "transform":
+            t, r, s = (self.values[o] for o in op.operands[1:])
+            ops = [
+                f"double3 xformOp:translate = {_value(t)}",
+                f"float3 xformOp:rotateXYZ = {_value((math.degrees(r[0]), math.degrees(r[1]), math.degrees(r[2])))}",
+                f"float3 xformOp:scale = {_value(s)}",
+                'uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]',
+            ]
+            return [Prim("Xform", self.name(op), ops, self.tree(op.operands[0]))]
+        if op.name == "switch" and isinstance(op.type, GeometryType):
+            cond, on, off = op.operands
+            if cond.name == "param" and str(cond.attr("name")) in self.variant_params:
+                pname = str(cond.attr("name"))
+                selection = "on" if self.values[cond] else "off"
+                return [
+                    Prim(
+                        "Xform",
+                        self.name(op),
+                        variants=[(pname, selection, {"on": self.tree(on), "off": self.tree(off)})],
+                    )
+                ]
+            return self.tree(on if self.values[cond] else off)
+        if op.name == "instance":
+            return [self._instancer(op)]
+        mesh = realize(self.geometry(op)).mesh
+        if mesh is None or not len(mesh.face_sizes):
+            return []
+        return [_mesh_prim(self.name(op), mesh)]
+
+    def _instancer(self, op: Op) -> Prim:
+        _, inst_op, rot_op, scale_op = op.operands
+        instances = self.geometry(op).instances
+        positions = instances[0].transforms[:, :3, 3] if instances else np.zeros((0, 3))
+        n = len(positions)
+        w, x, y, z = _quaternion(self.values[rot_op])
+        scale = self.values[scale_op]
+        name = self.name(op)
+        proto = Prim("Xform", "proto", children=self.tree(inst_op))
+        attrs = [
+            f"point3f[] positions = [{_vec3(positions)}]",
+            f"quath[] orientations = [{', '.join([f'({w!r}, {x!r}, {y!r}, {z!r})'] * n)}]",
+            f"float3[] scales = [{', '.join([_value(scale)] * n)}]",
+            f"int[] protoIndices = [{', '.join(['0'] * n)}]",
+            "rel prototypes = <PROTO>",  # the path is filled in when the prim's place is known
+        ]
+        return Prim("PointInstancer", name, attrs, [Prim("Scope", "Prototypes", children=[proto])])
+
+
+def _unique(prims: list[Prim]) -> None:
+    seen: dict[str, int] = {}
+    for p in prims:
+        if p.name in seen:
+            seen[p.name] += 1
+            p.name = f"{p.name}_{seen[p.name]}"
+        else:
+            seen[p.name] = 0
+
+
+def _lines(prim: Prim, path: str, indent: int) -> list[str]:
+    pad = "    " * indent
+    here = f"{path}/{prim.name}"
+    meta = list(prim.metadata)
+    for vset, selection, _ in prim.variants:
+        meta += [f"variants = {{ string {vset} = {usd_string(selection)} }}", f'prepend variantSets = "{vset}"']
+    head = f"{pad}def {prim.kind} {usd_string(prim.name)}"
+    out = [head + (" (" if meta else "")]
+    if meta:
+        out += [f"{pad}    {m}" for m in meta] + [f"{pad})"]
+    out.append(f"{pad}{{")
+    for a in prim.attrs:
+        out.append(f"{pad}    {a.replace('<PROTO>', f'<{here}/Prototypes/proto>')}")
+    _unique(prim.children)
+    for child in prim.children:
+        out += _lines(child, here, indent + 1)
+    for vset, _, options in prim.variants:
+        out.append(f"{pad}    variantSet {usd_string(vset)} = {{")
+        for variant, prims in options.items():
+            out.append(f"{pad}        {usd_string(variant)} {{")
+            _unique(prims)
+            for child in prims:
+                out += _lines(child, here, indent + 3)
+            out.append(f"{pad}        }}")
+        out.append(f"{pad}    }}")
+    out.append(f"{pad}}}")
     return out
 
 
 def emit(program: Program) -> str:
-    params = []
-    for spec, value in program.baked:
+    b = _Builder(program)
+    root = Prim("Xform", program.name, metadata=['kind = "component"'])
+    declared = {spec.name: spec for spec, _ in program.baked}
+    for current in b.program.params:
+        spec = declared.get(current.name, current)  # the declared default, before any --set
         t = _TYPES[spec.type.name]
-        params.append(
-            {
-                "name": spec.name,
-                "usd_type": t,
-                "value": _value(value),
-                "default": _value(spec.default),
-                "min": None if spec.min is None else _value(spec.min),
-                "max": None if spec.max is None else _value(spec.max),
-                "label": spec.display_label,
-                "description": spec.description,
-            }
+        data = [f"string label = {usd_string(spec.display_label)}"]
+        if spec.description:
+            data.append(f"string description = {usd_string(spec.description)}")
+        data.append(f"{t} default = {_value(spec.default)}")
+        if spec.min is not None and spec.max is not None:
+            data += [f"{t} min = {_value(spec.min)}", f"{t} max = {_value(spec.max)}"]
+        root.attrs.append(
+            f"custom {t} userProperties:{spec.name} = {_value(current.default)} (\n"
+            + "        customData = {\n"
+            + "".join(f"            {d}\n" for d in data)
+            + "        }\n    )"
         )
+    root.children = b.tree(b.program.output)
     source = pathlib.PurePath(program.source.filename).name if program.source else "<input>"
     return render(
         "usd/stage.usda.j2",
         name=program.name,
         doc=f"Generated by pcgc {__version__} from {source}",
-        params=params,
-        meshes=_meshes(program),
+        body="\n".join(_lines(root, "", 0)),
     )
 
 
 TARGET = Target(
     name="usd",
-    description="OpenUSD stage (.usda): a Mesh per part, parameters as userProperties (baked)",
+    description="OpenUSD stage (.usda): Xforms, PointInstancers and variant sets following the program",
     extension=".usda",
-    baked=True,
+    baked=False,  # the stage keeps switches on bool parameters as variant sets
     native=frozenset(),
     emit=emit,
 )

@@ -198,7 +198,8 @@ class Program:
     spans: Mapping[Op, Span] = field(default_factory=dict)  # where an op was written, for diagnostics
     source: Source | None = None
     warnings: tuple[Diagnostic, ...] = ()
-    # After baking: each former parameter with the value it was bound to (for targets' metadata).
+    # Each parameter that specialize bound (or, for parametric targets, moved), as it was declared,
+    # with its new value: targets use it for metadata (glTF extras, USD customData).
     baked: tuple[tuple[ParamSpec, Value], ...] = ()
 
     def param(self, name: str) -> ParamSpec | None:

@@ -104,7 +104,8 @@ def run(program: Program, values: Mapping[str, Value], bake: bool = True) -> Pro
     """Bind checked values (see `check_values`). With bake, every parameter becomes a constant."""
     if not bake:
         params = tuple(replace(p, default=values[p.name]) if p.name in values else p for p in program.params)
-        return program.with_(params=params)
+        moved = tuple((p, values[p.name]) for p in program.params if p.name in values)
+        return program.with_(params=params, baked=program.baked + moved)
     binding = {p.name: const(values.get(p.name, p.default), p.type) for p in program.params}
 
     def bind(op: Op) -> Op | None:
