@@ -108,7 +108,11 @@ def cmd_compile(argv: Sequence[str]) -> int:
             raise unknown_target(target, source)
         program, out = compile_program(source, target, sets)
         _print_warnings(program.warnings, source)
-        if args.output:
+        if args.output and target == "usd" and args.output.lower().endswith((".usdc", ".usdz")):
+            from proc3d.backends.usd import write_binary  # the extension picks the USD format
+
+            write_binary(program, str(out), args.output)
+        elif args.output:
             write_atomic(args.output, out)
         elif not args.blend:
             if isinstance(out, bytes):

@@ -284,6 +284,13 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="blender",
     ),
     Entry(
+        "PCG330",
+        "USD binary output needs usd-core",
+        "`-o x.usdc` and `-o x.usdz` convert the .usda text with usd-core (pip install 'proc3d[usd]'); without it, write .usda.",
+        "out cube()\n",
+        kind="usd-binary",
+    ),
+    Entry(
         "PCG400",
         "not computable by the reference evaluator",
         "The reference evaluator (live edits, mesh output) refuses the program: a node would make more vertices than its limit (10 million unless set), checked before anything is allocated; or an optional library it needs (manifold3d, for booleans) is missing.",
@@ -308,6 +315,24 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "set":
             assert entry.example is not None
             compile_program(Source(entry.example, "example.pcg"), "ir", dict(entry.params))
+            return []
+        if entry.kind == "usd-binary":
+            import sys
+
+            from proc3d.backends.usd import write_binary
+
+            assert entry.example is not None
+            program, text = compile_program(Source(entry.example, "example.pcg"), "usd")
+            saved_pxr = sys.modules.get("pxr")
+            sys.modules["pxr"] = None  # type: ignore[assignment]  # as where usd-core is not installed
+            try:
+                with tempfile.TemporaryDirectory() as tmp:
+                    write_binary(program, str(text), os.path.join(tmp, "out.usdc"))
+            finally:
+                if saved_pxr is None:
+                    del sys.modules["pxr"]
+                else:
+                    sys.modules["pxr"] = saved_pxr
             return []
         if entry.kind == "blender":
             assert entry.example is not None

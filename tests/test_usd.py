@@ -150,3 +150,23 @@ def test_deterministic():
     a = compile_program(Source(path.read_text(), str(path)), "usd")[1]
     b = compile_program(Source(path.read_text(), str(path)), "usd")[1]
     assert a == b
+
+
+@pytest.mark.parametrize("ext", ["usdc", "usdz"])
+def test_binary_formats_by_extension(tmp_path, ext):
+    import subprocess
+    import sys
+
+    out = tmp_path / f"table.{ext}"
+    r = subprocess.run(
+        [sys.executable, "-m", "proc3d.cli", str(ROOT / "examples" / "table.pcg"), "--target", "usd", "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    data = out.read_bytes()
+    assert data[:8] == b"PXR-USDC" if ext == "usdc" else data[:2] == b"PK"
+    stage = Usd.Stage.Open(str(out))
+    assert stage.GetDefaultPrim().GetName() == "table" and validation_errors(stage) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary file left
