@@ -32,13 +32,37 @@ def validation_errors(stage: Usd.Stage) -> list[str]:
     return [e.GetMessage() for e in ctx.Validate(stage)]
 
 
+def tessellate(prim: Usd.Prim):
+    """A gprim as Blender would mesh it, from its USD size and the PCG resolution it carries."""
+    from proc3d.geometry import primitives as prim_
+
+    attr = prim.GetAttribute
+    if prim.IsA(UsdGeom.Cube):
+        s = attr("size").Get()
+        return prim_.cube((s, s, s), 2, 2, 2).mesh
+    if prim.IsA(UsdGeom.Cylinder) or prim.IsA(UsdGeom.Cone):
+        r, h, n = attr("radius").Get(), attr("height").Get(), attr("pcg:vertices").Get()
+        top = 0.0 if prim.IsA(UsdGeom.Cone) else r  # USD's cone: apex up, centred
+        return prim_.cone(top, r, h, n, 1, 1, "ngon", -h / 2).mesh
+    if prim.IsA(UsdGeom.Sphere):
+        return prim_.uv_sphere(attr("radius").Get(), attr("pcg:segments").Get(), attr("pcg:rings").Get()).mesh
+    if prim.IsA(UsdGeom.Mesh):
+        mesh = UsdGeom.Mesh(prim)
+        from proc3d.geometry.data import Mesh
+
+        counts = np.array(mesh.GetFaceVertexCountsAttr().Get(), dtype=np.int64)
+        return Mesh(np.array(mesh.GetPointsAttr().Get(), dtype=float), counts)
+    return None
+
+
 def realized_faces(prim: Usd.Prim) -> int:
     """Faces the stage draws: meshes once, a PointInstancer's prototypes once per instance."""
     if prim.IsA(UsdGeom.PointInstancer):
         n = len(UsdGeom.PointInstancer(prim).GetPositionsAttr().Get() or [])
         protos = prim.GetChild("Prototypes")
         return n * sum(realized_faces(c) for c in protos.GetChildren())
-    own = len(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get() or []) if prim.IsA(UsdGeom.Mesh) else 0
+    shape = tessellate(prim)
+    own = len(shape.face_sizes) if shape is not None else 0
     return own + sum(realized_faces(c) for c in prim.GetChildren())
 
 
@@ -52,8 +76,9 @@ def world_points(prim: Usd.Prim, xf: np.ndarray) -> list[np.ndarray]:
         protos = prim.GetChild("Prototypes").GetChildren()
         return [p for m in mats for c in protos for p in world_points(c, np.array(m) @ here)]
     out = []
-    if prim.IsA(UsdGeom.Mesh):
-        pts = np.array(UsdGeom.Mesh(prim).GetPointsAttr().Get(), dtype=float)
+    shape = tessellate(prim)
+    if shape is not None and len(shape.vertices):
+        pts = shape.vertices
         out.append(np.c_[pts, np.ones(len(pts))] @ here)
     for c in prim.GetChildren():
         out += world_points(c, here)
@@ -92,20 +117,32 @@ def test_examples_validate_and_match_the_evaluator(tmp_path, path):
         assert {n for n in set(ours.face_parts) if n} <= prim_names | {prog.name}
 
 
-def test_bool_switches_are_variant_sets(tmp_path):
-    path = ROOT / "examples" / "table.pcg"
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_each_variant_matches_the_switch_flipped(tmp_path, path):
     prog = check_source(Source(path.read_text(), str(path)))
-    _, text = compile_program(Source(path.read_text(), str(path)), "usd")
-    stage = open_stage(tmp_path, str(text))
-    holder = next(p for p in stage.Traverse() if p.GetVariantSets().HasVariantSet("legs_on"))
-    vset = holder.GetVariantSets().GetVariantSet("legs_on")
-    assert vset.GetVariantNames() == ["off", "on"] and vset.GetVariantSelection() == "on"
-    vset.SetVariantSelection("off")
-    flipped = evaluate(prog, specialize.check_values(prog, {"legs_on": False}, Diagnostics()))
-    lo, hi = bounds(stage)
-    np.testing.assert_allclose(lo, flipped.vertices.min(0), atol=ATOL)
-    np.testing.assert_allclose(hi, flipped.vertices.max(0), atol=ATOL)
-    assert realized_faces(stage.GetDefaultPrim()) == len(flipped.face_sizes)
+    stage = open_stage(tmp_path, str(compile_program(Source(path.read_text(), str(path)), "usd")[1]))
+    holders = [p for p in stage.Traverse() if p.GetVariantSets().GetNames()]
+    for holder in holders:
+        for name in holder.GetVariantSets().GetNames():
+            vset = holder.GetVariantSets().GetVariantSet(name)
+            spec = prog.param(name)
+            assert spec is not None and spec.type.name == "bool"
+            assert vset.GetVariantNames() == ["off", "on"]
+            assert vset.GetVariantSelection() == ("on" if spec.default else "off")
+            vset.SetVariantSelection("off" if spec.default else "on")
+            flipped = evaluate(prog, specialize.check_values(prog, {name: not spec.default}, Diagnostics()))
+            if len(flipped.vertices):
+                lo, hi = bounds(stage)
+                np.testing.assert_allclose(lo, flipped.vertices.min(0), atol=ATOL, err_msg=name)
+                np.testing.assert_allclose(hi, flipped.vertices.max(0), atol=ATOL, err_msg=name)
+            assert realized_faces(stage.GetDefaultPrim()) == len(flipped.face_sizes), name
+            vset.SetVariantSelection("on" if spec.default else "off")
+
+
+def test_table_has_a_legs_variant(tmp_path):
+    path = ROOT / "examples" / "table.pcg"
+    stage = open_stage(tmp_path, str(compile_program(Source(path.read_text(), str(path)), "usd")[1]))
+    assert any(p.GetVariantSets().HasVariantSet("legs_on") for p in stage.Traverse())
 
 
 def test_instancing_is_a_point_instancer(tmp_path):
@@ -170,3 +207,25 @@ def test_binary_formats_by_extension(tmp_path, ext):
     stage = Usd.Stage.Open(str(out))
     assert stage.GetDefaultPrim().GetName() == "table" and validation_errors(stage) == []
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary file left
+
+
+def test_native_gprims_tessellate_to_the_reference(tmp_path):
+    src = (
+        "in r = 0.3 [0.1, 1]\n"
+        "box = cube(size=(1, 2, 3)) |> T(2, 0, 0)\n"
+        "post = cylinder(radius=r, depth=2, vertices=12)\n"
+        "tip = cone(radius_bottom=r, depth=1, vertices=10) |> T(0, 0, 1)\n"
+        "ball = uv_sphere(radius=0.5, segments=8, rings=5) |> T(-2, 0, 0)\n"
+        "out join(box, post, tip, ball)\n"
+    )
+    prog = check_source(Source(src, "gprims.pcg"))
+    stage = open_stage(tmp_path, str(compile_program(Source(src, "gprims.pcg"), "usd")[1]))
+    assert validation_errors(stage) == []
+    kinds = sorted(p.GetTypeName() for p in stage.Traverse() if p.IsA(UsdGeom.Gprim))
+    assert kinds == ["Cone", "Cube", "Cylinder", "Sphere"]
+    ours = evaluate(prog)
+    theirs = np.concatenate(world_points(stage.GetDefaultPrim(), np.eye(4)))[:, :3]
+    assert len(theirs) == len(ours.vertices)
+    gap = np.linalg.norm(theirs[:, None] - ours.vertices[None], axis=2).min(axis=1).max()
+    assert gap < ATOL  # every tessellated gprim vertex lies on a reference vertex
+    assert realized_faces(stage.GetDefaultPrim()) == len(ours.face_sizes)

@@ -7,11 +7,13 @@ prim hierarchy follows the program's structure, evaluated at the parameter value
 - `instance` is a `PointInstancer` whose prototype is the instanced subtree;
 - a `switch` whose condition is a bool parameter used for nothing else is a variant set named after
   the parameter ("on" / "off", selected by its value); other switches are decided by their value;
+- a cube, a cylinder or cone with flat n-gon caps, and a UV sphere are native gprims (Cube,
+  Cylinder, Cone, Sphere) carrying their PCG resolution as `pcg:vertices` (or `pcg:segments`,
+  `pcg:rings`);
 - any other geometry is a `Mesh`, from the reference evaluator.
 Parameters are custom attributes `userProperties:NAME` holding the value, with label, description,
 default, min and max in their customData.
-`-o x.usdc` / `-o x.usdz` converts the text with usd-core. Not yet: native gprims (Cube, Cylinder,
-Sphere, Cone) (issue 5). Instance
+`-o x.usdc` / `-o x.usdz` converts the text with usd-core. Instance
 rotation and scale are the same for every instance, as `instance` makes them.
 """
 
@@ -164,10 +166,66 @@ class _Builder:
             return self.tree(on if self.values[cond] else off)
         if op.name == "instance":
             return [self._instancer(op)]
+        gprim = self._gprim(op)
+        if gprim is not None:
+            return [gprim]
         mesh = realize(self.geometry(op)).mesh
         if mesh is None or not len(mesh.face_sizes):
             return []
         return [_mesh_prim(self.name(op), mesh)]
+
+    def _gprim(self, op: Op) -> Prim | None:
+        """A native gprim where one has the primitive's exact shape; its PCG resolution rides along
+        as `pcg:` attributes, so a tool can tessellate it as Blender does (the tests do)."""
+        a = [self.values[o] for o in op.operands]
+        name = self.name(op)
+        if op.name == "cube" and a[1:] == [2, 2, 2]:
+            sx, sy, sz = a[0]
+            return Prim(
+                "Cube",
+                name,
+                [
+                    "double size = 1",
+                    "float3[] extent = [(-0.5, -0.5, -0.5), (0.5, 0.5, 0.5)]",
+                    f"float3 xformOp:scale = {_value((sx, sy, sz))}",
+                    'uniform token[] xformOpOrder = ["xformOp:scale"]',
+                ],
+            )
+        flat_caps = op.attr("fill") == "ngon" and a[-2:] == [1, 1] if op.name in ("cylinder", "cone") else False
+        if op.name == "cylinder" and flat_caps and a[0] > 0:
+            r, h, n = a[0], a[1], a[2]
+            return Prim("Cylinder", name, self._round(r, h, n))
+        if op.name == "cone" and flat_caps and a[1] == 0 and a[0] > 0:
+            r, h, n = a[0], a[2], a[3]
+            # USD's cone is centred with its apex up; Blender's stands on z = 0.
+            lift = [
+                f"double3 xformOp:translate = (0.0, 0.0, {h / 2!r})",
+                'uniform token[] xformOpOrder = ["xformOp:translate"]',
+            ]
+            return Prim("Cone", name, self._round(r, h, n) + lift)
+        if op.name == "uv_sphere" and a[0] > 0:
+            r, seg, rings = a
+            return Prim(
+                "Sphere",
+                name,
+                [
+                    f"double radius = {r!r}",
+                    f"float3[] extent = [({-r!r}, {-r!r}, {-r!r}), ({r!r}, {r!r}, {r!r})]",
+                    f"custom int pcg:segments = {seg}",
+                    f"custom int pcg:rings = {rings}",
+                ],
+            )
+        return None
+
+    @staticmethod
+    def _round(r: float, h: float, n: int) -> list[str]:
+        return [
+            'uniform token axis = "Z"',
+            f"double radius = {r!r}",
+            f"double height = {h!r}",
+            f"float3[] extent = [({-r!r}, {-r!r}, {-h / 2!r}), ({r!r}, {r!r}, {h / 2!r})]",
+            f"custom int pcg:vertices = {n}",
+        ]
 
     def _instancer(self, op: Op) -> Prim:
         _, inst_op, rot_op, scale_op = op.operands
