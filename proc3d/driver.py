@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import os
-import tempfile
 from collections.abc import Iterator, Mapping
 
 from proc3d import backends
+from proc3d.atomic import write_atomic
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source
 from proc3d.ir.core import Program
 from proc3d.ir.lower import lower
@@ -151,23 +150,6 @@ def compile(
     text: str, target: str, params: Mapping[str, object] | None = None, filename: str = "<input>"
 ) -> str | bytes:
     return compile_program(Source(text, filename), target, params)[1]
-
-
-def write_atomic(path: str, data: str | bytes) -> None:
-    """Write the whole file or nothing: a temporary file beside it, then a rename."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".pcgc-", dir=folder)
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; an output file gets the usual mode
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 __all__ = [

@@ -14,6 +14,7 @@ import subprocess
 import tempfile
 from collections.abc import Callable, Mapping
 
+from proc3d.atomic import atomic_output
 from proc3d.backends.blender_graph import blender_graph
 from proc3d.diagnostics import Diagnostics, PCGError, Source
 from proc3d.ir.core import Program, Value
@@ -73,10 +74,7 @@ def save_blend(program: Program, script: str, out_path: str) -> None:
 def _blender_to_file(program: Program, args: Callable[[str], list[str]], out_path: str, what: str) -> None:
     """Run Blender to write a file: into a temporary file beside `out_path`, renamed only when
     Blender succeeded, so the output is whole or not there (PCG310 says why)."""
-    folder = os.path.dirname(os.path.abspath(out_path))
-    fd, tmp = tempfile.mkstemp(prefix=".pcgc-", suffix=os.path.splitext(out_path)[1], dir=folder)
-    os.close(fd)
-    try:
+    with atomic_output(out_path, os.path.splitext(out_path)[1]) as tmp:
         run = subprocess.run([blender_python(), *args(tmp)], capture_output=True, text=True, timeout=600)
         if run.returncode != 0 or not os.path.getsize(tmp):
             d = Diagnostics(program.source)
@@ -84,13 +82,6 @@ def _blender_to_file(program: Program, args: Callable[[str], list[str]], out_pat
             hint = "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON"
             d.error("PCG310", f"Blender could not {what}: {tail[0]}", None, hint)
             raise PCGError(d.items, program.source)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; an output file gets the usual mode
-        os.replace(tmp, out_path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 __all__ = ["Source", "blender_python", "render", "save_blend"]

@@ -320,6 +320,8 @@ def write_binary(program: Program, usda: str, out_path: str) -> None:
     import os
     import tempfile
 
+    from proc3d.atomic import atomic_output
+
     try:
         from pxr import Sdf, UsdUtils
     except ImportError:
@@ -329,7 +331,6 @@ def write_binary(program: Program, usda: str, out_path: str) -> None:
         name = os.path.basename(out_path)
         d.error("PCG330", f"writing {name} needs usd-core", None, "pip install 'proc3d[usd]', or write .usda")
         raise PCGError(d.items, program.source) from None
-    folder = os.path.dirname(os.path.abspath(out_path))
     suffix = os.path.splitext(out_path)[1].lower()
     with tempfile.TemporaryDirectory() as tmp:
         text = os.path.join(tmp, f"{program.name}.usda")
@@ -338,22 +339,13 @@ def write_binary(program: Program, usda: str, out_path: str) -> None:
         crate = os.path.join(tmp, f"{program.name}.usdc")
         layer = Sdf.Layer.FindOrOpen(text)
         assert layer is not None and layer.Export(crate)
-        fd, partial = tempfile.mkstemp(prefix=".pcgc-", suffix=suffix, dir=folder)
-        os.close(fd)
-        try:
+        with atomic_output(out_path, suffix) as partial:
             if suffix == ".usdz":
                 os.unlink(partial)  # the packager creates the file itself
                 assert UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(crate), partial)
             else:
                 with open(crate, "rb") as src, open(partial, "wb") as dst:
                     dst.write(src.read())
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(partial, 0o666 & ~umask)
-            os.replace(partial, out_path)
-        finally:
-            if os.path.exists(partial):
-                os.unlink(partial)
 
 
 TARGET = Target(
