@@ -17,9 +17,9 @@ from proc3d.geometry.kernels import KERNELS, SIZES, NotEvaluableError
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.passes import dce, fold, legalize
-from proc3d.ir.safe_math import f32, f32x3
+from proc3d.ir.safe_math import as_socket, f32
 from proc3d.ir.table import NODES
-from proc3d.ir.types import FLOAT, VECTOR
+from proc3d.ir.types import FLOAT
 
 
 def prepare(program: Program) -> Program:
@@ -139,16 +139,7 @@ class Evaluator:
 
 
 def _f32(v: Any, op: Op) -> Any:
-    """Round a number or vector to float32, as a Blender socket holds it.
-
-    Blender computes math nodes in float32; rounding each result the same way makes the evaluator
-    agree with it where it matters, such as ceil(2.7 / 0.18), which is 16 in float64 but 15 in
-    Blender. Constant folding rounds the same way (proc3d/ir/passes/fold.py)."""
-    if op.type == FLOAT:
-        return f32(v)
-    if op.type == VECTOR:
-        return f32x3(v)
-    return v
+    return as_socket(v, str(op.type))  # float32, as Blender holds it (safe_math.as_socket says why)
 
 
 def label(geo: GeometrySet, name: str) -> GeometrySet:

@@ -160,3 +160,16 @@ def f32x3(v: Vec) -> Vec:
     except OverflowError:
         x, y, z = (f32(c) for c in v)
     return (x, y, z)
+
+
+def as_socket(v: object, kind: str) -> object:
+    """A value as a Blender socket of `kind` ("float", "vector", …) holds it: floats in float32.
+
+    Blender computes math nodes in float32; rounding every operand and result the same way makes
+    folding and the reference evaluator agree with it where it matters, such as ceil(2.7 / 0.18),
+    which is 16 in float64 but 15 in Blender."""
+    if kind == "float" and isinstance(v, int | float) and not isinstance(v, bool):
+        return f32(float(v))
+    if kind == "vector" and isinstance(v, tuple):
+        return f32x3(v)
+    return v

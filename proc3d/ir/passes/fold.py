@@ -32,7 +32,7 @@ def fold_constants(op: Op) -> Op | None:
         return None
     # Blender holds every number in float32: fold what it would compute, operands and result
     # rounded alike (or ceil(2.7 / 0.18) would fold to 16 where Blender makes 15).
-    operands = [_as_f32(o.value, o.type) for o in op.operands]
+    operands = [sm.as_socket(o.value, str(o.type)) for o in op.operands]
     args = operands + [op.attr(o.name) for o in nd.options]
     try:
         value = nd.fold(*args)
@@ -47,18 +47,10 @@ def fold_constants(op: Op) -> Op | None:
     if op.type == FLOAT and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     assert op.type in (FLOAT, INT, VECTOR) or isinstance(value, bool)
-    value = _as_f32(value, op.type)
+    value = sm.as_socket(value, str(op.type))  # type: ignore[assignment]
     if not _finite(value):
         return None
     return const(value, op.type)  # type: ignore[arg-type]
-
-
-def _as_f32(v: Value, t: object) -> Value:
-    if t == FLOAT and isinstance(v, float):
-        return sm.f32(v)
-    if t == VECTOR and isinstance(v, tuple):
-        return sm.f32x3(v)
-    return v
 
 
 def _same_type(x: Op, like: Op) -> Op | None:
