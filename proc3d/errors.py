@@ -7,8 +7,10 @@ it with a snapshot, so each code is proven to exist, to fire, and to read well.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
+from unittest import mock
 
 from proc3d.diagnostics import PCGError, Source
 
@@ -317,22 +319,13 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             compile_program(Source(entry.example, "example.pcg"), "ir", dict(entry.params))
             return []
         if entry.kind == "usd-binary":
-            import sys
-
             from proc3d.backends.usd import write_binary
 
             assert entry.example is not None
             program, text = compile_program(Source(entry.example, "example.pcg"), "usd")
-            saved_pxr = sys.modules.get("pxr")
-            sys.modules["pxr"] = None  # type: ignore[assignment]  # as where usd-core is not installed
-            try:
-                with tempfile.TemporaryDirectory() as tmp:
-                    write_binary(program, str(text), os.path.join(tmp, "out.usdc"))
-            finally:
-                if saved_pxr is None:
-                    del sys.modules["pxr"]
-                else:
-                    sys.modules["pxr"] = saved_pxr
+            # As where usd-core is not installed: a None in sys.modules makes the import fail.
+            with mock.patch.dict(sys.modules, {"pxr": None}), tempfile.TemporaryDirectory() as tmp:
+                write_binary(program, str(text), os.path.join(tmp, "out.usdc"))
             return []
         if entry.kind == "blender":
             assert entry.example is not None
@@ -346,22 +339,13 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             verify.run(parse_program(entry.example, "example.pcgir"))
             return []
         if entry.kind == "render":
-            import sys
-
             from proc3d.render import render
 
             assert entry.example is not None
             program = check_source(Source(entry.example, "example.pcg"))
-            saved = os.environ.get("PROC3D_BLENDER_PYTHON")
-            os.environ["PROC3D_BLENDER_PYTHON"] = sys.executable  # a python without bpy
-            try:
-                with tempfile.TemporaryDirectory() as tmp:
-                    render(program, os.path.join(tmp, "out.png"))
-            finally:
-                if saved is None:
-                    del os.environ["PROC3D_BLENDER_PYTHON"]
-                else:
-                    os.environ["PROC3D_BLENDER_PYTHON"] = saved
+            no_bpy = {"PROC3D_BLENDER_PYTHON": sys.executable}  # a python without bpy
+            with mock.patch.dict(os.environ, no_bpy), tempfile.TemporaryDirectory() as tmp:
+                render(program, os.path.join(tmp, "out.png"))
             return []
         if entry.kind == "evaluate":
             from proc3d.geometry.evaluate import evaluate

@@ -1,8 +1,9 @@
-"""Jinja for the text targets: one environment, and a `py` filter that writes Python literals.
+"""Jinja for the text targets: one environment, and filters that write literals safely.
 
 Everything a PCG file supplies (names, labels, descriptions, numbers) reaches generated Python
 only through `py`, which is `repr` for strings (quotes and backslashes escaped, so a label can
-never end the string and become code) and canonical text for numbers.
+never end the string and become code) and canonical text for numbers; it reaches USD only through
+`usd`, which escapes a USD string literal the same way.
 """
 
 from __future__ import annotations
@@ -36,6 +37,12 @@ def py(value: Any) -> str:
     raise TypeError(f"no Python literal for {value!r}")
 
 
+def usd_string(s: str) -> str:
+    """A USD string literal: every character that could end it or break the line is escaped."""
+    escaped = s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\r", "\\r")
+    return f'"{escaped}"'
+
+
 @functools.cache
 def environment() -> jinja2.Environment:
     env = jinja2.Environment(
@@ -47,8 +54,6 @@ def environment() -> jinja2.Environment:
         autoescape=False,  # Python, not HTML: values go through the `py` filter instead
     )
     env.filters["py"] = py
-    from proc3d.backends.usd import usd_string
-
     env.filters["usd"] = usd_string
     return env
 

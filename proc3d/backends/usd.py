@@ -28,7 +28,7 @@ import numpy as np
 
 from proc3d import __version__
 from proc3d.backends import Target
-from proc3d.backends.templating import render
+from proc3d.backends.templating import render, usd_string
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
 from proc3d.geometry.evaluate import Evaluator
 from proc3d.geometry.operations import realize
@@ -36,12 +36,6 @@ from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.types import GeometryType
 
 _TYPES = {"float": "double", "int": "int", "bool": "bool", "vector": "double3"}
-
-
-def usd_string(s: str) -> str:
-    """A USD string literal: every character that could end it or break the line is escaped."""
-    escaped = s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\r", "\\r")
-    return f'"{escaped}"'
 
 
 def _value(v: Value) -> str:
