@@ -51,19 +51,18 @@ class Model:
 
     def undo(self) -> bool:
         """Step back to the previous parameter state; False when there is none."""
-        if not self._undo:
-            return False
-        self._redo.append(dict(self._values))
-        prev = self._undo.pop()
-        self._apply(prev, {k for k in prev if prev[k] != self._values[k]})
-        return True
+        return self._step(self._undo, self._redo)
 
     def redo(self) -> bool:
-        if not self._redo:
+        """Step forward again after an undo; False when there is nothing to redo."""
+        return self._step(self._redo, self._undo)
+
+    def _step(self, source: list[dict[str, Value]], target: list[dict[str, Value]]) -> bool:
+        if not source:
             return False
-        self._undo.append(dict(self._values))
-        nxt = self._redo.pop()
-        self._apply(nxt, {k for k in nxt if nxt[k] != self._values[k]})
+        target.append(dict(self._values))
+        state = source.pop()
+        self._apply(state, {k for k in state if state[k] != self._values[k]})
         return True
 
     def _apply(self, values: dict[str, Value], changed: builtins.set[str]) -> None:
