@@ -127,7 +127,7 @@ def compile_program(
     )
     with gc_paused():
         program = run_pipeline(program, opts)
-    if target in ("blender", "infinigen"):
+    if tgt.sliders:
         program = program.with_(warnings=program.warnings + tuple(_unbounded_sliders(program, target)))
     return program, tgt.emit(program)
 

@@ -22,6 +22,7 @@ class Target:
     baked: bool  # needs every parameter bound to a constant (mesh formats)
     native: frozenset[str]  # table nodes with a lowering that this target expresses itself
     emit: Emitter
+    sliders: bool = False  # parameters become UI sliders: a number without a range warns (PCG320)
 
 
 # name -> (module, attribute holding its Target)

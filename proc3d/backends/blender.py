@@ -66,4 +66,5 @@ TARGET = Target(
     baked=False,
     native=frozenset(),
     emit=emit,
+    sliders=True,
 )

@@ -120,4 +120,5 @@ TARGET = Target(
     baked=False,
     native=frozenset(),
     emit=emit,
+    sliders=True,
 )
