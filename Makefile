@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env infinigen-env gltf-validator demo test lint typecheck docs bench clean
+.PHONY: setup blender-env infinigen-env gltf-validator openscad demo test lint typecheck docs bench clean
 
 setup: $(STAMP)
 
@@ -30,6 +30,10 @@ infinigen-env:
 gltf-validator:
 	@tools/gltf_validator_env.sh > /dev/null
 
+# OpenSCAD, from Debian's packages (apt, once).
+openscad:
+	@tools/openscad_env.sh > /dev/null
+
 demo: setup
 	$(BIN)/pcgc check $(EXAMPLES)
 	$(BIN)/pcgc fmt --check $(EXAMPLES)
@@ -41,10 +45,13 @@ demo: setup
 	  $(BIN)/pcgc $$f --target blender -o out/$$n.blender.py 2>/dev/null && \
 	  $(BIN)/pcgc $$f --target infinigen -o out/$$n.infinigen.py 2>/dev/null && \
 	  $(BIN)/pcgc $$f --target gltf -o out/$$n.glb && \
+	  $(BIN)/pcgc $$f --target usd -o out/$$n.usda && \
+	  { $(BIN)/pcgc $$f --target openscad -o out/$$n.scad 2>/dev/null || test $$n = lamp; } && \
 	  $(BIN)/pcgc $$f --target stl -o out/$$n.stl || exit 1; \
 	done
 	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/:"
-	@echo "      parameters (.params.json), IR (.pcgir), Blender scripts, Infinigen code, glTF (.glb), STL"
+	@echo "      parameters (.params.json), IR (.pcgir), Blender scripts, Infinigen code, glTF (.glb), USD, OpenSCAD, STL"
+	@echo "      (lamp has no .scad: its shade is a sheet without thickness, which OpenSCAD cannot model)"
 	$(BIN)/pcgc params examples/table.pcg
 
 lint: setup
@@ -54,7 +61,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck blender-env infinigen-env gltf-validator
+test: lint typecheck blender-env infinigen-env gltf-validator openscad
 	$(BIN)/python -m pytest
 
 docs: setup

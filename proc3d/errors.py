@@ -293,6 +293,13 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="usd-binary",
     ),
     Entry(
+        "PCG340",
+        "the target cannot express a node",
+        'OpenSCAD models solids: a surface without volume (a grid, an unextruded fill or filled circle, a cylinder or cone with fill="none", an open sweep), an extrusion of faces that are not flat in the XY plane, a sweep along anything but straight lines and circles about Z, instancing on the points of a solid, and an ico_sphere with non-constant subdivisions are refused, one diagnostic per node; nothing is written. docs/targets.md lists what each node becomes.',
+        "in w = 1.0 [0.5, 2]\nout grid(size_x=w)\n",
+        kind="openscad",
+    ),
+    Entry(
         "PCG400",
         "not computable by the reference evaluator",
         "The reference evaluator (live edits, mesh output) refuses the program: a node would make more vertices than its limit (10 million unless set), checked before anything is allocated; or an optional library it needs (manifold3d, for booleans) is missing.",
@@ -330,6 +337,10 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "blender":
             assert entry.example is not None
             return list(compile_program(Source(entry.example, "example.pcg"), "blender")[0].warnings)
+        if entry.kind == "openscad":
+            assert entry.example is not None
+            compile_program(Source(entry.example, "example.pcg"), "openscad")
+            return []
         if entry.kind == "target":
             assert entry.example is not None
             compile_program(Source(entry.example, "example.pcg"), "gltf-bad")

@@ -8,7 +8,7 @@ import pytest
 
 from proc3d.diagnostics import PCGError, Source
 from proc3d.driver import check_source, lower_source
-from proc3d.ir.core import Program
+from proc3d.ir.core import Program, Value
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "examples").glob("*.pcg"))
@@ -81,3 +81,15 @@ def load_results(outdir: pathlib.Path, counts: list[int]) -> dict[tuple[int, int
                 z = np.load(base.with_suffix(".npz"))
                 out[(i, j)] = {k: z[k] for k in z.files}
     return out
+
+
+def settings_for(program: Program) -> list[dict[str, Value]]:
+    """Defaults, then every number at its maximum with bools flipped, then every number at its minimum."""
+    high: dict[str, Value] = {}
+    low: dict[str, Value] = {}
+    for p in program.params:
+        if p.type.name == "bool":
+            high[p.name] = not p.default
+        elif p.min is not None and p.max is not None:
+            high[p.name], low[p.name] = p.max, p.min
+    return [{}, high, low]

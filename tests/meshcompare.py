@@ -63,3 +63,124 @@ def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where:
         np.testing.assert_allclose(ours.vertices, tv, atol=ATOL, err_msg=where)
         assert ours.face_sizes.tolist() == theirs["face_sizes"].tolist(), where
         assert ours.corners.tolist() == theirs["corners"].tolist(), where
+
+
+# ── solids (the OpenSCAD round trip) ─────────────────────────────────────────────────────────
+
+
+def components(mesh: Mesh) -> list[np.ndarray]:
+    """The faces of each connected piece, as triangle index arrays (pieces share no vertex)."""
+    from proc3d.geometry.data import triangulate
+
+    tris = triangulate(mesh).astype(np.int64)
+    parent = list(range(len(mesh.vertices)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for x, y, z in tris.tolist():
+        rx, ry, rz = find(x), find(y), find(z)
+        parent[ry] = rx
+        parent[find(rz)] = rx
+    roots = np.array([find(i) for i in tris[:, 0].tolist()])
+    return [tris[roots == r] for r in np.unique(roots)]
+
+
+def close_holes(tris: np.ndarray) -> np.ndarray:
+    """The triangles with each boundary loop capped by a fan. Blender's Extrude Mesh moves the
+    faces it extrudes, leaving the base open; OpenSCAD's linear_extrude is a closed prism: the
+    comparison closes the base (a flat loop, the outline of the faces that moved)."""
+    directed = {(u, v) for a, b, c in tris.tolist() for u, v in ((a, b), (b, c), (c, a))}
+    nxt = {u: v for u, v in directed if (v, u) not in directed}
+    caps = []
+    while nxt:
+        start, loop = next(iter(nxt)), []
+        u = start
+        while u in nxt:
+            loop.append(u)
+            u = nxt.pop(u)
+        caps += [[loop[0], loop[i + 1], loop[i]] for i in range(1, len(loop) - 1)]
+    return np.concatenate([tris, np.array(caps, dtype=np.int64).reshape(-1, 3)])
+
+
+def solid(mesh: Mesh):
+    """The solid a mesh's closed pieces enclose together: their union, as OpenSCAD's implicit union
+    of a join makes it (manifold3d)."""
+    import manifold3d
+
+    pieces = []
+    # Snapped to a grid of 2^-20: Blender's float32 leaves touching parts an ulp apart, which a
+    # union keeps as a sliver of inner faces; snapped, they meet exactly.
+    grid = 2.0**-20
+    vertices = np.round(mesh.vertices / grid) * grid
+    for tris in components(mesh):
+        # Doubles: touching parts (a mattress on its frame) must meet exactly, or a sliver of
+        # inner faces stays between them.
+        m = manifold3d.Mesh64(vert_properties=vertices, tri_verts=close_holes(tris).astype(np.uint64))
+        m.merge()
+        pieces.append(manifold3d.Manifold(m))
+    out = manifold3d.Manifold.batch_boolean(pieces, manifold3d.OpType.Add) if pieces else manifold3d.Manifold()
+    res = out.to_mesh64()
+    return np.asarray(res.vert_properties, dtype=np.float64)[:, :3], np.asarray(res.tri_verts, dtype=np.int64)
+
+
+def triangle_distances(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance from each point to the nearest of the triangles (n × 3 × 3), by brute force in
+    chunks (Ericson's closest point on a triangle; trimesh's needs rtree, which is not installed)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac = b - a, c - a
+    best = np.full(len(points), np.inf)
+    for start in range(0, len(points), 256):
+        p = points[start : start + 256, None, :]
+        ap = p - a
+        d1, d2 = (ab * ap).sum(-1), (ac * ap).sum(-1)
+        bp = p - b
+        d3, d4 = (ab * bp).sum(-1), (ac * bp).sum(-1)
+        cp = p - c
+        d5, d6 = (ab * cp).sum(-1), (ac * cp).sum(-1)
+        va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+        denom = va + vb + vc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(denom != 0, vb / denom, 0.0)
+            w = np.where(denom != 0, vc / denom, 0.0)
+        closest = a + ab * v[..., None] + ac * w[..., None]  # inside the face
+        # Outside: the nearest point is on an edge; clamp to each edge and take the nearest.
+        cands = [closest]
+        for s, e in ((a, b), (b, c), (c, a)):
+            se = e - s
+            t = np.clip(((p - s) * se).sum(-1) / np.maximum((se * se).sum(-1), 1e-30), 0, 1)
+            cands.append(s + se * t[..., None])
+        inside = (va >= 0) & (vb >= 0) & (vc >= 0)
+        dist = [np.linalg.norm(p - q, axis=-1) for q in cands]
+        face = np.where(inside, dist[0], np.inf)
+        d = np.minimum.reduce([face, dist[1], dist[2], dist[3]])
+        best[start : start + 256] = d.min(axis=1)
+    return best
+
+
+def chamfer(va: np.ndarray, ta: np.ndarray, vb: np.ndarray, tb: np.ndarray, samples: int = 2000) -> float:
+    """Symmetric Chamfer distance: the mean distance from points sampled on each surface to the
+    other surface, averaged over both directions (seeded, so repeatable)."""
+    rng = np.random.default_rng(0)
+
+    def sample(v: np.ndarray, t: np.ndarray) -> np.ndarray:
+        tri = v[t]
+        area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+        pick = rng.choice(len(t), size=samples, p=area / area.sum())
+        r1, r2 = rng.random(samples), rng.random(samples)
+        flip = r1 + r2 > 1
+        r1, r2 = np.where(flip, 1 - r1, r1), np.where(flip, 1 - r2, r2)
+        x = tri[pick]
+        return x[:, 0] + (x[:, 1] - x[:, 0]) * r1[:, None] + (x[:, 2] - x[:, 0]) * r2[:, None]
+
+    ab = triangle_distances(sample(va, ta), vb[tb]).mean()
+    ba = triangle_distances(sample(vb, tb), va[ta]).mean()
+    return float((ab + ba) / 2)
+
+
+def triangle_volume(v: np.ndarray, t: np.ndarray) -> float:
+    tri = v[t]
+    return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import EXAMPLES, load_results, run_blender
+from conftest import EXAMPLES, load_results, run_blender, settings_for
 from meshcompare import assert_same
 
 from proc3d.backends.blender_graph import blender_graph
@@ -75,18 +75,6 @@ NODE_CASES = [
     "union(cube(), cube() |> T(0.5, 0.5, 0.5))",
     "intersect(cylinder(vertices=16), cube(size=1.5))",
 ]
-
-
-def settings_for(program: Program) -> list[dict[str, Value]]:
-    """Defaults, then every number at its maximum with bools flipped, then every number at its minimum."""
-    high: dict[str, Value] = {}
-    low: dict[str, Value] = {}
-    for p in program.params:
-        if p.type.name == "bool":
-            high[p.name] = not p.default
-        elif p.min is not None and p.max is not None:
-            high[p.name], low[p.name] = p.max, p.min
-    return [{}, high, low]
 
 
 def _cases() -> list[tuple[str, Program, list[dict[str, Value]]]]:

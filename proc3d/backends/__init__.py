@@ -33,6 +33,7 @@ _MODULES: dict[str, tuple[str, str]] = {
     "infinigen": ("proc3d.backends.infinigen", "TARGET"),
     "ir": ("proc3d.backends.ir", "TARGET"),
     "obj": ("proc3d.backends.meshfile", "OBJ"),
+    "openscad": ("proc3d.backends.openscad", "TARGET"),
     "ply": ("proc3d.backends.meshfile", "PLY"),
     "stl": ("proc3d.backends.meshfile", "STL"),
     "usd": ("proc3d.backends.usd", "TARGET"),

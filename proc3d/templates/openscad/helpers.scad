@@ -1,0 +1,202 @@
+// The pcgc helper library for OpenSCAD: Blender's node semantics, written as OpenSCAD functions
+// and modules. The openscad target copies in only the blocks a program uses; each block starts
+// with a `//@ name: dependencies` line. Angles are radians in PCG and degrees in OpenSCAD.
+
+//@ pcg_div:
+// Blender's safe division: 0 when dividing by 0.
+function pcg_div(a, b) = b == 0 ? 0 : a / b;
+
+//@ pcg_vdiv: pcg_div
+function pcg_vdiv(a, b) = [for (i = [0 : 2]) pcg_div(a[i], b[i])];
+
+//@ pcg_vmul:
+function pcg_vmul(a, b) = [for (i = [0 : 2]) a[i] * b[i]];
+
+//@ pcg_mod:
+// Truncated modulo (C's fmod, the sign of a), 0 when b is 0.
+function pcg_mod(a, b) = b == 0 ? 0 : a % b;
+
+//@ pcg_vmod: pcg_mod
+function pcg_vmod(a, b) = [for (i = [0 : 2]) pcg_mod(a[i], b[i])];
+
+//@ pcg_vmin:
+function pcg_vmin(a, b) = [for (i = [0 : 2]) min(a[i], b[i])];
+
+//@ pcg_vmax:
+function pcg_vmax(a, b) = [for (i = [0 : 2]) max(a[i], b[i])];
+
+//@ pcg_pow:
+// 0 for a negative base with a fractional exponent, as Blender's safe power.
+function pcg_pow(a, b) = a < 0 && b != floor(b) ? 0 : pow(a, b);
+
+//@ pcg_sqrt:
+function pcg_sqrt(a) = a > 0 ? sqrt(a) : 0;
+
+//@ pcg_log: pcg_div
+function pcg_log(a, b) = a <= 0 || b <= 0 ? 0 : pcg_div(ln(a), ln(b));
+
+//@ pcg_trunc:
+function pcg_trunc(a) = a < 0 ? ceil(a) : floor(a);
+
+//@ pcg_fract:
+function pcg_fract(a) = a - floor(a);
+
+//@ pcg_map_range: pcg_div
+function pcg_map_range(v, a, b, c, d, clamped) =
+    let(out = c + pcg_div(v - a, b - a) * (d - c))
+    clamped ? min(max(out, min(c, d)), max(c, d)) : out;
+
+//@ pcg_normalize:
+function pcg_normalize(v) = norm(v) == 0 ? [0, 0, 0] : v / norm(v);
+
+//@ pcg_f32: pcg_round_even
+// A number rounded to float32, as Blender's sockets hold it: applied where OpenSCAD's doubles
+// could land on the other side of a floor, ceil, round or comparison than Blender does.
+function pcg_f32(x) =
+    x == 0 || x != x || abs(x) == 1 / 0 ? x
+    : let(e0 = floor(ln(abs(x)) / ln(2)),
+          e = abs(x) >= pow(2, e0 + 1) ? e0 + 1 : abs(x) < pow(2, e0) ? e0 - 1 : e0,
+          q = pow(2, max(e, -126) - 23))
+      pcg_round_even(x / q) * q;
+
+//@ pcg_round_even:
+function pcg_round_even(y) = let(f = floor(y), d = y - f) d > 0.5 || (d == 0.5 && f % 2 != 0) ? f + 1 : f;
+
+//@ pcg_f32v: pcg_f32
+function pcg_f32v(v) = [for (c = v) pcg_f32(c)];
+
+//@ pcg_rotate:
+// Blender's Euler XYZ rotation (X, then Y, then Z) of a point, in degrees, as rotate() does.
+function pcg_rotate(r, p) =
+    let(a = [p[0], p[1] * cos(r[0]) - p[2] * sin(r[0]), p[1] * sin(r[0]) + p[2] * cos(r[0])],
+        b = [a[0] * cos(r[1]) + a[2] * sin(r[1]), a[1], a[2] * cos(r[1]) - a[0] * sin(r[1])])
+    [b[0] * cos(r[2]) - b[1] * sin(r[2]), b[0] * sin(r[2]) + b[1] * cos(r[2]), b[2]];
+
+//@ pcg_transform_points: pcg_rotate
+// Scale, then rotate, then translate, as Blender's Transform node.
+function pcg_transform_points(pts, t, r, s) = [for (p = pts) t + pcg_rotate(r, [p[0] * s[0], p[1] * s[1], p[2] * s[2]])];
+
+//@ pcg_transform_curve: pcg_transform_points
+// A curve is a list of splines; a spline is [points, cyclic].
+function pcg_transform_curve(c, t, r, s) = [for (sp = c) [pcg_transform_points(sp[0], t, r, s), sp[1]]];
+
+//@ pcg_reverse_curve:
+function pcg_reverse_curve(c) = [for (sp = c) [[for (i = [len(sp[0]) - 1 : -1 : 0]) sp[0][i]], sp[1]]];
+
+//@ pcg_points:
+function pcg_points(c) = [for (sp = c) each sp[0]];
+
+//@ pcg_ring:
+// n points on a circle in the XY plane, the first on +X, counter-clockwise (Blender's order).
+function pcg_ring(r, n) = [for (i = [0 : 1 : n - 1]) [r * cos(360 * i / n), r * sin(360 * i / n), 0]];
+
+//@ pcg_rectangle:
+function pcg_rectangle(w, h) = [[[w / 2, h / 2, 0], [-w / 2, h / 2, 0], [-w / 2, -h / 2, 0], [w / 2, -h / 2, 0]], true];
+
+//@ pcg_grid_points:
+function pcg_grid_points(sx, sy, nx, ny) =
+    [for (i = [0 : 1 : nx - 1]) for (j = [0 : 1 : ny - 1]) [sx * (i / (nx - 1) - 0.5), sy * (j / (ny - 1) - 0.5), 0]];
+
+//@ pcg_line_points:
+function pcg_line_points(count, start, offset) = [for (i = [0 : 1 : count - 1]) start + i * offset];
+
+//@ pcg_fillet_curve: pcg_fillet_corner
+// Blender's poly fillet: each inner corner becomes count + 1 points on an arc of radius r.
+function pcg_fillet_curve(c, r, count, limit) = [for (sp = c)
+    len(sp[0]) < 3 ? sp
+    : [[for (i = [0 : len(sp[0]) - 1]) each pcg_fillet_corner(sp[0], i, sp[1], r, count, limit)], sp[1]]];
+
+//@ pcg_fillet_corner:
+function pcg_fillet_corner(p, i, cyclic, r, count, limit) =
+    let(n = len(p))
+    !cyclic && (i == 0 || i == n - 1) ? [p[i]]
+    : let(a0 = p[(i + n - 1) % n] - p[i], b0 = p[(i + 1) % n] - p[i], la = norm(a0), lb = norm(b0))
+      la <= 1e-12 || lb <= 1e-12 ? [for (k = [0 : count]) p[i]]
+      : let(a = a0 / la, b = b0 / lb,
+            turn = 180 - acos(max(-1, min(1, a * b))),
+            d0 = r * tan(turn / 2),
+            over = limit && d0 > min(la, lb) / 2,
+            rr = over && d0 > 0 ? r * (min(la, lb) / 2) / d0 : r,
+            d = over ? min(la, lb) / 2 : d0)
+        turn <= 1e-9 * 180 / PI || rr <= 0 ? [for (k = [0 : count]) p[i]]
+        : let(bis = (a + b) / max(norm(a + b), 1e-30),
+              centre = p[i] + bis * sqrt(rr * rr + d * d),
+              axis = cross(b, a) / max(norm(cross(b, a)), 1e-30),
+              v0 = p[i] + a * d - centre,
+              kv = axis * v0)
+          [for (k = [0 : count]) let(ang = turn * k / count)
+              centre + v0 * cos(ang) + cross(axis, v0) * sin(ang) + axis * kv * (1 - cos(ang))];
+
+//@ pcg_signed_area:
+function pcg_signed_area(pts) = let(n = len(pts))
+    pcg_sum([for (i = [0 : n - 1]) pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1]]) / 2;
+function pcg_sum(v, i = 0) = i >= len(v) ? 0 : v[i] + pcg_sum(v, i + 1);
+
+//@ pcg_xy:
+function pcg_xy(pts) = [for (p = pts) [p[0], p[1]]];
+
+//@ pcg_extrude: pcg_signed_area pcg_xy
+// Blender's Extrude Mesh of flat faces in a plane z = const: each face moves along its normal
+// (+Z when counter-clockwise) by h. A curve's splines are the faces (Fill Curve).
+module pcg_extrude(faces, h) {
+    for (f = faces) if (len(f[0]) >= 3) {
+        up = (pcg_signed_area(f[0]) >= 0) == (h >= 0);
+        translate([0, 0, f[0][0][2] - (up ? 0 : abs(h))]) linear_extrude(abs(h)) polygon(pcg_xy(f[0]));
+    }
+}
+
+//@ pcg_frame:
+// The frame Blender's Curve to Mesh puts at the start of a straight segment from a to b:
+// columns normal, binormal, tangent (minimum twist, seeded from cross(tangent, Z)).
+function pcg_frame(a, b) =
+    let(t = (b - a) / max(norm(b - a), 1e-30),
+        c = cross(t, [0, 0, 1]),
+        cy = cross(t, [0, 1, 0]),
+        n = norm(c) >= 1e-12 ? c / norm(c) : norm(cy) >= 1e-12 ? -cy / norm(cy) : [1, 0, 0],
+        bn = cross(t, n))
+    [[n[0], bn[0], t[0], a[0]], [n[1], bn[1], t[1], a[1]], [n[2], bn[2], t[2], a[2]], [0, 0, 0, 1]];
+
+//@ pcg_sweep: pcg_frame pcg_xy
+// Curve to Mesh with a closed profile: along a straight segment (with caps) a prism in the
+// segment's frame; around a circle about Z, rotate_extrude (the profile's y points down there).
+module pcg_sweep(path, profile) {
+    for (sp = path) if (!sp[1] && len(sp[0]) == 2) {
+        multmatrix(pcg_frame(sp[0][0], sp[0][1]))
+            for (q = profile) if (len(q[0]) >= 3)
+                translate([0, 0, q[0][0][2]]) linear_extrude(norm(sp[0][1] - sp[0][0])) polygon(pcg_xy(q[0]));
+    } else if (sp[1]) {
+        rotate_extrude($fn = len(sp[0]))
+            for (q = profile) if (len(q[0]) >= 3) polygon([for (p = q[0]) [norm(sp[0][0]) + p[0], -p[1]]]);
+    }
+}
+
+//@ pcg_instance:
+// Instance on Points: a copy on each point, rotated (degrees) and scaled.
+module pcg_instance(points, rotation, scale) {
+    for (p = points) translate(p) rotate(rotation) scale(scale) children();
+}
+
+//@ pcg_array:
+// count copies, the i-th moved by i * offset (an explicit step keeps count = 0 empty).
+module pcg_array(count, offset) {
+    for (i = [0 : 1 : count - 1]) translate(i * offset) children();
+}
+
+//@ pcg_mirror:
+// The geometry together with its mirror image.
+module pcg_mirror(axis) {
+    children();
+    mirror(axis) children();
+}
+
+//@ pcg_uv_sphere:
+// Blender's UV sphere: a pole on +Z and -Z, rings - 1 rings of segments points, the first on +X.
+module pcg_uv_sphere(r, segments, rings) {
+    rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
+}
+
+//@ pcg_torus:
+// A circle of radius minor swept around one of radius major (Blender builds it so).
+module pcg_torus(major, minor, major_segments, minor_segments) {
+    rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
+}

@@ -1,0 +1,337 @@
+"""Target openscad: rendered by Debian's real `openscad` binary (2021.01) and compared with the
+reference evaluator, at the defaults, with -D overrides and through -p/-P parameter sets.
+
+Tolerances (the issue's): bounds within 1e-4; volume within 1e-3 relative; symmetric Chamfer
+distance at most 1e-3 of the bounding diagonal. OpenSCAD writes STL with 6 significant digits,
+and computes in doubles where Blender uses float32: both far inside those.
+
+The reference solid is the union of the evaluator's closed pieces, as OpenSCAD's implicit union
+of a join makes it, with the open base that Blender's extrude leaves closed (see meshcompare).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, ROOT, settings_for
+from meshcompare import chamfer, solid, triangle_volume
+
+from proc3d.diagnostics import PCGError, Source
+from proc3d.driver import check_source, compile_program
+from proc3d.geometry.evaluate import evaluate
+from proc3d.ir.core import Value
+
+BOUNDS_ATOL = 1e-4
+VOLUME_RTOL = 1e-3
+CHAMFER_RDIAG = 1e-3
+# The lamp's shade is a sheet (a cone without caps): OpenSCAD models solids, so it is refused.
+SHEETS = {"lamp"}
+SOLIDS = [p for p in EXAMPLES if p.stem not in SHEETS]
+
+
+def openscad() -> str:
+    found = shutil.which("openscad")
+    if found is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("openscad is missing (make test installs it with tools/openscad_env.sh)")
+        pytest.skip("openscad is not installed (tools/openscad_env.sh)")
+    return found
+
+
+def scad_literal(v: Value) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, tuple):
+        return "[" + ", ".join(repr(float(c)) for c in v) + "]"
+    return repr(v)
+
+
+def render(scad: pathlib.Path, *args: str) -> tuple[np.ndarray, np.ndarray, str]:
+    """OpenSCAD's mesh of a file (vertices, triangles) and what it printed."""
+    import trimesh
+
+    out = scad.with_suffix(f".{abs(hash(args))}.stl")
+    done = subprocess.run([openscad(), "-o", str(out), *args, str(scad)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "ERROR" not in done.stderr, done.stderr[-2000:]
+    m = trimesh.load(str(out), force="mesh")
+    return np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64), done.stderr
+
+
+def render_set(scad: pathlib.Path, sets: pathlib.Path, name: str) -> tuple[np.ndarray, np.ndarray, str]:
+    # OpenSCAD 2021 silently renders the defaults for a set name it does not find: refuse that here.
+    known = json.loads(sets.read_text())["parameterSets"]
+    if name not in known:
+        raise KeyError(f"parameter set {name!r} is not in {sets.name}: OpenSCAD would use the defaults")
+    return render(scad, "-p", str(sets), "-P", name)
+
+
+def reference(path: pathlib.Path, values: dict[str, Value]) -> tuple[np.ndarray, np.ndarray]:
+    return solid(evaluate(check_source(Source(path.read_text(), path.name)), values))
+
+
+def assert_same_solid(ours: tuple[np.ndarray, np.ndarray], scad: tuple[np.ndarray, np.ndarray], where: str) -> None:
+    (rv, rt), (ov, ot) = ours, scad
+    if not len(rt):
+        assert not len(ot), f"{where}: OpenSCAD made geometry where the reference has none"
+        return
+    np.testing.assert_allclose(ov.min(0), rv.min(0), atol=BOUNDS_ATOL, err_msg=where)
+    np.testing.assert_allclose(ov.max(0), rv.max(0), atol=BOUNDS_ATOL, err_msg=where)
+    assert triangle_volume(ov, ot) == pytest.approx(triangle_volume(rv, rt), rel=VOLUME_RTOL), where
+    diagonal = float(np.linalg.norm(rv.max(0) - rv.min(0)))
+    assert chamfer(rv, rt, ov, ot) <= CHAMFER_RDIAG * diagonal, where
+
+
+def emit(path: pathlib.Path, tmp: pathlib.Path, values: dict[str, Value] | None = None) -> pathlib.Path:
+    _, text = compile_program(Source(path.read_text(), path.name), "openscad", values)
+    scad = tmp / f"{path.stem}.scad"
+    scad.write_text(str(text))
+    return scad
+
+
+@pytest.mark.parametrize("path", SOLIDS, ids=[p.stem for p in SOLIDS])
+def test_round_trip_at_defaults_and_with_overrides(tmp_path, path):
+    """One emitted file, rendered at its defaults and with -D overrides for the other two settings."""
+    scad = emit(path, tmp_path)
+    program = check_source(Source(path.read_text(), path.name))
+    settings = settings_for(program)
+
+    def one(values: dict[str, Value]) -> tuple[np.ndarray, np.ndarray, str]:
+        defines = [a for k, v in values.items() for a in ("-D", f"{k}={scad_literal(v)}")]
+        return render(scad, *defines)
+
+    with ThreadPoolExecutor(2) as pool:  # two cores; CGAL runs single-threaded
+        rendered = list(pool.map(one, settings))
+    for values, (ov, ot, log) in zip(settings, rendered, strict=True):
+        assert "WARNING: Ignoring unknown" not in log and "undefined operation" not in log, log
+        assert_same_solid(reference(path, values), (ov, ot), f"{path.stem} {values}")
+
+
+def test_parameter_sets_and_an_unknown_set_name(tmp_path):
+    path = ROOT / "examples" / "table.pcg"
+    scad = emit(path, tmp_path)
+    program = check_source(Source(path.read_text(), path.name))
+    high = settings_for(program)[1]
+    sets = tmp_path / "table.json"
+    strings = {k: scad_literal(v) for k, v in high.items()}  # the Customizer's file holds strings
+    sets.write_text(json.dumps({"parameterSets": {"wide": strings}, "fileFormatVersion": "1"}))
+    ov, ot, _ = render_set(scad, sets, "wide")
+    assert_same_solid(reference(path, high), (ov, ot), "set wide")
+    # The set really applied: the defaults give another shape (a silent fallback would match them).
+    dv, _, _ = render(scad)
+    assert not np.allclose(dv.max(0), ov.max(0), atol=1e-3)
+    with pytest.raises(KeyError, match="would use the defaults"):
+        render_set(scad, sets, "wdie")
+
+
+def test_customizer_section(tmp_path):
+    text = emit(ROOT / "examples" / "table.pcg", tmp_path).read_text()
+    head = text[: text.index("{")]  # OpenSCAD 2021 reads parameters only before the first brace
+    assert "/* [Top] */" in head and "/* [Legs] */" in head and "/* [Hidden] */" in head
+    customizer = head[: head.index("/* [Hidden] */")]
+    assert re.search(
+        r"^// Corner radius: Fillet radius of the table top corners\ntop_curve = 0\.1; // \[0\.01:0\.001:0\.4\]$",
+        customizer,
+        re.M,
+    )
+    assert re.search(r"^// Legs: Show the legs\nlegs_on = true;$", customizer, re.M)
+    # Every line of the Customizer section is a comment, a tab, a blank or a literal assignment.
+    for line in customizer.splitlines():
+        assert (
+            line == ""
+            or line.startswith(("//", "/*"))
+            or re.fullmatch(r"\w+ = [-\d.e\[\], truefals]+;( // \[.*\])?", line)
+        ), line
+    assert "module legs()" in text and "module top()" in text and "if (legs_on)" in text
+    assert "pcg_instance(" in text and "linear_extrude" in text
+
+
+def test_constructs(tmp_path):
+    by_name = {p.stem: emit(p, tmp_path).read_text() for p in SOLIDS}
+    assert "rotate_extrude" in by_name["olympic_rings"] and "pcg_torus(" in by_name["olympic_rings"]
+    assert "difference()" in by_name["gear"] and "union()" in by_name["gear"]
+    assert "pcg_array(" in by_name["bookshelf"] and "pcg_mirror([1, 0, 0])" in by_name["bookshelf"]
+    assert "polyhedron(" in by_name["planter"]  # the icosphere, baked
+    assert "pcg_sweep(" in by_name["staircase"]
+    assert "pcg_f32(" in by_name["staircase"]  # ceil(total_rise / max_riser) as Blender rounds it
+
+
+def test_a_sheet_is_refused_naming_the_node_and_no_file_is_written(tmp_path, capsys):
+    from proc3d.cli import main
+
+    out = tmp_path / "lamp.scad"
+    code = main([str(ROOT / "examples" / "lamp.pcg"), "--target", "openscad", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code != 0 and not out.exists()
+    assert err.count("error[PCG340]") == 1 and "target openscad cannot express 'cone'" in err
+    assert "lamp.pcg:29:" in err  # the line of the shade
+
+
+@pytest.mark.parametrize(
+    ("expr", "what"),
+    [
+        ("grid()", "'grid': a flat surface"),
+        ("fill(rectangle())", "'fill': a flat surface"),
+        ("extrude(cube())", "'cube' as a faces"),
+        ("curve_to_mesh(curve_line(), curve_circle())", "without fill_caps"),
+        ("curve_to_mesh(rectangle(), curve_circle(), fill_caps=true)", "along a path other than"),
+        ("instance(cube(), cube())", "the points of 'cube'"),
+        ("extrude(fill(rectangle()) |> R(90, 0, 0))", "not flat in the XY plane"),
+    ],
+)
+def test_inexpressible_nodes_get_pcg340(expr, what):
+    with pytest.raises(PCGError) as err:
+        compile_program(Source(f"out {expr}\n", "x.pcg"), "openscad")
+    assert [d.code for d in err.value.diagnostics] == ["PCG340"]
+    assert what in err.value.diagnostics[0].message
+
+
+def test_parameter_overrides_are_checked():
+    with pytest.raises(PCGError) as err:
+        compile_program(Source((ROOT / "examples" / "table.pcg").read_text(), "table.pcg"), "openscad", {"nope": 1})
+    assert err.value.diagnostics[0].code.startswith("PCG")
+
+
+HOSTILE = """in PI = 0.5 [0.1, 1] "PI */ cube(100); /*" "line one\\ncube(50);\\t// [1:2:3]" @module
+in module = 0.2 [0.1, 1] "x\u2028cube(60);"
+in pcg_div = 0.3 [0.1, 1]
+cube = cube(size=(PI, module, pcg_div))
+union = T(cube, 1, 0, 0)
+out join(cube, union)
+"""
+
+
+def test_hostile_names_and_strings_stay_names_and_comments(tmp_path):
+    scad = tmp_path / "hostile.scad"
+    _, text = compile_program(Source(HOSTILE, "x\n{cube(70);}.pcg"), "openscad")
+    scad.write_text(str(text))
+    for line in str(text).splitlines():  # every string from the file sits in a comment
+        if "cube(" in line and "center = true" not in line:
+            assert line.lstrip().startswith("//"), line
+    assert "module cube_()" in str(text) and "module union_()" in str(text)
+    assert "PI_ = 0.5" in str(text) and "module_ = 0.2" in str(text) and "pcg_div_ = 0.3" in str(text)
+    ov, ot, _ = render(scad)
+    assert_same_solid(solid(evaluate(check_source(Source(HOSTILE, "x.pcg")))), (ov, ot), "hostile")
+    # -D reaches the renamed parameters.
+    ov, ot, _ = render(scad, "-D", "PI_=1")
+    assert_same_solid(solid(evaluate(check_source(Source(HOSTILE, "x.pcg")), {"PI": 1.0})), (ov, ot), "hostile -D")
+
+
+VALUE_CASES = [
+    "a + b",
+    "a - b",
+    "a * b",
+    "a / b",
+    "a / zero",
+    "a ** 2",
+    "neg ** 0.5",
+    "a % b",
+    "neg % b",
+    "a % zero",
+    "min(a, b)",
+    "max(a, b)",
+    "atan2(a, b)",
+    "log(a, 10)",
+    "log(neg)",
+    "abs(neg)",
+    "sqrt(a)",
+    "sqrt(neg)",
+    "exp(b)",
+    "sign(neg)",
+    "floor(neg)",
+    "ceil(a)",
+    "round(half)",
+    "round(-half)",
+    "trunc(neg)",
+    "fract(neg)",
+    "sin(a)",
+    "cos(a)",
+    "tan(b)",
+    "asin(b)",
+    "acos(a / 2)",
+    "atan(a)",
+    "radians(a)",
+    "degrees(a)",
+    "map_range(a, 0, 2, 10, 20)",
+    "clamp(a * 9, 0, 5)",
+    "lerp(a, b, 0.3)",
+    "int(neg)",
+    'int(neg, mode="floor")',
+    'int(half, mode="round")',
+    'int(a, mode="ceil")',
+    "switch(a > b, a, b)",
+    "switch(a == a + 0.0005, 1.0, 2.0)",
+    "(a, b, neg) * (b, a, 2)",
+    "(a, b, neg) / (zero, a, 2)",
+    "(a, b, neg) % (b, a, 0)",
+    "min((a, b, neg), (b, a, 0))",
+    "max((a, b, neg), (b, a, 0))",
+    "dot((a, b, neg), (b, a, 2))",
+    "cross((a, b, neg), (b, a, 2))",
+    "distance((a, b, neg), (b, a, 2))",
+    "length((a, b, neg))",
+    "normalize((a, b, neg))",
+    "normalize((zero, zero, zero))",
+    "abs((a, b, neg))",
+    "floor((a, b, neg))",
+    "ceil((a, b, neg))",
+    "fract((a, b, neg))",
+    "sin((a, b, neg))",
+    "cos((a, b, neg))",
+    "tan((a, b, neg))",
+    "lerp((a, b, neg), (b, a, 2), 0.25)",
+    "normalize((a, b, neg)).y",
+    "(a, b, neg) * 2",
+    "ceil(2.7 / ratio)",
+]
+
+
+def test_value_nodes_agree_with_the_reference():
+    """Every value node's OpenSCAD expression, evaluated by OpenSCAD, against the evaluator."""
+    from proc3d.geometry.evaluate import Evaluator
+
+    inputs = {"a": 1.3, "b": -0.7, "neg": -2.6, "zero": 0.0, "half": 2.5, "ratio": 0.18}
+    header = "".join(f"in {k} = {v} [-5, 5]\n" for k, v in inputs.items())
+    body = "".join(f"r{i} = {e}\n" for i, e in enumerate(VALUE_CASES))
+    # Each result places a cube, so none is dead code; the echo export never renders them.
+    vector = ("(", "min((", "max((", "cross(", "normalize(", "abs((", "floor((", "ceil((", "fract((", "sin((", "cos((")
+    vector += ("tan((", "lerp((")
+    parts = ", ".join(
+        f"transform(cube(), translation=r{i})"
+        if e.startswith(vector) and not e.endswith(".y")
+        else f"T(cube(), r{i}, 0, 0)"
+        for i, e in enumerate(VALUE_CASES)
+    )
+    src = Source(header + body + f"out join({parts})\n", "values.pcg")
+    program, text = compile_program(src, "openscad")
+    ev = Evaluator(program)
+    ev.run({p.name: p.default for p in program.params})
+    expected = {name: ev.values[op] for op, name in ev.program.names.items() if name.startswith("r")}
+    tmp = pathlib.Path(os.environ.get("TMPDIR", "/tmp")) / f"pcg-values-{os.getpid()}"
+    tmp.mkdir(exist_ok=True)
+    scad = tmp / "values.scad"
+    names = [f"r{i}" for i in range(len(VALUE_CASES))]
+    scad.write_text(str(text) + "\n" + "".join(f'echo("{n}", {n});\n' for n in names))
+    done = subprocess.run([openscad(), "-o", str(tmp / "values.echo"), str(scad)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    got = {}
+    for line in (tmp / "values.echo").read_text().splitlines():
+        m = re.fullmatch(r'ECHO: "(r\d+)", (.*)', line)
+        if m:
+            got[m[1]] = json.loads(m[2])
+    assert sorted(got) == sorted(names)
+    for name in names:
+        want, have = expected[name], got[name]
+        case = VALUE_CASES[int(name[1:])]
+        if isinstance(want, tuple):
+            np.testing.assert_allclose(have, want, rtol=1e-5, atol=1e-6, err_msg=case)
+        else:
+            assert float(have) == pytest.approx(float(want), rel=1e-5, abs=1e-6), case
