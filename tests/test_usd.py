@@ -51,7 +51,8 @@ def tessellate(prim: Usd.Prim):
         from proc3d.geometry.data import Mesh
 
         counts = np.array(mesh.GetFaceVertexCountsAttr().Get(), dtype=np.int64)
-        return Mesh(np.array(mesh.GetPointsAttr().Get(), dtype=float), counts)
+        corners = np.array(mesh.GetFaceVertexIndicesAttr().Get(), dtype=np.int64)
+        return Mesh(np.array(mesh.GetPointsAttr().Get(), dtype=float), counts, corners)
     return None
 
 
@@ -85,6 +86,43 @@ def world_points(prim: Usd.Prim, xf: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def world_triangles(prim: Usd.Prim, xf: np.ndarray) -> list[np.ndarray]:
+    """Every drawn triangle (n × 3 × 3) in world space, gprims tessellated at their PCG resolution."""
+    from proc3d.geometry.data import triangulate
+
+    local = np.array(UsdGeom.Xformable(prim).GetLocalTransformation()) if prim.IsA(UsdGeom.Xformable) else np.eye(4)
+    here = local @ xf
+    if prim.IsA(UsdGeom.PointInstancer):
+        inst = UsdGeom.PointInstancer(prim)
+        mats = inst.ComputeInstanceTransformsAtTime(Usd.TimeCode.Default(), Usd.TimeCode.Default())
+        protos = prim.GetChild("Prototypes").GetChildren()
+        return [t for m in mats for c in protos for t in world_triangles(c, np.array(m) @ here)]
+    out = []
+    shape = tessellate(prim)
+    if shape is not None and len(shape.face_sizes):
+        pts = (np.c_[shape.vertices, np.ones(len(shape.vertices))] @ here)[:, :3]
+        out.append(pts[triangulate(shape)])
+    for c in prim.GetChildren():
+        out += world_triangles(c, here)
+    return out
+
+
+def assert_same_surface(stage: Usd.Stage, ours, where: str) -> None:
+    """The stage's tessellated surface against the reference mesh: signed volume within 1e-3
+    relative (or 1e-9 absolute for sheets) and symmetric Chamfer distance within 1e-3 of the
+    bounding diagonal, the tolerances of the OpenSCAD round trip."""
+    from meshcompare import chamfer, triangle_volume
+
+    from proc3d.geometry.data import triangulate
+
+    tris = np.concatenate(world_triangles(stage.GetDefaultPrim(), np.eye(4)))
+    sv, st = tris.reshape(-1, 3), np.arange(len(tris) * 3).reshape(-1, 3)
+    rt = triangulate(ours)
+    assert triangle_volume(sv, st) == pytest.approx(triangle_volume(ours.vertices, rt), rel=1e-3, abs=1e-9), where
+    diagonal = float(np.linalg.norm(ours.vertices.max(0) - ours.vertices.min(0)))
+    assert chamfer(sv, st, ours.vertices, rt, samples=1000) <= 1e-3 * diagonal, where
+
+
 def bounds(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:
     # BBoxCache's bound of a rotated part is the box around its rotated extent box: not tight.
     # The tight bounds come from the points; BBoxCache's must contain them.
@@ -112,6 +150,8 @@ def test_examples_validate_and_match_the_evaluator(tmp_path, path):
             np.testing.assert_allclose(lo, ours.vertices.min(0), atol=ATOL)
             np.testing.assert_allclose(hi, ours.vertices.max(0), atol=ATOL)
         assert realized_faces(root) == len(ours.face_sizes)
+        if len(ours.face_sizes):
+            assert_same_surface(stage, ours, f"{path.stem} {setting}")
         # The hierarchy uses the PCG names of the parts.
         prim_names = {p.GetName() for p in stage.Traverse()}
         assert {n for n in set(ours.face_parts) if n} <= prim_names | {prog.name}
@@ -136,6 +176,8 @@ def test_each_variant_matches_the_switch_flipped(tmp_path, path):
                 np.testing.assert_allclose(lo, flipped.vertices.min(0), atol=ATOL, err_msg=name)
                 np.testing.assert_allclose(hi, flipped.vertices.max(0), atol=ATOL, err_msg=name)
             assert realized_faces(stage.GetDefaultPrim()) == len(flipped.face_sizes), name
+            if len(flipped.face_sizes):
+                assert_same_surface(stage, flipped, f"{path.stem} {name} flipped")
             vset.SetVariantSelection("on" if spec.default else "off")
 
 
