@@ -34,6 +34,8 @@ NODE_CASES = [
     "cone(radius_bottom=1, radius_top=0.4, depth=3, vertices=6, side_segments=2, fill_segments=2)",
     'cone(vertices=5, fill="triangles")',
     "cone(radius_bottom=0, radius_top=1, vertices=4)",
+    "cylinder(radius=0, depth=1.5, vertices=16)",
+    "cone(radius_bottom=0, radius_top=0, depth=2, vertices=8, side_segments=3)",
     "uv_sphere()",
     "uv_sphere(radius=2, segments=5, rings=3)",
     "grid()",

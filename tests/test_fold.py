@@ -42,6 +42,7 @@ CASES: dict[str, tuple[str, str]] = {
     "join-trivial": ("join(cube())", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
     "realize-nothing": ("realize(cube())", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
     "flip-flip": ("flip_faces(flip_faces(cube()))", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
+    "nothing-in": ("join(cube(), switch(1 > 2, cube()) |> T(w, 0, 0))", "cube((1.0, 1.0, 1.0), 2, 2, 2)"),
 }
 HEAD = "in w = 1.0\nin v = (1, 2, 3)\nin on = true\n"
 

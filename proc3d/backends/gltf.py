@@ -102,10 +102,22 @@ def emit_gltf(program: Program) -> str:
 
 def emit_glb(program: Program) -> bytes:
     gltf, blob = document(program)
-    if blob:
-        gltf.set_binary_blob(blob)
+    if not blob:
+        return _glb_without_buffer(gltf)
+    gltf.set_binary_blob(blob)
     data: bytes = b"".join(gltf.save_to_bytes())
     return data
+
+
+def _glb_without_buffer(gltf: Any) -> bytes:
+    """A GLB of only its JSON chunk. pygltflib's writer always adds a buffer, of length 0 when there
+    is no geometry, which the validator rejects (VALUE_NOT_IN_RANGE): written here by the spec."""
+    import struct
+
+    text = str(gltf.to_json(separators=(",", ":"))).encode("utf-8")
+    text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
+    header = struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(text))
+    return header + struct.pack("<I4s", len(text), b"JSON") + text
 
 
 GLTF = Target(

@@ -8,7 +8,7 @@ compute them. `tests/test_evaluate.py` checks that every geometry node has a ker
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -60,9 +60,15 @@ def _scaled(name: str, scale: tuple[float, float, float], *topology: Any) -> Geo
     return GeometrySet(mesh=unit.with_vertices(unit.vertices * np.asarray(scale, dtype=np.float64)))
 
 
+def _cylinder(a: Sequence[Any], fill: str) -> GeometrySet:
+    if a[0] == 0:  # radius 0: not the unit cylinder scaled flat, but Blender's line down the axis
+        return prim.cone(0.0, 0.0, a[1], a[2], a[3], a[4], fill, -a[1] / 2)
+    return _scaled("cylinder", (a[0], a[0], a[1]), a[2], a[3], a[4], fill)
+
+
 KERNELS: dict[str, Kernel] = {
     "cube": lambda a, o: _scaled("cube", a[0], a[1], a[2], a[3]),
-    "cylinder": lambda a, o: _scaled("cylinder", (a[0], a[0], a[1]), a[2], a[3], a[4], str(o["fill"])),
+    "cylinder": lambda a, o: _cylinder(a, str(o["fill"])),
     # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
     "cone": lambda a, o: _interned(prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0)),
     "uv_sphere": lambda a, o: _scaled("uv_sphere", (a[0], a[0], a[0]), a[1], a[2]),

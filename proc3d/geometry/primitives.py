@@ -77,9 +77,10 @@ def cone(
 ) -> GeometrySet:
     """Blender's cylinder/cone: rings from the top down, caps as n-gons, fans or nothing."""
     top_point, bottom_point = r_top == 0, r_bottom == 0
-    if top_point and bottom_point:
-        axis = np.array([[0, 0, z_bottom + depth], [0, 0, z_bottom]], dtype=np.float64)
-        return _mesh(axis, [], np.array([[0, 1]], dtype=np.int64))
+    if top_point and bottom_point:  # Blender makes a line down the axis: side + 1 points, no faces
+        z = z_bottom + depth - depth * np.arange(side + 1) / side
+        axis = np.stack([np.zeros(side + 1), np.zeros(side + 1), z], axis=1)
+        return _mesh(axis, [], np.stack([np.arange(side), np.arange(1, side + 1)], axis=1).astype(np.int64))
     z_top = z_bottom + depth
     caps = fill != "none"
     fs = fill_segs if caps else 1

@@ -432,11 +432,18 @@ def _lower_mirror(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
 
 def _lower_array(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     from proc3d.ir.build import node
+    from proc3d.ir.core import empty
 
     geometry, count, offset = ops
+    if count.is_const and int(count.value) < 1:  # type: ignore[arg-type]
+        return empty()
     points = node("line", [count, _c((0.0, 0.0, 0.0)), offset])
     copies = node("instance", [points, geometry, _c((0.0, 0.0, 0.0)), _c((1.0, 1.0, 1.0))])
-    return node("realize", [copies])
+    out = node("realize", [copies])
+    if count.is_const:
+        return out
+    # A count that reaches 0 makes no copies; Mesh Line's Count starts at 1, so 0 must not reach it.
+    return node("switch", [node("compare", [count, _c(0)], {"operation": ">"}), out, empty()])
 
 
 def _c(value: Value) -> Op:

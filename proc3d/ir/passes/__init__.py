@@ -59,8 +59,8 @@ def run_pipeline(program: Program, opts: PipelineOptions | None = None) -> Progr
         values = opts.values or {}
         r.step(specialize.NAME, lambda p: specialize.run(p, values, opts.bake))
         r.step(fold.NAME + "#3", fold.run)
+        r.step(dce.NAME + "#3", dce.run)  # first: a branch folded away is not checked
         r.step(verify.NAME + "#2", verify.run)  # bound values may put an input out of its range
-        r.step(dce.NAME + "#3", dce.run)
     return r.program
 
 

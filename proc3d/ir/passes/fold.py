@@ -76,6 +76,35 @@ def _join(op: Op) -> Op | None:
     return parts[0] if len(parts) == 1 else node("join", parts)
 
 
+# Nodes that make nothing from nothing: the geometry input (by position) that, when empty, empties them.
+_EMPTY_IN = {
+    "transform": (0,),
+    "flip_faces": (0,),
+    "realize": (0,),
+    "instance": (0, 1),
+    "extrude": (0,),
+    "fillet": (0,),
+    "fill": (0,),
+    "curve_to_mesh": (0,),
+    "mirror": (0,),
+    "array": (0,),
+}
+
+
+def _empty_in(op: Op) -> Op | None:
+    # Typed by their input, these ops must not keep a stale geometry type once it folded to empty.
+    where = _EMPTY_IN.get(op.name)
+    if where and any(op.operands[i].name == "empty" for i in where):
+        return empty()
+    if op.name == "boolean" and op.operands[0].name == "empty":
+        return op.operands[1] if op.attr("operation") == "union" else empty()
+    if op.name == "boolean" and op.operands[1].name == "empty" and op.attr("operation") != "intersect":
+        return op.operands[0]
+    if op.name == "boolean" and op.operands[1].name == "empty":
+        return empty()
+    return None
+
+
 def _compose_translations(g: Op, t1: Op, t2: Op) -> Op:
     return node("transform", [g, node("vector.add", [t1, t2]), const(ZERO3), const(ONE3)])
 
@@ -117,6 +146,7 @@ RULES: tuple[Rule, ...] = (
     Rule("join-trivial",       Pat("join", name="op"), _join),
     Rule("realize-nothing",    Pat("realize", (var("g"),)), lambda g: g if isinstance(g.type, GeometryType) and not g.type.has("instances") else None),
     Rule("flip-flip",          Pat("flip_faces", (Pat("flip_faces", (var("g"),)),)), lambda g: g),
+    Rule("nothing-in",         Pat(name="op"), _empty_in),
 )
 # fmt: on
 
