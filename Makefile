@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env infinigen-env gltf-validator openscad demo test lint typecheck docs bench clean
+.PHONY: setup blender-env infinigen-env gltf-validator openscad demo test lint typecheck docs bench fidelity gallery clean
 
 setup: $(STAMP)
 
@@ -66,6 +66,13 @@ test: lint typecheck blender-env infinigen-env gltf-validator openscad
 
 docs: setup
 	$(BIN)/python tools/gen_docs.py
+
+# The cross-target fidelity matrix (docs/fidelity.md) and the one-program-in-every-target gallery.
+fidelity: setup blender-env infinigen-env gltf-validator openscad
+	$(BIN)/python tools/fidelity.py --write docs/fidelity.md
+
+gallery: setup blender-env infinigen-env openscad
+	$(BIN)/python tools/target_gallery.py
 
 bench: setup
 	$(BIN)/python tools/bench_compile.py

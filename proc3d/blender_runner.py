@@ -139,27 +139,78 @@ def bench(bpy: Any, group: Any, param: str, values: list[Any]) -> dict[str, Any]
 
 
 def render(bpy: Any, job: dict[str, Any], out_path: str) -> None:
-    """Workbench renders of the evaluated object from `views` directions, tiled into one PNG."""
+    """Workbench renders of each program's evaluated object from `views` directions, all tiled into
+    one PNG: one program's views around it, or a gallery of programs (`graphs`), a tile each."""
     import math
 
-    import mathutils
+    shots = job.get("graphs") or [{"graph": job["graph"], "setting": job["setting"]}]
+    tiles = []
+    for i, shot in enumerate(shots):
+        tiles += _views(bpy, shot["graph"], shot["setting"], job, f"{out_path}.{i}")
+    cols = math.ceil(math.sqrt(len(tiles)))
+    rows = math.ceil(len(tiles) / cols)
+    h, w = tiles[0].shape[:2]
+    sheet = np.ones((rows * h, cols * w, 4), dtype=np.float32)
+    for k, tile in enumerate(tiles):
+        r, c = divmod(k, cols)
+        y0 = (rows - 1 - r) * h  # Blender's pixel rows start at the bottom
+        sheet[y0 : y0 + h, c * w : (c + 1) * w] = tile
+    out = bpy.data.images.new("sheet", width=cols * w, height=rows * h, alpha=True)
+    out.pixels.foreach_set(sheet.ravel())
+    out.filepath_raw = out_path
+    out.file_format = "PNG"
+    out.save()
 
+
+def _views(bpy: Any, graph: dict[str, Any], setting: dict[str, Any], job: dict[str, Any], base: str) -> list[Any]:
     bpy.ops.wm.read_factory_settings(use_empty=True)  # no default cube, camera or light
     scene = bpy.context.scene
-    group = build(bpy, job["graph"])
+    group = build(bpy, graph)
     mesh = bpy.data.meshes.new(group.name)
     obj = bpy.data.objects.new(group.name, mesh)
     scene.collection.objects.link(obj)
     mod = obj.modifiers.new("PCG", "NODES")
     mod.node_group = group
     ids = {i.name: i.identifier for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
-    for name, value in job["setting"].items():
+    for name, value in setting.items():
         mod[ids[name]] = tuple(value) if isinstance(value, list) else value
     obj.update_tag()
-    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    corners = [ev.matrix_world @ mathutils.Vector(c) for c in ev.bound_box]
-    center = sum(corners, mathutils.Vector()) / 8
-    radius = max(max((c - center).length for c in corners), 1e-3)
+    return _shoot(bpy, [obj], job, base)
+
+
+def render_files(bpy: Any, job: dict[str, Any], out_dir: str) -> None:
+    """Each mesh file (what a target's own tool made: STL, OBJ, glTF, USD) imported by Blender's
+    importer and drawn like `render`, one PNG each, named after the file."""
+    importers = {
+        ".stl": lambda f: bpy.ops.wm.stl_import(filepath=f),
+        ".obj": lambda f: bpy.ops.wm.obj_import(filepath=f, up_axis="Z", forward_axis="Y"),
+        ".glb": lambda f: bpy.ops.import_scene.gltf(filepath=f),
+        ".usda": lambda f: bpy.ops.wm.usd_import(filepath=f),
+    }
+    for path in job["files"]:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        importers[os.path.splitext(path)[1]](path)
+        objs = [o for o in bpy.context.scene.objects if o.type == "MESH"]
+        tile = _shoot(bpy, objs, job, os.path.join(out_dir, "shot"))[0]
+        out = bpy.data.images.new("tile", width=tile.shape[1], height=tile.shape[0], alpha=True)
+        out.pixels.foreach_set(tile.ravel())
+        out.filepath_raw = os.path.join(out_dir, os.path.basename(path) + ".png")
+        out.file_format = "PNG"
+        out.save()
+
+
+def _shoot(bpy: Any, objs: list[Any], job: dict[str, Any], base: str) -> list[Any]:
+    import math
+
+    import mathutils
+
+    scene = bpy.context.scene
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    corners = [o.evaluated_get(depsgraph).matrix_world @ mathutils.Vector(c) for o in objs for c in o.bound_box]
+    lo = mathutils.Vector([min(c[i] for c in corners) for i in range(3)])
+    hi = mathutils.Vector([max(c[i] for c in corners) for i in range(3)])
+    center = (lo + hi) / 2
+    radius = max((hi - lo).length / 2, 1e-3)
 
     scene.render.engine = "BLENDER_WORKBENCH"
     scene.render.resolution_x, scene.render.resolution_y = job["width"], job["height"]
@@ -188,7 +239,7 @@ def render(bpy: Any, job: dict[str, Any], out_path: str) -> None:
         cam.location = center + direction * distance
         cam.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
         cam_data.clip_end = distance * 4
-        path = f"{out_path}.view{k}.png"
+        path = f"{base}.view{k}.png"
         scene.render.filepath = path
         bpy.ops.render.render(write_still=True)
         img = bpy.data.images.load(path)
@@ -197,19 +248,7 @@ def render(bpy: Any, job: dict[str, Any], out_path: str) -> None:
         tiles.append(px.reshape(img.size[1], img.size[0], 4))
         bpy.data.images.remove(img)
         os.remove(path)
-    cols = math.ceil(math.sqrt(views))
-    rows = math.ceil(views / cols)
-    h, w = tiles[0].shape[:2]
-    sheet = np.ones((rows * h, cols * w, 4), dtype=np.float32)
-    for k, tile in enumerate(tiles):
-        r, c = divmod(k, cols)
-        y0 = (rows - 1 - r) * h  # Blender's pixel rows start at the bottom
-        sheet[y0 : y0 + h, c * w : (c + 1) * w] = tile
-    out = bpy.data.images.new("sheet", width=cols * w, height=rows * h, alpha=True)
-    out.pixels.foreach_set(sheet.ravel())
-    out.filepath_raw = out_path
-    out.file_format = "PNG"
-    out.save()
+    return tiles
 
 
 def run_script(bpy: Any, job: dict[str, Any]) -> list[dict[str, Any]]:
@@ -262,6 +301,8 @@ def main(argv: list[str]) -> int:
         run_batch(_load(args[0]), args[1], lambda job: run_script(bpy, job), fresh)
     elif mode == "--render":
         render(bpy, _load(args[0]), args[1])
+    elif mode == "--render-files":
+        render_files(bpy, _load(args[0]), args[1])
     elif mode == "--bench":
         results = [bench(bpy, build(bpy, j["graph"]), j["param"], j["values"]) for j in _load(args[0])]
         with open(args[1], "w", encoding="utf-8") as fh:

@@ -40,10 +40,17 @@ def render(
     values: Mapping[str, Value] | None = None,
     views: int = 1,
     size: tuple[int, int] = (640, 480),
+    more: tuple[Program, ...] = (),
 ) -> None:
+    """`views` pictures of the program around it, tiled; with `more`, a gallery: each program's
+    views in turn (at its defaults; `values` are the first program's)."""
+
+    def shot(p: Program, vals: Mapping[str, Value]) -> dict[str, object]:
+        setting = {k: list(v) if isinstance(v, tuple) else v for k, v in vals.items()}
+        return {"graph": blender_graph(p), "setting": setting}
+
     job = {
-        "graph": blender_graph(program),
-        "setting": {k: list(v) if isinstance(v, tuple) else v for k, v in (values or {}).items()},
+        "graphs": [shot(program, values or {}), *(shot(p, {}) for p in more)],
         "views": views,
         "width": size[0],
         "height": size[1],

@@ -112,11 +112,16 @@ def solid(mesh: Mesh):
     import manifold3d
 
     pieces = []
-    # Snapped to a grid of 2^-20: Blender's float32 leaves touching parts an ulp apart, which a
-    # union keeps as a sliver of inner faces; snapped, they meet exactly.
-    grid = 2.0**-20
-    vertices = np.round(mesh.vertices / grid) * grid
+    # Coordinates within 1e-6 of each other are made equal, axis by axis: Blender's float32 leaves
+    # touching parts an ulp apart, which a union keeps as a sliver of inner faces.
+    vertices = mesh.vertices.copy()
+    for axis in range(3 if len(vertices) else 0):
+        values, inverse = np.unique(vertices[:, axis], return_inverse=True)
+        starts = np.concatenate([[True], np.diff(values) > 1e-6])
+        vertices[:, axis] = values[np.flatnonzero(starts)[np.cumsum(starts) - 1]][inverse]
     for tris in components(mesh):
+        if triangle_volume(vertices, tris) < 0:  # inside out (flip_faces): a solid has no face direction
+            tris = tris[:, ::-1]
         # Doubles: touching parts (a mattress on its frame) must meet exactly, or a sliver of
         # inner faces stays between them.
         m = manifold3d.Mesh64(vert_properties=vertices, tri_verts=close_holes(tris).astype(np.uint64))

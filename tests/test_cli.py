@@ -124,7 +124,7 @@ def test_set_errors(tmp_path):
     assert "PCG050" in r.stderr and "PCG051" in r.stderr and "PCG052" in r.stderr
     assert "3 errors" in r.stderr
     r = run(str(TABLE), "--target", "ir", "--set", "oops")
-    assert r.returncode == 2 and "name=value" in r.stderr
+    assert r.returncode == 1 and "error[PCG051]: --set expects NAME=VALUE, got 'oops'" in r.stderr
 
 
 @pytest.mark.parametrize(

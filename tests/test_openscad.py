@@ -60,6 +60,8 @@ def render(scad: pathlib.Path, *args: str) -> tuple[np.ndarray, np.ndarray, str]
 
     out = scad.with_suffix(f".{abs(hash(args))}.stl")
     done = subprocess.run([openscad(), "-o", str(out), *args, str(scad)], capture_output=True, text=True, timeout=600)
+    if "Current top level object is empty" in done.stderr:  # OpenSCAD exports no file for nothing
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), done.stderr
     assert done.returncode == 0, done.stderr[-2000:]
     assert "ERROR" not in done.stderr, done.stderr[-2000:]
     m = trimesh.load(str(out), force="mesh")
