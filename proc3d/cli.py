@@ -12,6 +12,7 @@ Exit status: 0 success, 1 diagnostics (or `fmt --check` found changes), 2 bad us
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
@@ -19,7 +20,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from proc3d.diagnostics import Diagnostic, PCGError, Source
 
-COMMANDS = ("check", "ir", "params", "fmt", "render")
+COMMANDS = ("check", "ir", "params", "fmt", "render", "extract", "dataset")
 PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize")
 
 _DESCRIPTION = """\
@@ -32,6 +33,8 @@ usage:
   pcgc params FILE [--json]                             list the exposed parameters
   pcgc fmt FILE... [--check|--diff|--stdout]            format canonically
   pcgc render FILE -o OUT.png [--views N] [--set ...]   a shaded picture (Blender Workbench)
+  pcgc extract INPUT -o OUT.pcg | DIR --out DIR2 [-j N] a program from a part hierarchy
+  pcgc dataset PROGRAMS... [--captions F] -o OUT.jsonl  instruction-program pairs (JSONL)
 
 Run `pcgc COMMAND --help` for a command's options. Targets: `pcgc FILE --target help`.
 Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code).
@@ -43,7 +46,12 @@ def _parse_sets(items: Sequence[str], parser: argparse.ArgumentParser) -> dict[s
     for item in items:
         name, eq, value = item.partition("=")
         if not eq or not name.strip():
-            parser.error(f"--set expects name=value, got '{item}'")
+            # A diagnostic like every other bad override (PCG051), not argparse's usage message.
+            from proc3d.diagnostics import Diagnostic, PCGError
+
+            hint = f"write --set {item.strip() or 'name'}=VALUE"
+            _print_error(PCGError([Diagnostic("PCG051", f"--set expects NAME=VALUE, got '{item}'", None, hint)]))
+            raise SystemExit(1)
         if name.strip() in out:
             parser.error(f"--set {name.strip()} is given twice")
         out[name.strip()] = value
@@ -286,8 +294,12 @@ def cmd_fmt(argv: Sequence[str]) -> int:
 
 
 def cmd_render(argv: Sequence[str]) -> int:
-    p = argparse.ArgumentParser(prog="pcgc render", description="Render a program with Blender's Workbench engine.")
+    p = argparse.ArgumentParser(
+        prog="pcgc render",
+        description="Render a program with Blender's Workbench engine; several programs make a gallery, a tile each.",
+    )
     p.add_argument("file")
+    p.add_argument("more", nargs="*", help="more programs for a gallery (each at its defaults)")
     p.add_argument("-o", "--output", required=True, help="the PNG to write")
     p.add_argument("--views", type=int, default=1, help="tile N views around the shape (default 1)")
     p.add_argument("--size", default="640x480", help="size of each view, WIDTHxHEIGHT (default 640x480)")
@@ -309,12 +321,85 @@ def cmd_render(argv: Sequence[str]) -> int:
 
         source = read_source(args.file)
         program = check_source(source)
+        more = tuple(check_source(read_source(f)) for f in args.more)
         d = Diagnostics(source)
         values = specialize.check_values(program, sets, d)
         d.raise_if_errors()
-        render(program, args.output, values, args.views, (width, height))
+        render(program, args.output, values, args.views, (width, height), more)
         print(f"wrote {args.output}", file=sys.stderr)
         return 0
+
+    return _guard(run)
+
+
+def cmd_extract(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="pcgc extract",
+        description="Extract a PCG program from a part hierarchy: StructureNet JSON, a PartNet shape folder, "
+        "or a part-segmented mesh (glTF, OBJ groups). With a folder of inputs and --out, a batch.",
+    )
+    p.add_argument("input")
+    p.add_argument("-o", "--output", help="the .pcg to write (one input)")
+    p.add_argument("--out", help="the folder to write into (batch: every input under INPUT)")
+    p.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (batch)")
+    p.add_argument("--no-symmetry", action="store_true", help="write every box, even where symmetry is shorter")
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        import pathlib
+        import time
+
+        from proc3d.extract.batch import extract_error, extract_one, run_batch, summary
+
+        src = pathlib.Path(args.input)
+        batch = args.out is not None
+        if batch == (args.output is not None):
+            p.error("give -o OUT.pcg for one input, or --out DIR for a batch")
+        if batch and not (src.is_dir() and not (src / "result_after_merging.json").exists()):
+            p.error("--out takes a folder of inputs")
+        if not batch:
+            o = extract_one(str(src), args.output, not args.no_symmetry)
+            if o.status == "failed":
+                raise extract_error(args.input, str(src))
+            extra = f"; {len(o.notes)} fallback boxes" if o.notes else ""
+            if o.compacted:
+                shorter = 100 * (o.plain_chars - o.chars) / max(o.plain_chars, 1)
+                extra += f"; symmetry wrote {o.compacted} boxes as copies, {shorter:.0f}% shorter"
+            print(f"wrote {args.output}: {o.leaves} boxes{extra}", file=sys.stderr)
+            for n in o.notes:
+                print(f"  note: {n}", file=sys.stderr)
+            return 0
+        start = time.perf_counter()
+        outcomes = run_batch(src, pathlib.Path(args.out), max(1, args.jobs), not args.no_symmetry)
+        print(summary(outcomes, time.perf_counter() - start), file=sys.stderr)
+        return 1 if any(o.status == "failed" for o in outcomes) else 0
+
+    return _guard(run)
+
+
+def cmd_dataset(argv: Sequence[str]) -> int:
+    from proc3d.extract import dataset
+
+    p = argparse.ArgumentParser(
+        prog="pcgc dataset",
+        description="Write instruction-program pairs (JSONL) from .pcg files; the fields are in docs/extract.md.",
+    )
+    p.add_argument("programs", nargs="+", help=".pcg files or folders of them")
+    p.add_argument("--captions", help="JSON {id: [captions]} or JSONL {id, captions} per program id (file stem)")
+    p.add_argument("-o", "--output", required=True, help="the .jsonl to write")
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        try:
+            captions = dataset.load_captions(args.captions) if args.captions else {}
+        except (OSError, ValueError) as err:
+            p.error(str(err))
+        rows, skipped = dataset.pairs(dataset.collect(args.programs), captions)
+        dataset.write(rows, args.output)
+        for s in skipped:
+            print(f"skipped {s}", file=sys.stderr)
+        print(f"wrote {args.output}: {len(rows)} pairs, {len(skipped)} programs skipped", file=sys.stderr)
+        return 1 if skipped else 0
 
     return _guard(run)
 
@@ -329,7 +414,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         print(f"pcgc {__version__}")
         return 0
-    handlers = {"check": cmd_check, "ir": cmd_ir, "params": cmd_params, "fmt": cmd_fmt, "render": cmd_render}
+    handlers = {
+        "check": cmd_check,
+        "ir": cmd_ir,
+        "params": cmd_params,
+        "fmt": cmd_fmt,
+        "render": cmd_render,
+        "extract": cmd_extract,
+        "dataset": cmd_dataset,
+    }
     try:
         if argv[0] in handlers:
             return handlers[argv[0]](argv[1:])

@@ -306,6 +306,13 @@ CATALOGUE: tuple[Entry, ...] = (
         "out grid(vertices_x=10000, vertices_y=5000)\n",
         kind="evaluate",
     ),
+    Entry(
+        "PCG500",
+        "cannot extract a program",
+        "`pcgc extract` could not read a part hierarchy: malformed JSON, a missing obj file, a node without a label or box, a cycle. In batch mode the same reasons are listed per file in the summary, and the batch goes on.",
+        '{"label": "chair", "children": [{"label": "leg"}]}',
+        kind="extract",
+    ),
 )
 
 CODES = {e.code: e for e in CATALOGUE}
@@ -337,6 +344,15 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "blender":
             assert entry.example is not None
             return list(compile_program(Source(entry.example, "example.pcg"), "blender")[0].warnings)
+        if entry.kind == "extract":
+            from proc3d.extract.batch import extract_error
+
+            assert entry.example is not None
+            with tempfile.TemporaryDirectory() as tmp:
+                path = os.path.join(tmp, "chair.json")
+                with open(path, "w", encoding="utf-8") as fh:
+                    fh.write(entry.example)
+                raise extract_error("chair.json", path)
         if entry.kind == "openscad":
             assert entry.example is not None
             compile_program(Source(entry.example, "example.pcg"), "openscad")

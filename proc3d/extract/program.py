@@ -1,0 +1,237 @@
+"""The Proc3D paper's construction: a part hierarchy becomes a PCG program with editable parts.
+
+- The tree is walked from the root. Each leaf is a cube turned and moved onto its box.
+- Siblings with the same label merge into one child (four `leg`s are one `leg` part).
+- Each part is the join of its children, scaled, turned and moved about its own centre by its
+  parameters: S `<part>_scale` (uniform), R `<part>_angle` (degrees about the vertical, the edit
+  furniture needs; PCG vector parameters take no range, so the sliders are numbers), T
+  `<part>_x`, `<part>_y`, `<part>_z`; so editing a parent carries its children along. It is
+  switched by `<part>_on`: turning off `chair_arm` removes all of its sub-parts. The root turns
+  the whole shape by `rotation`.
+- Names come from the labels, made unique by their parents' labels where a label repeats
+  (`chair_back_bar`, `chair_base_bar`), and are stable: the same hierarchy gives the same program.
+- With symmetry (the hierarchy's ROT_SYM / TRANS_SYM / REF_SYM edges between merged siblings), a
+  group whose boxes are one box and its mirror images across the group centre's planes, or a
+  row of equal boxes at equal steps, is written as one box with `mirror` or `array` when that
+  reproduces every box's corners within 1e-6.
+
+At the defaults every parameter is the identity, so the program's mesh has the boxes' corners.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from proc3d.extract import boxes
+from proc3d.extract.boxes import F64, Box
+from proc3d.extract.hierarchy import Hierarchy, Part
+
+RESERVED = frozenset({"in", "out", "and", "or", "not", "true", "false", "rotation", "T", "R", "S"})
+SYMMETRY = frozenset({"ROT_SYM", "TRANS_SYM", "REF_SYM"})
+
+
+@dataclass
+class Group:
+    """Siblings merged by label: their leaf boxes and their merged children."""
+
+    label: str
+    path: tuple[str, ...]
+    boxes: list[Box] = field(default_factory=list)
+    children: list[Group] = field(default_factory=list)
+    symmetric: bool = False  # a symmetry edge links the merged siblings
+    name: str = ""
+
+    def all_boxes(self) -> list[Box]:
+        return [*self.boxes, *(b for c in self.children for b in c.all_boxes())]
+
+
+@dataclass
+class Extracted:
+    text: str
+    name: str
+    leaves: int
+    parts: int
+    params: int
+    compacted: int = 0  # boxes written as mirror or array copies instead of their own line
+    plain_chars: int = 0  # the program's length without symmetry, when symmetry shortened it
+    notes: list[str] = field(default_factory=list)
+
+
+def identifier(label: str) -> str:
+    name = re.sub(r"[^a-z0-9_]+", "_", label.strip().lower()).strip("_") or "part"
+    if name[0].isdigit():
+        name = "part_" + name
+    return name + "_part" if name in RESERVED else name
+
+
+def merge(children: list[Part], edges: list[tuple[str, int, int]], path: tuple[str, ...]) -> list[Group]:
+    order: dict[str, Group] = {}
+    members: dict[str, list[int]] = {}
+    for i, child in enumerate(children):
+        g = order.setdefault(child.label, Group(child.label, (*path, child.label)))
+        members.setdefault(child.label, []).append(i)
+        if child.box is not None and not child.children:
+            g.boxes.append(child.box)
+    for label, g in order.items():
+        idx = set(members[label])
+        g.symmetric = len(idx) > 1 and any(k in SYMMETRY and a in idx and b in idx for k, a, b in edges)
+        grandchildren = [gc for i in members[label] for gc in children[i].children]
+        grand_edges = [
+            (e.kind, e.a, e.b) for i in members[label][:1] for e in children[i].edges
+        ]  # edges index one node's children: kept only when a single node contributes
+        g.children = merge(grandchildren, grand_edges if len(members[label]) == 1 else [], g.path)
+    return list(order.values())
+
+
+def name_groups(groups: list[Group]) -> None:
+    """Unique identifiers: a label's own name, or with its parents' labels until unique."""
+    flat: list[Group] = []
+    stack = list(groups)
+    while stack:
+        g = stack.pop(0)
+        flat.append(g)
+        stack += g.children
+    depth = {id(g): 1 for g in flat}
+    while True:
+        names = {id(g): "_".join(identifier(x) for x in g.path[-depth[id(g)] :]) for g in flat}
+        counts: dict[str, int] = {}
+        for n in names.values():
+            counts[n] = counts.get(n, 0) + 1
+        clashes = [g for g in flat if counts[names[id(g)]] > 1 and depth[id(g)] < len(g.path)]
+        if not clashes:
+            break
+        for g in clashes:
+            depth[id(g)] += 1
+    seen: dict[str, int] = {}
+    for g in flat:
+        n = names[id(g)]
+        seen[n] = seen.get(n, 0) + 1
+        g.name = n if seen[n] == 1 else f"{n}_{seen[n]}"  # the same path twice (merged away), kept apart
+
+
+def _center(bs: list[Box]) -> F64:
+    pts = np.concatenate([b.corners() for b in bs])
+    out: F64 = (pts.min(0) + pts.max(0)) / 2
+    return out
+
+
+def _same_corners(a: list[Box], b: list[Box], tol: float = 1e-6) -> bool:
+    pa = np.concatenate([x.corners() for x in a])
+    pb = np.concatenate([x.corners() for x in b])
+    if len(pa) != len(pb):
+        return False
+    d = np.linalg.norm(pa[:, None] - pb[None], axis=2)
+    return bool(d.min(axis=1).max() <= tol and d.min(axis=0).max() <= tol)
+
+
+def symmetric_form(bs: list[Box]) -> tuple[str, int] | None:
+    """One box and `mirror` (across the group centre's planes) or `array`, when it reproduces the
+    boxes; with the number of boxes it saves writing."""
+    if len(bs) < 2:
+        return None
+    c = _center(bs)
+    first = min(bs, key=lambda b: tuple(np.round(b.center, 9)))
+    local = Box(first.center - c, first.axes)
+    flips = {"x": np.diag([-1.0, 1, 1]), "y": np.diag([1.0, -1, 1]), "z": np.diag([1.0, 1, -1])}
+    for axes in (("x",), ("y",), ("z",), ("x", "y"), ("x", "z"), ("y", "z")):
+        if len(bs) != 2 ** len(axes):
+            continue
+        copies = [local]
+        for a in axes:
+            copies += [x.transformed(flips[a]) for x in copies]
+        if _same_corners([Box(x.center + c, x.axes) for x in copies], bs):
+            expr = boxes.pcg(local)
+            for a in axes:
+                expr = f'mirror({expr}, axis="{a}")'
+            return f"{expr} |> T{boxes._vec(c)}", len(bs) - 1
+    ordered = sorted(bs, key=lambda b: tuple(np.round(b.center, 9)))
+    step = ordered[1].center - ordered[0].center
+    row = [Box(ordered[0].center + k * step, ordered[0].axes) for k in range(len(bs))]
+    if _same_corners(row, bs):
+        return f"array({boxes.pcg(ordered[0])}, {len(bs)}, {boxes._vec(step)})", len(bs) - 1
+    return None
+
+
+class _Writer:
+    def __init__(self, symmetry: bool) -> None:
+        self.symmetry = symmetry
+        self.params: list[str] = []
+        self.lines: list[str] = []
+        self.compacted = 0
+
+    def group(self, g: Group, diagonal: float) -> str:
+        parts: list[str] = []
+        sym = symmetric_form(g.boxes) if self.symmetry and g.symmetric else None
+        if sym is not None:
+            parts.append(sym[0])
+            self.compacted += sym[1]
+        else:
+            parts += [boxes.pcg(b) for b in g.boxes]
+        for child in g.children:
+            parts.append(f"switch({child.name}_on, {self.group(child, diagonal)})")
+        body = parts[0] if len(parts) == 1 else f"join({', '.join(parts)})"
+        c = _center(g.all_boxes())
+        reach = f"{max(diagonal / 2, 1e-3):.3g}"
+        title = _string(" / ".join(g.path))
+        n = g.name
+        self.params += [
+            f'in {n}_on = true "{title}" @{n}',
+            f'in {n}_x = 0.0 [-{reach}, {reach}] "Move x" @{n}',
+            f'in {n}_y = 0.0 [-{reach}, {reach}] "Move y" @{n}',
+            f'in {n}_z = 0.0 [-{reach}, {reach}] "Move z" @{n}',
+            f'in {n}_angle = 0.0 [-180, 180] "Turn" @{n}',
+            f'in {n}_scale = 1.0 [0.25, 4] "Scale" @{n}',
+        ]
+        at = ", ".join(
+            f"{n}_{axis} {'-' if v < 0 else '+'} {boxes._num(abs(float(v)))}" for axis, v in zip("xyz", c, strict=True)
+        )
+        self.lines.append(f"{n} = {body} |> T{boxes._vec(-c)} |> S({n}_scale) |> R(0, 0, {n}_angle) |> T({at})")
+        return n
+
+
+def build(h: Hierarchy, name: str, symmetry: bool = True) -> Extracted:
+    root = h.root
+    groups = merge(root.children, [(e.kind, e.a, e.b) for e in root.edges], (root.label,)) if root.children else []
+    top = Group(root.label, (root.label,), [root.box] if root.box is not None else [], groups)
+    name_groups(groups)
+    all_boxes = top.all_boxes()
+    if not all_boxes:
+        from proc3d.extract.hierarchy import ExtractError
+
+        raise ExtractError("the hierarchy has no leaf boxes")
+    pts = np.concatenate([b.corners() for b in all_boxes])
+    diagonal = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+    w = _Writer(symmetry)
+    parts = [boxes.pcg(b) for b in top.boxes] + [f"switch({g.name}_on, {w.group(g, diagonal)})" for g in groups]
+    body = parts[0] if len(parts) == 1 else f"join({', '.join(parts)})"
+    legend = "# Each part: <part>_on shows it; _x, _y, _z move it; _angle turns it (degrees about the vertical"
+    legend += " through its centre); _scale scales it about its centre. Sub-parts follow their parent."
+    header = [
+        f"# {name}.pcg — extracted by pcgc extract from {_comment(h.source)}",
+        f"# {len(root.leaves())} leaf boxes in {_count(groups)} parts; every parameter is the identity at its default.",
+    ]
+    header += [f"# note: {_comment(n)}" for n in h.notes]
+    header.append(legend)
+    rot = 'in rotation = 0.0 [-180, 180] "Rotation" "Turns the whole shape about the vertical, in degrees" @shape'
+    text = "\n".join([*header, rot, *w.params, "", *w.lines, f"out {body} |> R(0, 0, rotation)", ""])
+    out = Extracted(text, name, len(all_boxes), _count(groups), len(w.params) + 1, w.compacted, notes=list(h.notes))
+    if symmetry and w.compacted:
+        out.plain_chars = len(build(h, name, symmetry=False).text)
+    return out
+
+
+def _string(text: str) -> str:
+    """Text for inside a PCG string literal: its quotes, backslashes and line breaks escaped."""
+    flat = _comment(text)
+    return flat.replace("\\", "\\\\").replace('"', '\\"')
+
+
+def _count(groups: list[Group]) -> int:
+    return sum(1 + _count(g.children) for g in groups)
+
+
+def _comment(text: str) -> str:
+    return "".join(" " if ord(c) < 32 or c in "\x7f\x85\u2028\u2029" else c for c in text)
