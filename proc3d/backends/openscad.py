@@ -364,6 +364,8 @@ class Emitter:
             return Expr(_f32_literal(op.value) if op in self.f32 else literal(op.value), True)
         if n == "param":
             return Expr(self.param_names[str(op.attr("name"))], True)
+        if n == "math.multiply" and a[1].is_const and a[1].value == -1:  # how `-x` lowers
+            return Expr(f"-{self.operand(a[0])}", False)
         if n in INFIX:
             return Expr(f"{self.operand(a[0])} {INFIX[n]} {self.operand(a[1])}", False)
         if n == "math.divide":

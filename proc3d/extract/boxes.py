@@ -91,21 +91,21 @@ def euler_xyz(r: F64) -> tuple[float, float, float]:
     return rx, ry, rz
 
 
-def _num(x: float) -> str:
+def num(x: float) -> str:
     # 7 significant digits keep every corner within 1e-6 of its box for shapes of metres.
     s = f"{x:.7g}" if abs(x) >= 1e-12 else "0"
     return "0" if s in ("-0", "0") else s
 
 
-def _vec(v: Any) -> str:
-    return "(" + ", ".join(_num(float(c)) for c in v) + ")"
+def vec(v: Any) -> str:
+    return "(" + ", ".join(num(float(c)) for c in v) + ")"
 
 
 def _rotation(r: F64) -> str | None:
     angles = [math.degrees(a) for a in euler_xyz(r)]
     if all(abs(a) < 1e-9 for a in angles):
         return None
-    return _vec(angles)
+    return vec(angles)
 
 
 def pcg(box: Box) -> str:
@@ -114,11 +114,11 @@ def pcg(box: Box) -> str:
     dirs = box.axes / np.where(lengths > 0, lengths, 1.0)
     rectangular = np.allclose(dirs.T @ dirs, np.eye(3), atol=1e-12) and np.linalg.det(dirs) > 0
     if rectangular:
-        expr = f"cube(size={_vec(lengths)})"
+        expr = f"cube(size={vec(lengths)})"
         rot = _rotation(dirs)
         if rot:
             expr += f" |> R{rot}"
-        return expr + f" |> T{_vec(box.center)}"
+        return expr + f" |> T{vec(box.center)}"
     u, s, vt = np.linalg.svd(box.axes)
     if np.linalg.det(u) < 0:
         u[:, 2], s[2] = -u[:, 2], -s[2]
@@ -128,8 +128,8 @@ def pcg(box: Box) -> str:
     rot = _rotation(vt)
     if rot:
         expr += f" |> R{rot}"
-    expr += f" |> S{_vec(s)}"
+    expr += f" |> S{vec(s)}"
     rot = _rotation(u)
     if rot:
         expr += f" |> R{rot}"
-    return expr + f" |> T{_vec(box.center)}"
+    return expr + f" |> T{vec(box.center)}"

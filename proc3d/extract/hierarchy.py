@@ -72,18 +72,24 @@ def load_structurenet(path: str | os.PathLike[str]) -> Hierarchy:
     return Hierarchy(root, str(path))
 
 
-def _structurenet_node(node: Any, seen: set[int], where: str) -> Part:
+def _node(node: Any, seen: set[int], where: str, key: str) -> tuple[str, list[Any]]:
+    """A node's label (under `key`) and children, checked: the same for every input format."""
     if not isinstance(node, dict):
         raise ExtractError(f"{where}: a node must be an object, got {type(node).__name__}")
     if id(node) in seen:
         raise ExtractError(f"{where}: the hierarchy has a cycle")
     seen.add(id(node))
-    label = node.get("label")
+    label = node.get(key)
     if not isinstance(label, str) or not label:
-        raise ExtractError(f"{where}: a node needs a 'label'")
+        raise ExtractError(f"{where}: a node needs a '{key}'")
     children = node.get("children") or []
     if not isinstance(children, list):
         raise ExtractError(f"{where}/{label}: 'children' must be a list")
+    return label, children
+
+
+def _structurenet_node(node: Any, seen: set[int], where: str) -> Part:
+    label, children = _node(node, seen, where, "label")
     part = Part(label)
     part.children = [_structurenet_node(c, seen, f"{where}/{label}") for c in children]
     for e in node.get("edges") or []:
@@ -115,16 +121,9 @@ def load_partnet(folder: str | os.PathLike[str]) -> Hierarchy:
 
 
 def _partnet_node(node: Any, objs: pathlib.Path, seen: set[int], where: str, notes: list[str]) -> Part:
-    if not isinstance(node, dict):
-        raise ExtractError(f"{where}: a node must be an object")
-    if id(node) in seen:
-        raise ExtractError(f"{where}: the hierarchy has a cycle")
-    seen.add(id(node))
-    label = node.get("name")
-    if not isinstance(label, str) or not label:
-        raise ExtractError(f"{where}: a node needs a 'name'")
+    label, children = _node(node, seen, where, "name")
     part = Part(label)
-    part.children = [_partnet_node(c, objs, seen, f"{where}/{label}", notes) for c in node.get("children") or []]
+    part.children = [_partnet_node(c, objs, seen, f"{where}/{label}", notes) for c in children]
     if not part.children:
         names = node.get("objs") or []
         points = [_obj_vertices(objs / f"{n}.obj", f"{where}/{label}") for n in names]

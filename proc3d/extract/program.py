@@ -146,12 +146,12 @@ def symmetric_form(bs: list[Box]) -> tuple[str, int] | None:
             expr = boxes.pcg(local)
             for a in axes:
                 expr = f'mirror({expr}, axis="{a}")'
-            return f"{expr} |> T{boxes._vec(c)}", len(bs) - 1
+            return f"{expr} |> T{boxes.vec(c)}", len(bs) - 1
     ordered = sorted(bs, key=lambda b: tuple(np.round(b.center, 9)))
     step = ordered[1].center - ordered[0].center
     row = [Box(ordered[0].center + k * step, ordered[0].axes) for k in range(len(bs))]
     if _same_corners(row, bs):
-        return f"array({boxes.pcg(ordered[0])}, {len(bs)}, {boxes._vec(step)})", len(bs) - 1
+        return f"array({boxes.pcg(ordered[0])}, {len(bs)}, {boxes.vec(step)})", len(bs) - 1
     return None
 
 
@@ -186,9 +186,9 @@ class _Writer:
             f'in {n}_scale = 1.0 [0.25, 4] "Scale" @{n}',
         ]
         at = ", ".join(
-            f"{n}_{axis} {'-' if v < 0 else '+'} {boxes._num(abs(float(v)))}" for axis, v in zip("xyz", c, strict=True)
+            f"{n}_{axis} {'-' if v < 0 else '+'} {boxes.num(abs(float(v)))}" for axis, v in zip("xyz", c, strict=True)
         )
-        self.lines.append(f"{n} = {body} |> T{boxes._vec(-c)} |> S({n}_scale) |> R(0, 0, {n}_angle) |> T({at})")
+        self.lines.append(f"{n} = {body} |> T{boxes.vec(-c)} |> S({n}_scale) |> R(0, 0, {n}_angle) |> T({at})")
         return n
 
 

@@ -25,8 +25,8 @@ engines_on = true;
 
 v2 = diameter / 2;
 v20 = diameter * 0.1;
-v27 = length * -1;
-v48 = diameter * -1;
+v27 = -length;
+v48 = -diameter;
 v61 = v27 * 0.62;
 
 airplane();

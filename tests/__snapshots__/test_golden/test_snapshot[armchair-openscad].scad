@@ -64,7 +64,7 @@ module cushion() {
 }
 
 module back() {
-    translate([0, ((depth * -1) / 2) + 0.1, leg_height + (v35 / 2)])
+    translate([0, ((-depth) / 2) + 0.1, leg_height + (v35 / 2)])
         cube([width, 0.2, v35], center = true);
 }
 

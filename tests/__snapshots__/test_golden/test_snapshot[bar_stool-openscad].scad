@@ -59,7 +59,7 @@ module legs() {
 
 module leg() {
     translate([foot_spread, 0, leg_len / 2])
-        rotate([0, splay * -1, 0])
+        rotate([0, -splay, 0])
             cylinder(r = leg_radius, h = leg_len, center = true, $fn = 16);
 }
 
@@ -74,7 +74,7 @@ module footrest() {
 }
 
 module back() {
-    translate([0, (seat_radius * -1) * 0.85, seat_height + 0.12])
+    translate([0, (-seat_radius) * 0.85, seat_height + 0.12])
         rotate([-8, 0, 0])
             cube([seat_radius * 1.4, 0.03, 0.22], center = true);
 }

@@ -50,9 +50,9 @@ frame_l = bed_length + 0.06;
 base_z = storage_base ? 0 : leg_height;
 top_z = base_z + frame_height;
 v43 = top_z + headboard_height;
-head_y = ((frame_l * -1) / 2) - 0.04;
+head_y = ((-frame_l) / 2) - 0.04;
 tuft_height = max((headboard_height - mattress_height) - 0.15, 0.05);
-v94 = [0, (((bed_length * -1) / 2) + (pcg_f32v(pillow_size)[1] / 2)) + 0.08, (top_z + mattress_height) + (pcg_f32v(pillow_size)[2] / 2)];
+v94 = [0, (((-bed_length) / 2) + (pcg_f32v(pillow_size)[1] / 2)) + 0.08, (top_z + mattress_height) + (pcg_f32v(pillow_size)[2] / 2)];
 
 bed();
 
@@ -95,7 +95,7 @@ module buttons() {
 
 module pillows() {
     if (pcg_f32(bed_width) > pcg_f32(pcg_f32(2 * pcg_f32(pcg_f32v(pillow_size)[0])) + 0.10000000149011612)) {
-        translate(v94 + [(pcg_f32(bed_width) * -1) / 4, 0, 0])
+        translate(v94 + [(-pcg_f32(bed_width)) / 4, 0, 0])
             cube(pcg_f32v(pillow_size), center = true);
         translate(v94 + [pcg_f32(bed_width) / 4, 0, 0])
             cube(pcg_f32v(pillow_size), center = true);

@@ -77,7 +77,7 @@ module shelf() {
 }
 
 module back() {
-    translate([0, ((shelf_depth * -1) / 2) - 0.003, v12])
+    translate([0, ((-shelf_depth) / 2) - 0.003, v12])
         cube([pcg_f32(shelf_width), 0.006, pcg_f32(shelf_height)], center = true);
 }
 
@@ -87,7 +87,7 @@ module books() {
 }
 
 module row() {
-    pcg_instance(pcg_line_points(book_count, [((inner_width * -1) / 2) + pcg_f32(book_width), 0, 0], [pcg_f32(book_width), 0, 0]), [0, 0, 0], [1, 1, 1])
+    pcg_instance(pcg_line_points(book_count, [((-inner_width) / 2) + pcg_f32(book_width), 0, 0], [pcg_f32(book_width), 0, 0]), [0, 0, 0], [1, 1, 1])
         book();
 }
 

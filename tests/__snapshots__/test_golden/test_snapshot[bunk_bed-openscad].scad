@@ -38,7 +38,7 @@ upper_z = lower_z + gap;
 height = upper_z + 0.5;
 v54 = upper_z + 0.3;
 v65 = [0, 0, v54 / 2];
-ladder_x = ((bed_width * -1) / 2) + 0.25;
+ladder_x = ((-bed_width) / 2) + 0.25;
 pitch = pcg_div(upper_z + 0.1, rungs + 1);
 
 bunk_bed();
@@ -72,7 +72,7 @@ module bunk() {
 }
 
 module rail() {
-    translate([(bed_width / 2) + (post / 2), (bed_length * -1) * 0.1, v54])
+    translate([(bed_width / 2) + (post / 2), (-bed_length) * 0.1, v54])
         cube([0.03, bed_length * 0.7, 0.08], center = true);
 }
 

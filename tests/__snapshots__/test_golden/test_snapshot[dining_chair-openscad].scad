@@ -44,7 +44,7 @@ v10 = leg_size / 2;
 leg_x = (seat_width / 2) - v10;
 v14 = [leg_x, 0, seat_z / 2];
 leg_y = (seat_depth / 2) - v10;
-v24 = leg_y * -1;
+v24 = -leg_y;
 v45 = seat_width - (2 * leg_size);
 v56 = back_height - 0.06;
 slat_gap = pcg_div(v45, slat_count + 1);
@@ -96,7 +96,7 @@ module slats() {
 }
 
 module slat() {
-    translate([(((seat_width * -1) / 2) + leg_size) + slat_gap, v24, seat_height + (v56 / 2)])
+    translate([(((-seat_width) / 2) + leg_size) + slat_gap, v24, seat_height + (v56 / 2)])
         cube([0.03, 0.015, v56], center = true);
 }
 

@@ -76,7 +76,7 @@ module ear() {
 }
 
 module tail() {
-    translate([(body_length * -1) / 2, 0, body_z + (body_height * 0.3)])
+    translate([(-body_length) / 2, 0, body_z + (body_height * 0.3)])
         rotate([0, tail_angle, 0])
             translate([-0.1, 0, 0])
                 cube([0.2, 0.04, 0.04], center = true);

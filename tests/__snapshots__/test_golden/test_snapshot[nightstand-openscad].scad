@@ -42,7 +42,7 @@ module body() {
     translate([0, 0, leg_height + (body_height / 2)])
         difference() {
             cube([width, depth, body_height], center = true);
-            translate([0, 0.02, (body_height * -1) * 0.2])
+            translate([0, 0.02, (-body_height) * 0.2])
                 cube([v7, depth, body_height * 0.45], center = true);
         }
 }

@@ -47,7 +47,7 @@ headrest_on = true;
 
 spoke_z = (2 * wheel_radius) + 0.02;
 seat_z = pcg_map_range(lift, 0, 1, 0.42, 0.55, true);
-back_y = (seat_depth * -1) / 2;
+back_y = (-seat_depth) / 2;
 seat_top = seat_z + seat_thickness;
 show_headrest = headrest_on && (pcg_f32(back_height) > 0.5);
 head_reach = pcg_f32(back_height) + 0.07;

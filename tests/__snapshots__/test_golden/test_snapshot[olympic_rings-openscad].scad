@@ -21,8 +21,8 @@ weave = 8; // [0:0.1:20]
 segments = pcg_trunc(pcg_f32(min(max(pcg_f32(pcg_f32(ring_radius) * 200), 24), 128)));
 v15 = 2 * pcg_f32(ring_radius);
 spacing = v15 + ring_gap;
-v19 = spacing * -1;
-v32 = pcg_f32(ring_radius) * -1;
+v19 = -spacing;
+v32 = -pcg_f32(ring_radius);
 
 olympic_rings();
 

@@ -26,8 +26,8 @@ lid_open = 0; // [0:0.1:80]
 v9 = [0, 0, wall];
 v20 = radius * 0.85;
 v24 = height * 0.9;
-v45 = lid_open * -1;
-v50 = radius * -1;
+v45 = -lid_open;
+v50 = -radius;
 
 pedal_bin();
 

@@ -31,7 +31,7 @@ slat_count = 5; // [2:1:9]
 half = seat_width / 2;
 v40 = [rocker_length / 3, half - 0.02, (seat_height / 2) + 0.04];
 pitch = pcg_div(seat_width, slat_count + 1);
-v73 = (rocker_length * -1) * 0.36;
+v73 = (-rocker_length) * 0.36;
 
 rocking_chair();
 
@@ -65,7 +65,7 @@ module ring() {
 }
 
 module window() {
-    translate([0, (rocker_radius * -1) + 0.04, 0])
+    translate([0, (-rocker_radius) + 0.04, 0])
         cube([rocker_length, 0.2, 0.03], center = true);
 }
 

@@ -67,7 +67,7 @@ module stringers() {
 
 module stringer() {
     translate([total_run / 2, v39 + 0.025, (pcg_f32(total_rise) / 2) - 0.1])
-        rotate([0, pitch * -1, 0])
+        rotate([0, -pitch, 0])
             cube([norm(slope), 0.05, 0.25], center = true);
 }
 
@@ -76,7 +76,7 @@ module rails() {
         translate([0, v39 - 0.04, 0])
             railing();
     if (right_rail)
-        translate([0, ((stair_width * -1) / 2) + 0.04, 0])
+        translate([0, ((-stair_width) / 2) + 0.04, 0])
             railing();
 }
 

@@ -65,7 +65,7 @@ module rim() {
 }
 
 module lid() {
-    translate([0, radius * -1, can_height + wall])
+    translate([0, -radius, can_height + wall])
         rotate([lid_angle, 0, 0])
             translate([0, radius, v41]) {
                 lid_disc();

@@ -53,7 +53,7 @@ module carcass() {
 
 module doors() {
     pcg_mirror([1, 0, 0])
-        translate([(width * -1) / 2, v53, (drawer_zone + 0.02) + (door_h / 2)])
+        translate([(-width) / 2, v53, (drawer_zone + 0.02) + (door_h / 2)])
             hinged();
 }
 
