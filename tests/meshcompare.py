@@ -189,3 +189,37 @@ def chamfer(va: np.ndarray, ta: np.ndarray, vb: np.ndarray, tb: np.ndarray, samp
 def triangle_volume(v: np.ndarray, t: np.ndarray) -> float:
     tri = v[t]
     return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6)
+
+
+# The round-trip tolerances of the issue: bounds within 1e-4, volume within 1e-3 relative,
+# symmetric Chamfer distance within 1e-3 of the bounding diagonal.
+SOLID_BOUNDS_ATOL = 1e-4
+SOLID_VOLUME_RTOL = 1e-3
+CHAMFER_RDIAG = 1e-3
+
+
+def surface_gaps(
+    ref: tuple[np.ndarray, np.ndarray],
+    theirs: tuple[np.ndarray, np.ndarray],
+    bounds: bool = True,
+    volume_atol: float = 0.0,
+    samples: int = 2000,
+) -> tuple[list[str], float]:
+    """What differs between the reference surface and a tool's (vertices, triangles) beyond the
+    round-trip tolerances, and the Chamfer distance measured, as a fraction of the diagonal.
+    Shared by the round-trip tests and tools/fidelity.py."""
+    (rv, rt), (ov, ot) = ref, theirs
+    if not len(rt) or not len(ot):
+        return ([] if len(rt) == len(ot) else ["one side is empty"]), 0.0
+    gaps = []
+    if bounds:
+        gap = float(max(np.abs(ov.min(0) - rv.min(0)).max(), np.abs(ov.max(0) - rv.max(0)).max()))
+        if gap > SOLID_BOUNDS_ATOL:
+            gaps.append(f"bounds {gap:.1e}")
+    va, vb = triangle_volume(ov, ot), triangle_volume(rv, rt)
+    if abs(va - vb) > max(SOLID_VOLUME_RTOL * abs(vb), volume_atol):
+        gaps.append(f"volume {va:.6g} vs {vb:.6g}")
+    dev = chamfer(rv, rt, ov, ot, samples) / float(np.linalg.norm(rv.max(0) - rv.min(0)))
+    if dev > CHAMFER_RDIAG:
+        gaps.append(f"chamfer {dev:.1e} of the diagonal")
+    return gaps, dev

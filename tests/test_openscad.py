@@ -22,16 +22,13 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 from conftest import EXAMPLES, ROOT, settings_for
-from meshcompare import chamfer, solid, triangle_volume
+from meshcompare import solid, surface_gaps
 
 from proc3d.diagnostics import PCGError, Source
 from proc3d.driver import check_source, compile_program
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Value
 
-BOUNDS_ATOL = 1e-4
-VOLUME_RTOL = 1e-3
-CHAMFER_RDIAG = 1e-3
 # The lamp's shade is a sheet (a cone without caps): OpenSCAD models solids, so it is refused.
 SHEETS = {"lamp"}
 SOLIDS = [p for p in EXAMPLES if p.stem not in SHEETS]
@@ -81,15 +78,8 @@ def reference(path: pathlib.Path, values: dict[str, Value]) -> tuple[np.ndarray,
 
 
 def assert_same_solid(ours: tuple[np.ndarray, np.ndarray], scad: tuple[np.ndarray, np.ndarray], where: str) -> None:
-    (rv, rt), (ov, ot) = ours, scad
-    if not len(rt):
-        assert not len(ot), f"{where}: OpenSCAD made geometry where the reference has none"
-        return
-    np.testing.assert_allclose(ov.min(0), rv.min(0), atol=BOUNDS_ATOL, err_msg=where)
-    np.testing.assert_allclose(ov.max(0), rv.max(0), atol=BOUNDS_ATOL, err_msg=where)
-    assert triangle_volume(ov, ot) == pytest.approx(triangle_volume(rv, rt), rel=VOLUME_RTOL), where
-    diagonal = float(np.linalg.norm(rv.max(0) - rv.min(0)))
-    assert chamfer(rv, rt, ov, ot) <= CHAMFER_RDIAG * diagonal, where
+    gaps, _ = surface_gaps(ours, scad)
+    assert gaps == [], where
 
 
 def emit(path: pathlib.Path, tmp: pathlib.Path, values: dict[str, Value] | None = None) -> pathlib.Path:

@@ -111,16 +111,19 @@ def assert_same_surface(stage: Usd.Stage, ours, where: str) -> None:
     """The stage's tessellated surface against the reference mesh: signed volume within 1e-3
     relative (or 1e-9 absolute for sheets) and symmetric Chamfer distance within 1e-3 of the
     bounding diagonal, the tolerances of the OpenSCAD round trip."""
-    from meshcompare import chamfer, triangle_volume
+    gaps, _ = surface_gaps_of(stage, ours)
+    assert gaps == [], where
+
+
+def surface_gaps_of(stage: Usd.Stage, ours) -> tuple[list[str], float]:
+    """meshcompare.surface_gaps of the tessellated stage (bounds are checked on their own)."""
+    from meshcompare import surface_gaps
 
     from proc3d.geometry.data import triangulate
 
     tris = np.concatenate(world_triangles(stage.GetDefaultPrim(), np.eye(4)))
-    sv, st = tris.reshape(-1, 3), np.arange(len(tris) * 3).reshape(-1, 3)
-    rt = triangulate(ours)
-    assert triangle_volume(sv, st) == pytest.approx(triangle_volume(ours.vertices, rt), rel=1e-3, abs=1e-9), where
-    diagonal = float(np.linalg.norm(ours.vertices.max(0) - ours.vertices.min(0)))
-    assert chamfer(sv, st, ours.vertices, rt, samples=1000) <= 1e-3 * diagonal, where
+    theirs = (tris.reshape(-1, 3), np.arange(len(tris) * 3).reshape(-1, 3))
+    return surface_gaps((ours.vertices, triangulate(ours)), theirs, bounds=False, volume_atol=1e-9, samples=1000)
 
 
 def bounds(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:

@@ -168,7 +168,7 @@ def blender_column(cases: list[Case], target: str, python: str, tmp: pathlib.Pat
 
 
 def openscad_column(cases: list[Case], tmp: pathlib.Path) -> dict[str, Cell]:
-    from meshcompare import chamfer, solid, triangle_volume
+    from meshcompare import solid, surface_gaps
     from test_openscad import render, scad_literal
 
     def one(c: Case) -> Cell:
@@ -186,16 +186,8 @@ def openscad_column(cases: list[Case], tmp: pathlib.Path) -> dict[str, Cell]:
             except AssertionError as err:
                 rows.append((False, float("inf"), str(err).strip().splitlines()[0][:200]))
                 continue
-            rv, rt = solid(c.reference(setting))
-            if not len(rt) or not len(ot):
-                rows.append((len(rt) == len(ot), 0.0, "" if len(rt) == len(ot) else "one side is empty"))
-                continue
-            diagonal = float(np.linalg.norm(rv.max(0) - rv.min(0)))
-            dev = chamfer(rv, rt, ov, ot) / diagonal
-            vol_ok = abs(triangle_volume(ov, ot) - triangle_volume(rv, rt)) <= 1e-3 * abs(triangle_volume(rv, rt))
-            gap = bounds_gap(ov, rv)
-            ok = gap <= 1e-4 and vol_ok and dev <= 1e-3
-            rows.append((ok, dev, "" if ok else f"bounds {gap:.1e}, volume ok {vol_ok}, chamfer {dev:.1e}"))
+            gaps, dev = surface_gaps(solid(c.reference(setting)), (ov, ot))
+            rows.append((not gaps, dev, ", ".join(gaps)))
         return combine(rows)
 
     with ThreadPoolExecutor(2) as pool:  # CGAL is single-threaded; the machine has two cores
@@ -203,11 +195,8 @@ def openscad_column(cases: list[Case], tmp: pathlib.Path) -> dict[str, Cell]:
 
 
 def usd_column(cases: list[Case], tmp: pathlib.Path) -> dict[str, Cell]:
-    from meshcompare import chamfer, triangle_volume
     from pxr import Usd
-    from test_usd import validation_errors, world_triangles
-
-    from proc3d.geometry.data import triangulate
+    from test_usd import surface_gaps_of, validation_errors
 
     cells = {}
     for c in cases:
@@ -225,14 +214,8 @@ def usd_column(cases: list[Case], tmp: pathlib.Path) -> dict[str, Cell]:
             if not len(ours.face_sizes):
                 rows.append((True, 0.0, ""))
                 continue
-            tris = np.concatenate(world_triangles(stage.GetDefaultPrim(), np.eye(4)))
-            sv, st = tris.reshape(-1, 3), np.arange(len(tris) * 3).reshape(-1, 3)
-            rt = triangulate(ours)
-            diagonal = float(np.linalg.norm(ours.vertices.max(0) - ours.vertices.min(0)))
-            dev = chamfer(sv, st, ours.vertices, rt, samples=1000) / diagonal
-            va, vb = triangle_volume(sv, st), triangle_volume(ours.vertices, rt)
-            ok = abs(va - vb) <= max(1e-3 * abs(vb), 1e-9) and dev <= 1e-3
-            rows.append((ok, dev, "" if ok else f"volume {va:.6g} vs {vb:.6g}, chamfer {dev:.1e}"))
+            gaps, dev = surface_gaps_of(stage, ours)
+            rows.append((not gaps, dev, ", ".join(gaps)))
         cells[c.name] = combine(rows)
     return cells
 

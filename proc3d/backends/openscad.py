@@ -485,11 +485,9 @@ class Emitter:
             args = ", ".join([inner.text, *(self.arg(o) for o in a[1:])])
             kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
             return Expr(f"pcg_fillet_curve({args})", True), CurveInfo(kinds, info.flat)
-        return self._structural(op, self.curve, "pcg_transform_curve", "curve")
+        return self._structural(op, self.curve, "curve")
 
-    def _structural(
-        self, op: Op, part: Callable[[Op], tuple[Expr, CurveInfo]], transform: str, role: str
-    ) -> tuple[Expr, CurveInfo]:
+    def _structural(self, op: Op, part: Callable[[Op], tuple[Expr, CurveInfo]], role: str) -> tuple[Expr, CurveInfo]:
         """transform, join, switch, realize and flip_faces, shared by curves and flat faces."""
         n, a = op.name, op.operands
         if n in ("realize", "flip_faces"):
@@ -500,11 +498,11 @@ class Emitter:
             return inner, info
         if n == "transform":
             inner, info = part(a[0])
-            self.use(transform)
+            self.use("pcg_transform_curve")
             flat = info.flat and _turns_about_z_only(a[2])
             kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
             args = f"{inner.text}, {self.arg(a[1])}, {self.degrees(a[2])}, {self.arg(a[3])}"
-            return Expr(f"{transform}({args})", True), CurveInfo(kinds, flat)
+            return Expr(f"pcg_transform_curve({args})", True), CurveInfo(kinds, flat)
         if n == "join":
             parts = [part(o) for o in a]
             info = NO_CURVE
@@ -537,7 +535,7 @@ class Emitter:
             )
         if n == "empty":
             return Expr("[]", True), NO_CURVE
-        return self._structural(op, self.faces, "pcg_transform_curve", "faces")
+        return self._structural(op, self.faces, "faces")
 
     def points(self, op: Op) -> str:
         """The points an instance goes on: mesh vertices and curve points."""

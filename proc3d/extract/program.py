@@ -79,10 +79,10 @@ def merge(children: list[Part], edges: list[tuple[str, int, int]], path: tuple[s
         idx = set(members[label])
         g.symmetric = len(idx) > 1 and any(k in SYMMETRY and a in idx and b in idx for k, a, b in edges)
         grandchildren = [gc for i in members[label] for gc in children[i].children]
-        grand_edges = [
-            (e.kind, e.a, e.b) for i in members[label][:1] for e in children[i].edges
-        ]  # edges index one node's children: kept only when a single node contributes
-        g.children = merge(grandchildren, grand_edges if len(members[label]) == 1 else [], g.path)
+        # Edges index one node's children: they hold only when a single node contributes.
+        only = members[label][0] if len(members[label]) == 1 else None
+        grand_edges = [(e.kind, e.a, e.b) for e in children[only].edges] if only is not None else []
+        g.children = merge(grandchildren, grand_edges, g.path)
     return list(order.values())
 
 
