@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from proc3d.diagnostics import Diagnostic, PCGError, Source
 
-COMMANDS = ("check", "ir", "params", "fmt", "render", "extract", "dataset")
+COMMANDS = ("check", "ir", "params", "fmt", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm")
 PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize")
 
 _DESCRIPTION = """\
@@ -35,9 +35,14 @@ usage:
   pcgc render FILE -o OUT.png [--views N] [--set ...]   a shaded picture (Blender Workbench)
   pcgc extract INPUT -o OUT.pcg | DIR --out DIR2 [-j N] a program from a part hierarchy
   pcgc dataset PROGRAMS... [--captions F] -o OUT.jsonl  instruction-program pairs (JSONL)
+  pcgc generate "PROMPT" -o OUT.pcg [--base-url URL]    a program from a prompt (LLM)
+  pcgc edit FILE "INSTRUCTION" [-o OUT.pcg]             a parametric or structural edit (LLM)
+  pcgc grammar --format gbnf|lark                       the grammar for constrained decoding
+  pcgc eval-llm PROMPTS... --out DIR                    compile rates, tokens, similarity (LLM)
 
 Run `pcgc COMMAND --help` for a command's options. Targets: `pcgc FILE --target help`.
-Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code).
+Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code),
+docs/llm.md (generation, editing, providers and their environment variables).
 """
 
 
@@ -404,6 +409,202 @@ def cmd_dataset(argv: Sequence[str]) -> int:
     return _guard(run)
 
 
+def _llm_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("LLM endpoint (default: the embedded tiny local model)")
+    g.add_argument("--base-url", help="an OpenAI-compatible endpoint, e.g. http://localhost:11434/v1 (PCGC_LLM_BASE_URL)")
+    g.add_argument("--model", help="the model name at that endpoint (PCGC_LLM_MODEL)")
+    g.add_argument("--api-key", help="its API key (PCGC_LLM_API_KEY, or OPENAI_API_KEY)")
+    g.add_argument("--timeout", type=float, help="seconds to wait for an answer (PCGC_LLM_TIMEOUT; default 120)")
+    g.add_argument(
+        "--server-grammar",
+        action="store_true",
+        help="the endpoint takes a GBNF `grammar` field, as llama.cpp's servers do (PCGC_LLM_GRAMMAR=1)",
+    )
+    g.add_argument(
+        "--decoding",
+        choices=("scoped", "grammar", "none"),
+        help="scoped: line by line under the typed grammar of the names so far; grammar: the plain grammar; "
+        "none: free text, then repair (default: scoped where the server takes a grammar, else none)",
+    )
+    g.add_argument("--examples", type=int, default=20, help="examples retrieved by BM25 for the prompt (default 20)")
+    g.add_argument("--repairs", type=int, default=3, help="rounds of repair from diagnostics (default 3)")
+    g.add_argument(
+        "--example-chars", type=int, default=14000, help="characters of examples the prompt may hold (default 14000)"
+    )
+    g.add_argument("--store", action="append", default=[], metavar="JSONL", help="more examples: `pcgc dataset` output")
+
+
+def _open_llm(args: argparse.Namespace, quiet: bool = False) -> object:
+    """A context manager yielding (Generator, decoding mode) for the configured or embedded endpoint."""
+    import contextlib
+
+    from proc3d.llm.client import Client, Endpoint, stderr_progress
+    from proc3d.llm.generate import Generator
+    from proc3d.llm.local import local_server
+    from proc3d.llm.store import Store
+
+    @contextlib.contextmanager
+    def session() -> object:
+        endpoint = Endpoint.from_env(args.base_url, args.model, args.api_key, args.timeout, args.server_grammar or None)
+        with contextlib.ExitStack() as stack:
+            if endpoint is None:
+                endpoint = stack.enter_context(local_server(quiet=quiet))
+            mode = args.decoding or ("scoped" if endpoint.grammar else "none")
+            client = Client(endpoint, progress=None if quiet else stderr_progress("generating"))
+            store = Store.default(args.store)
+            yield Generator(client, store, max(0, args.examples), max(0, args.repairs), max(0, args.example_chars)), mode
+
+    return session()
+
+
+def _log_rounds(result: object, log: str | None) -> None:
+    import dataclasses
+    import json
+
+    from proc3d.atomic import write_atomic
+
+    rounds = result.rounds  # type: ignore[attr-defined]
+    kinds: dict[str, int] = {}
+    for r in rounds:
+        kinds[r.kind] = kinds.get(r.kind, 0) + 1
+    listing = ", ".join(f"{n} {k}" for k, n in kinds.items())
+    print(f"\r\x1b[K{len(rounds)} requests ({listing}), {result.tokens} tokens, {result.seconds:.1f} s", file=sys.stderr)  # type: ignore[attr-defined]
+    if log:
+        write_atomic(log, json.dumps(dataclasses.asdict(result), indent=1) + "\n")  # type: ignore[call-overload]
+
+
+def cmd_generate(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(prog="pcgc generate", description="Write a PCG program from a prompt with an LLM.")
+    p.add_argument("prompt")
+    p.add_argument("-o", "--output", required=True, help="the .pcg to write")
+    p.add_argument("--render", metavar="PNG", help="also render the program (Blender)")
+    p.add_argument("--log", metavar="JSON", help="record every request and its diagnostics")
+    _llm_flags(p)
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        from proc3d.atomic import write_atomic
+        from proc3d.diagnostics import Diagnostic, PCGError
+
+        with _open_llm(args) as (gen, mode):  # type: ignore[attr-defined]
+            result = gen.generate(args.prompt, mode)
+        _log_rounds(result, args.log)
+        if not result.ok:
+            raise PCGError(
+                [
+                    Diagnostic(
+                        "PCG610",
+                        f"the model's program does not compile after {result.repairs} repair rounds; nothing written",
+                        None,
+                        "use --decoding scoped with a server that takes a grammar, or a larger model",
+                    )
+                ]
+            )
+        write_atomic(args.output, result.program)
+        how = "compiled on the first try" if result.first_ok else f"compiled after {result.repairs} repair rounds"
+        print(f"wrote {args.output} ({mode} decoding; {how})", file=sys.stderr)
+        if args.render:
+            from proc3d.diagnostics import Source
+            from proc3d.driver import check_source
+            from proc3d.render import render
+
+            render(check_source(Source(result.program, args.output)), args.render)
+            print(f"wrote {args.render}", file=sys.stderr)
+        return 0
+
+    return _guard(run)
+
+
+def cmd_edit(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="pcgc edit",
+        description="Edit a program with an LLM: parametric (parameter values only) or structural (a new program "
+        "keeping the names). Prints the kind and the diff; writes nothing if the edit fails.",
+    )
+    p.add_argument("file")
+    p.add_argument("instruction")
+    p.add_argument("-o", "--output", help="where to write (default: the file itself)")
+    p.add_argument("--kind", choices=("parametric", "structural"), help="skip the model's choice of kind")
+    p.add_argument("--log", metavar="JSON", help="record the structural generation's requests")
+    _llm_flags(p)
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        from proc3d.atomic import write_atomic
+        from proc3d.driver import read_source
+        from proc3d.llm.edit import Editor
+
+        source = read_source(args.file)
+        with _open_llm(args) as (gen, mode):  # type: ignore[attr-defined]
+            result = Editor(gen).edit(source.text, args.instruction, mode, args.file, args.kind)
+        if result.generation is not None:
+            _log_rounds(result.generation, args.log)
+        out = args.output or args.file
+        print(f"\r\x1b[K{result.kind} edit", file=sys.stderr)
+        for c in result.changes:
+            print(f"  {c.name}: {c.old} -> {c.new}{f'  ({c.note})' if c.note else ''}", file=sys.stderr)
+        print(result.diff(args.file) or "(no change to the text)", end="")
+        write_atomic(out, result.after)
+        print(f"wrote {out}", file=sys.stderr)
+        return 0
+
+    return _guard(run)
+
+
+def cmd_grammar(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="pcgc grammar",
+        description="Print PCG's grammar for constrained decoding: GBNF (llama.cpp) or Lark (llguidance, vLLM, Outlines).",
+    )
+    p.add_argument("--format", choices=("gbnf", "lark"), default="gbnf")
+    p.add_argument("-o", "--output", help="write it here instead of stdout")
+    args = p.parse_args(argv)
+    from proc3d.atomic import write_atomic
+    from proc3d.llm.syntax import export
+
+    text = export(args.format)
+    if args.output:
+        write_atomic(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_eval_llm(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="pcgc eval-llm",
+        description="Generate a program for every prompt and report the paper's metrics (docs/llm.md).",
+    )
+    p.add_argument("prompts", nargs="+", help="prompt files: one prompt per line (prompts/*.txt)")
+    p.add_argument("--out", required=True, help="the report folder (results.jsonl resumes a stopped run)")
+    p.add_argument("--modes", default=None, help="decoding modes to compare, comma-separated (default: --decoding's)")
+    p.add_argument("-j", "--jobs", type=int, default=1, help="prompts in flight at once (default 1)")
+    p.add_argument("--limit", type=int, help="only the first N prompts of each file")
+    p.add_argument("--every", type=int, default=1, help="only every K-th prompt of each file (a stratified sample)")
+    p.add_argument("--no-render", action="store_true", help="skip the rendered tiles")
+    _llm_flags(p)
+    args = p.parse_args(argv)
+
+    def run() -> int:
+        import pathlib
+
+        from proc3d.llm import evaluate
+
+        prompts = evaluate.read_prompts(args.prompts)
+        if args.limit:
+            prompts = [q for q in prompts if q.index <= args.limit]
+        prompts = [q for q in prompts if (q.index - 1) % max(1, args.every) == 0]
+        with _open_llm(args, quiet=False) as (gen, mode):  # type: ignore[attr-defined]
+            gen.client.progress = None
+            modes = args.modes.split(",") if args.modes else [mode]
+            summary = evaluate.run(gen, prompts, modes, pathlib.Path(args.out), max(1, args.jobs), not args.no_render)
+        print(evaluate.summary_markdown(summary), file=sys.stderr)
+        print(f"wrote {args.out}/summary.md, results.jsonl, plots", file=sys.stderr)
+        return 0
+
+    return _guard(run)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
@@ -422,6 +623,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "render": cmd_render,
         "extract": cmd_extract,
         "dataset": cmd_dataset,
+        "generate": cmd_generate,
+        "edit": cmd_edit,
+        "grammar": cmd_grammar,
+        "eval-llm": cmd_eval_llm,
     }
     try:
         if argv[0] in handlers:

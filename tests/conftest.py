@@ -93,3 +93,8 @@ def settings_for(program: Program) -> list[dict[str, Value]]:
         elif p.min is not None and p.max is not None:
             high[p.name], low[p.name] = p.max, p.min
     return [{}, high, low]
+
+
+@pytest.fixture(scope="session")
+def llama_python() -> str:
+    return _env_python("llama_env.sh")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from proc3d.ir.core import Op, Program, toposort
+from proc3d.ir.types import GeometryType
 
 _UNSET: Any = object()
 
@@ -99,7 +100,7 @@ def graph_rewrite(
     def settle(op: Op) -> Op:
         # Rewrite operands first (iteratively: graphs can be deep), then apply rules to a fixpoint.
         for o in toposort([op], known=memo):
-            new = o.replace(tuple(memo[x] for x in o.operands)) if o.operands else o
+            new = _retyped(o, o.replace(tuple(memo[x] for x in o.operands))) if o.operands else o
             carry(o, new)
             for _ in range(max_steps):
                 step = apply_rules(new, rules)
@@ -119,6 +120,21 @@ def graph_rewrite(
     out = memo[program.output]
     body = _ordered(memo[o] for o in program.body)
     return program.with_(body=body, output=out, names=names, spans=spans)
+
+
+def _retyped(old: Op, new: Op) -> Op:
+    """A geometry op whose operands were narrowed (a switch folded to one branch) gets the narrower
+    type its node's result rule gives; the stale wider one would fail verification downstream."""
+    if not isinstance(new.type, GeometryType) or [a.type for a in old.operands] == [b.type for b in new.operands]:
+        return new
+    from proc3d.ir.build import result_type
+    from proc3d.ir.table import NODES
+
+    node = NODES.get(new.name)
+    if node is None:
+        return new
+    want = result_type(node, [o.type for o in new.operands], dict(new.attrs))
+    return new.replace(type=want) if isinstance(want, GeometryType) and want != new.type else new
 
 
 def _ordered(roots: Any) -> tuple[Op, ...]:

@@ -1,0 +1,244 @@
+"""`pcgc generate`: a PCG program from a prompt, compiled by construction or repaired from diagnostics.
+
+Three decoding modes:
+- `scoped` (the default where the server takes a grammar): one line at a time, each under the
+  scoped, typed grammar of the names defined so far (`scoped.py`). Each line is checked with the
+  compiler before it is kept; a line the grammar admits but the checker refuses (a constant outside
+  a node's range) is asked again under the strict grammar, and dropped if that fails too. The
+  output line closes the program; if the line budget runs out first, the output is asked for
+  alone. So the finished program always compiles.
+- `grammar`: the whole program in one request under the plain grammar of `syntax.py`.
+- `none`: no grammar (providers that take none), then repair.
+Whenever a program does not compile, the rendered diagnostics go back to the model with line numbers
+for up to `repairs` rounds. Every round is recorded.
+
+The model's text is only ever parsed and compiled: it is never executed.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, field
+
+from proc3d.diagnostics import PCGError, Source
+from proc3d.driver import check_source, lower_source
+from proc3d.ir.core import toposort
+from proc3d.ir.types import GeometryType
+from proc3d.lang import ast
+from proc3d.lang.parser import parse_source
+from proc3d.llm import prompt as prompts
+from proc3d.llm.client import Client
+from proc3d.llm.scoped import Scope, line_grammar
+from proc3d.llm.store import Example, Store
+from proc3d.llm.syntax import export
+
+MODES = ("scoped", "grammar", "none")
+DEFAULT_EXAMPLES = 20  # the paper's setting; the context budget trims it for small models
+MAX_LINES = 24  # lines of a scoped program, the output line included
+LINE_TOKENS = 160  # tokens one line may take before it is cut
+PROGRAM_TOKENS = 1024  # tokens one whole-program answer may take before it is cut
+CONTEXT_CHARS = 14000  # examples' share of the prompt (~4k tokens: SmolLM2's window is 8k)
+
+
+@dataclass
+class Round:
+    """One request and what came of it."""
+
+    kind: str  # "generate", "repair", or in scoped mode "line"/"strict-line"/"out-line"
+    text: str
+    ok: bool
+    diagnostics: str = ""  # rendered, as sent back for repair
+    tokens: int = 0
+    seconds: float = 0.0
+    cut: bool = False  # hit the token limit
+
+
+@dataclass
+class Result:
+    prompt: str
+    mode: str
+    program: str
+    ok: bool
+    first_ok: bool  # compiled before any repair
+    rounds: list[Round] = field(default_factory=list)
+    examples: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+    dropped_lines: int = 0  # scoped: lines refused by the checker under both grammars
+    diagnostics: str = ""  # of the final program, when it does not compile
+
+    @property
+    def tokens(self) -> int:
+        return sum(r.tokens for r in self.rounds)
+
+    @property
+    def repairs(self) -> int:
+        return sum(1 for r in self.rounds if r.kind == "repair")
+
+
+def compile_errors(text: str) -> str:
+    """'' if the program checks, else its rendered diagnostics (with line numbers and carets)."""
+    try:
+        check_source(Source(text, "generated.pcg"))
+    except PCGError as err:
+        return err.render()
+    return ""
+
+
+def extract_program(reply: str) -> str:
+    """The program in a chat reply: inside a code fence if there is one, else the whole reply."""
+    fence = re.search(r"```[a-zA-Z]*\n(.*?)(```|\Z)", reply, re.S)
+    text = fence.group(1) if fence else reply
+    return text.strip("\n") + "\n"
+
+
+class Generator:
+    def __init__(
+        self,
+        client: Client,
+        store: Store,
+        examples: int = DEFAULT_EXAMPLES,
+        repairs: int = 3,
+        example_chars: int = CONTEXT_CHARS,
+    ) -> None:
+        self.client, self.store, self.n_examples, self.max_repairs = client, store, examples, repairs
+        self.example_chars = example_chars
+
+    def examples_for(self, instruction: str, exclude: str | None = None) -> list[Example]:
+        return prompts.fit_examples(self.store.retrieve(instruction, self.n_examples, exclude), self.example_chars)
+
+    def generate(self, instruction: str, mode: str, context: str = "", exclude: str | None = None) -> Result:
+        """`context` is prepended to the instruction (the edit command puts the current program there)."""
+        start = time.monotonic()
+        examples = self.examples_for(instruction, exclude)
+        msgs = prompts.messages(context + instruction, examples)
+        if mode == "scoped":
+            result = self._scoped(instruction, msgs)
+        else:
+            result = self._whole(instruction, msgs, grammar=export("gbnf") if mode == "grammar" else None, mode=mode)
+        result.examples = [e.id for e in examples]
+        result.seconds = time.monotonic() - start
+        return result
+
+    # ── whole programs, with repair ──────────────────────────────────────────────────────────
+
+    def _whole(self, instruction: str, msgs: list[prompts.Message], grammar: str | None, mode: str) -> Result:
+        result = Result(instruction, mode, "", False, False)
+        for attempt in range(self.max_repairs + 1):
+            c = self.client.chat(msgs, PROGRAM_TOKENS, grammar=grammar)
+            text = extract_program(c.text)
+            errors = compile_errors(text)
+            if c.cut and not errors:
+                errors = "the answer was cut at the token limit"
+            kind = "generate" if attempt == 0 else "repair"
+            result.rounds.append(Round(kind, text, not errors, errors, c.tokens, c.seconds, c.cut))
+            result.program, result.ok, result.diagnostics = text, not errors, errors
+            if attempt == 0:
+                result.first_ok = not errors
+            if not errors:
+                break
+            msgs = [*msgs, {"role": "assistant", "content": text}, {"role": "user", "content": repair_request(text, errors)}]
+        return result
+
+    # ── scoped: line by line ─────────────────────────────────────────────────────────────────
+
+    def _scoped(self, instruction: str, msgs: list[prompts.Message]) -> Result:
+        head = prompts.chatml(msgs)
+        result = Result(instruction, "scoped", "", False, False)
+        lines: list[str] = []
+        scope = Scope()
+        while len(lines) < MAX_LINES:
+            last = len(lines) == MAX_LINES - 1
+            statements = ("out",) if last else ("param", "assign", "out")
+            line = self._line(head, lines, scope, statements, result)
+            if line is None:
+                # Greedy decoding would propose the same line again: close the program instead.
+                result.dropped_lines += 1
+                break
+            if line.startswith("out "):
+                lines.append(line)
+                break
+            grown = scope_of("".join(lines) + line)
+            repeated = _value_text(line) in {_value_text(x) for x in lines}
+            if repeated or (len(grown.types) == len(scope.types) and "(" in line):
+                # The value is one an earlier line already has (the graph shares it): a small model
+                # repeating itself. Keep what it wrote so far and close the program.
+                result.dropped_lines += 1
+                break
+            lines.append(line)
+            scope = grown
+        if not lines or not lines[-1].startswith("out "):
+            lines = [line for line in lines if not line.startswith("out ")]
+            out = self._line(head, lines, scope, ("out",), result) or fallback_output(scope)
+            lines.append(out)
+        result.program = "".join(lines)
+        result.diagnostics = compile_errors(result.program)
+        result.ok = result.first_ok = not result.diagnostics
+        return result
+
+    def _line(
+        self, head: str, lines: list[str], scope: Scope, statements: tuple[str, ...], result: Result
+    ) -> str | None:
+        for strict in (False, True):
+            grammar = line_grammar(scope, strict=strict, statements=statements).gbnf()
+            c = self.client.complete(head + "".join(lines), LINE_TOKENS, grammar=grammar)
+            kind = ("out-line" if statements == ("out",) else "line") if not strict else "strict-line"
+            line = c.text if c.text.endswith("\n") else c.text + "\n"
+            errors = "cut at the token limit" if c.cut else line_errors(lines, line)
+            result.rounds.append(Round(kind, line, not errors, errors, c.tokens, c.seconds, c.cut))
+            if not errors:
+                return line
+        return None
+
+
+def _value_text(line: str) -> str:
+    return line.split("=", 1)[-1].strip()
+
+
+def line_errors(lines: list[str], line: str) -> str:
+    """Diagnostics of the program so far plus this line (with a stand-in output if it has none)."""
+    text = "".join(lines) + line
+    if not line.startswith("out "):
+        name = line.split("=", 1)[0].removeprefix("in ").strip()
+        try:
+            stand_in = f"out {name}\n" if _is_geometry(text, name) else "out cube()\n"
+        except PCGError as err:
+            return err.render()
+        text += stand_in
+    return compile_errors(text)
+
+
+def _is_geometry(text: str, name: str) -> bool:
+    program = lower_source(Source(text + "out cube()\n", "generated.pcg"))
+    return any(n == name and isinstance(op.type, GeometryType) for op, n in program.names.items())
+
+
+def scope_of(text: str) -> Scope:
+    """The names a program prefix defines, their types, and which depend on a parameter."""
+    program = lower_source(Source(text + "out cube()\n", "generated.pcg"))
+    dynamic: set[object] = set()
+    for op in toposort(list(program.names)):
+        if op.name == "param" or any(o in dynamic for o in op.operands):
+            dynamic.add(op)
+    types = {n: op.type for op, n in program.names.items()}
+    # Two lines with the same value share one op, so one of the names is missing from program.names:
+    # it is not offered for use, but it is still taken.
+    taken = frozenset(s.name for s in parse_source(Source(text, "generated.pcg")).statements if isinstance(s, ast.Param | ast.Assign))
+    return Scope(types, frozenset(n for op, n in program.names.items() if op in dynamic), taken)
+
+
+def fallback_output(scope: Scope) -> str:
+    """The output when the model gave none that checks: every part defined, joined."""
+    parts = [n for n, t in scope.types.items() if isinstance(t, GeometryType)]
+    if not parts:
+        return "out cube()\n"
+    return f"out {parts[0]}\n" if len(parts) == 1 else f"out join({', '.join(parts)})\n"
+
+
+def repair_request(text: str, errors: str) -> str:
+    numbered = "\n".join(f"{i:>3} | {line}" for i, line in enumerate(text.splitlines(), 1))
+    return (
+        "That program does not compile. pcgc says:\n\n"
+        f"{errors}\n\nThe program, with line numbers:\n{numbered}\n\n"
+        "Reply with the whole corrected program only."
+    )

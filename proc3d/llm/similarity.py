@@ -1,0 +1,66 @@
+"""Geometric similarity for `pcgc eval-llm`, and the interface for text–shape alignment scorers.
+
+Similarity is the paper's: the Chamfer distance between surface samples of the generated shape and
+of the nearest reference program in the example store, each shape first centred on its bounding
+box and scaled to a unit diagonal (so it compares form, not size). 0 is identical; two unrelated
+shapes are around 0.1 to 0.3.
+
+ULIP and CLIP alignment need model weights that cannot be had offline here. `AlignmentScorer` is the
+interface a real one plugs into: `--scorer module:factory` names a callable that returns an object
+with `score(prompt, image_path) -> float`; docs/llm.md shows a CLIP scorer in a dozen lines.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from proc3d.diagnostics import Source
+from proc3d.driver import check_source
+
+SAMPLES = 1024
+F64 = np.ndarray
+
+
+class AlignmentScorer(Protocol):
+    """Scores how well a rendered shape matches its prompt (higher is better)."""
+
+    def score(self, prompt: str, image_path: str) -> float: ...
+
+
+def load_scorer(spec: str) -> AlignmentScorer:
+    """`module:factory` -> factory(), e.g. `my_clip:ClipScorer`."""
+    module, _, attr = spec.partition(":")
+    factory: Callable[[], AlignmentScorer] = getattr(importlib.import_module(module), attr or "scorer")
+    return factory()
+
+
+def surface_samples(text: str, count: int = SAMPLES, seed: int = 0) -> F64 | None:
+    """`count` points on the program's surface at its defaults, normalised; None if it has no faces."""
+    from proc3d.geometry.evaluate import evaluate
+
+    mesh = evaluate(check_source(Source(text, "shape.pcg")))
+    tm = mesh.to_trimesh()
+    if len(tm.faces) == 0 or tm.area <= 0:  # type: ignore[attr-defined]
+        return None
+    import trimesh
+
+    points = np.asarray(trimesh.sample.sample_surface(tm, count, seed=seed)[0], dtype=np.float64)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    diag = float(np.linalg.norm(hi - lo)) or 1.0
+    return (points - (lo + hi) / 2) / diag
+
+
+def chamfer(a: F64, b: F64) -> float:
+    """Symmetric mean nearest-neighbour distance (brute force: 1024² pairs is quick in numpy, and
+    scipy's KD-tree is not a dependency of the main environment)."""
+    d = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2))
+    return float((d.min(axis=1).mean() + d.min(axis=0).mean()) / 2)
+
+
+def nearest(points: F64, references: dict[str, F64]) -> tuple[str, float]:
+    best = min(((chamfer(points, ref), name) for name, ref in references.items()), default=(float("nan"), ""))
+    return best[1], best[0]
