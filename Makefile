@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env infinigen-env gltf-validator openscad demo test lint typecheck docs bench fidelity gallery clean
+.PHONY: setup blender-env infinigen-env gltf-validator openscad llm-env demo test lint typecheck docs bench fidelity gallery clean
 
 setup: $(STAMP)
 
@@ -34,7 +34,11 @@ gltf-validator:
 openscad:
 	@tools/openscad_env.sh > /dev/null
 
-demo: setup
+# The embedded local model: llama-cpp-python built from source (~6 min once) with SmolLM2-135M.
+llm-env:
+	@tools/llama_env.sh > /dev/null
+
+demo: setup llm-env
 	$(BIN)/pcgc check $(EXAMPLES)
 	$(BIN)/pcgc fmt --check $(EXAMPLES)
 	@mkdir -p out
@@ -53,6 +57,9 @@ demo: setup
 	@echo "      parameters (.params.json), IR (.pcgir), Blender scripts, Infinigen code, glTF (.glb), USD, OpenSCAD, STL"
 	@echo "      (lamp has no .scad: its shade is a sheet without thickness, which OpenSCAD cannot model)"
 	$(BIN)/pcgc params examples/table.pcg
+	@echo "demo: generating a program with the embedded tiny local model (offline):"
+	$(BIN)/pcgc generate "a table with four legs" -o out/generated_table.pcg --examples 1
+	$(BIN)/pcgc check out/generated_table.pcg
 
 lint: setup
 	$(BIN)/ruff check .
@@ -61,7 +68,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck blender-env infinigen-env gltf-validator openscad
+test: lint typecheck blender-env infinigen-env gltf-validator openscad llm-env
 	$(BIN)/python -m pytest
 
 docs: setup

@@ -18,7 +18,11 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from collections.abc import Iterator
+    from contextlib import AbstractContextManager as ContextManager
+
     from proc3d.diagnostics import Diagnostic, PCGError, Source
+    from proc3d.llm.generate import Generator, Result
 
 COMMANDS = ("check", "ir", "params", "fmt", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm")
 PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize")
@@ -411,7 +415,9 @@ def cmd_dataset(argv: Sequence[str]) -> int:
 
 def _llm_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("LLM endpoint (default: the embedded tiny local model)")
-    g.add_argument("--base-url", help="an OpenAI-compatible endpoint, e.g. http://localhost:11434/v1 (PCGC_LLM_BASE_URL)")
+    g.add_argument(
+        "--base-url", help="an OpenAI-compatible endpoint, e.g. http://localhost:11434/v1 (PCGC_LLM_BASE_URL)"
+    )
     g.add_argument("--model", help="the model name at that endpoint (PCGC_LLM_MODEL)")
     g.add_argument("--api-key", help="its API key (PCGC_LLM_API_KEY, or OPENAI_API_KEY)")
     g.add_argument("--timeout", type=float, help="seconds to wait for an answer (PCGC_LLM_TIMEOUT; default 120)")
@@ -434,7 +440,7 @@ def _llm_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--store", action="append", default=[], metavar="JSONL", help="more examples: `pcgc dataset` output")
 
 
-def _open_llm(args: argparse.Namespace, quiet: bool = False) -> object:
+def _open_llm(args: argparse.Namespace, quiet: bool = False) -> ContextManager[tuple[Generator, str]]:
     """A context manager yielding (Generator, decoding mode) for the configured or embedded endpoint."""
     import contextlib
 
@@ -444,7 +450,7 @@ def _open_llm(args: argparse.Namespace, quiet: bool = False) -> object:
     from proc3d.llm.store import Store
 
     @contextlib.contextmanager
-    def session() -> object:
+    def session() -> Iterator[tuple[Generator, str]]:
         endpoint = Endpoint.from_env(args.base_url, args.model, args.api_key, args.timeout, args.server_grammar or None)
         with contextlib.ExitStack() as stack:
             if endpoint is None:
@@ -452,25 +458,30 @@ def _open_llm(args: argparse.Namespace, quiet: bool = False) -> object:
             mode = args.decoding or ("scoped" if endpoint.grammar else "none")
             client = Client(endpoint, progress=None if quiet else stderr_progress("generating"))
             store = Store.default(args.store)
-            yield Generator(client, store, max(0, args.examples), max(0, args.repairs), max(0, args.example_chars)), mode
+            yield (
+                Generator(client, store, max(0, args.examples), max(0, args.repairs), max(0, args.example_chars)),
+                mode,
+            )
 
     return session()
 
 
-def _log_rounds(result: object, log: str | None) -> None:
+def _log_rounds(result: Result, log: str | None) -> None:
     import dataclasses
     import json
 
     from proc3d.atomic import write_atomic
 
-    rounds = result.rounds  # type: ignore[attr-defined]
+    rounds = result.rounds
     kinds: dict[str, int] = {}
     for r in rounds:
         kinds[r.kind] = kinds.get(r.kind, 0) + 1
     listing = ", ".join(f"{n} {k}" for k, n in kinds.items())
-    print(f"\r\x1b[K{len(rounds)} requests ({listing}), {result.tokens} tokens, {result.seconds:.1f} s", file=sys.stderr)  # type: ignore[attr-defined]
+    print(
+        f"\r\x1b[K{len(rounds)} requests ({listing}), {result.tokens} tokens, {result.seconds:.1f} s", file=sys.stderr
+    )
     if log:
-        write_atomic(log, json.dumps(dataclasses.asdict(result), indent=1) + "\n")  # type: ignore[call-overload]
+        write_atomic(log, json.dumps(dataclasses.asdict(result), indent=1) + "\n")
 
 
 def cmd_generate(argv: Sequence[str]) -> int:
@@ -484,22 +495,12 @@ def cmd_generate(argv: Sequence[str]) -> int:
 
     def run() -> int:
         from proc3d.atomic import write_atomic
-        from proc3d.diagnostics import Diagnostic, PCGError
+        from proc3d.llm.generate import require_compiled
 
-        with _open_llm(args) as (gen, mode):  # type: ignore[attr-defined]
+        with _open_llm(args) as (gen, mode):
             result = gen.generate(args.prompt, mode)
         _log_rounds(result, args.log)
-        if not result.ok:
-            raise PCGError(
-                [
-                    Diagnostic(
-                        "PCG610",
-                        f"the model's program does not compile after {result.repairs} repair rounds; nothing written",
-                        None,
-                        "use --decoding scoped with a server that takes a grammar, or a larger model",
-                    )
-                ]
-            )
+        require_compiled(result, gen.max_repairs)
         write_atomic(args.output, result.program)
         how = "compiled on the first try" if result.first_ok else f"compiled after {result.repairs} repair rounds"
         print(f"wrote {args.output} ({mode} decoding; {how})", file=sys.stderr)
@@ -535,7 +536,7 @@ def cmd_edit(argv: Sequence[str]) -> int:
         from proc3d.llm.edit import Editor
 
         source = read_source(args.file)
-        with _open_llm(args) as (gen, mode):  # type: ignore[attr-defined]
+        with _open_llm(args) as (gen, mode):
             result = Editor(gen).edit(source.text, args.instruction, mode, args.file, args.kind)
         if result.generation is not None:
             _log_rounds(result.generation, args.log)
@@ -554,7 +555,8 @@ def cmd_edit(argv: Sequence[str]) -> int:
 def cmd_grammar(argv: Sequence[str]) -> int:
     p = argparse.ArgumentParser(
         prog="pcgc grammar",
-        description="Print PCG's grammar for constrained decoding: GBNF (llama.cpp) or Lark (llguidance, vLLM, Outlines).",
+        description="Print PCG's grammar for constrained decoding: "
+        "GBNF (llama.cpp) or Lark (llguidance, vLLM, Outlines).",
     )
     p.add_argument("--format", choices=("gbnf", "lark"), default="gbnf")
     p.add_argument("-o", "--output", help="write it here instead of stdout")
@@ -581,6 +583,7 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
     p.add_argument("-j", "--jobs", type=int, default=1, help="prompts in flight at once (default 1)")
     p.add_argument("--limit", type=int, help="only the first N prompts of each file")
     p.add_argument("--every", type=int, default=1, help="only every K-th prompt of each file (a stratified sample)")
+    p.add_argument("--from", dest="first", type=int, default=1, help="start at the N-th prompt of each file (a shard)")
     p.add_argument("--no-render", action="store_true", help="skip the rendered tiles")
     _llm_flags(p)
     args = p.parse_args(argv)
@@ -593,8 +596,8 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
         prompts = evaluate.read_prompts(args.prompts)
         if args.limit:
             prompts = [q for q in prompts if q.index <= args.limit]
-        prompts = [q for q in prompts if (q.index - 1) % max(1, args.every) == 0]
-        with _open_llm(args, quiet=False) as (gen, mode):  # type: ignore[attr-defined]
+        prompts = [q for q in prompts if (q.index - 1) % max(1, args.every) == 0 and q.index >= args.first]
+        with _open_llm(args, quiet=False) as (gen, mode):
             gen.client.progress = None
             modes = args.modes.split(",") if args.modes else [mode]
             summary = evaluate.run(gen, prompts, modes, pathlib.Path(args.out), max(1, args.jobs), not args.no_render)

@@ -114,7 +114,7 @@ def test_hanging_server_hits_the_timeout():
 class _RateLimited(http.server.BaseHTTPRequestHandler):
     hits = 0
 
-    def do_POST(self) -> None:  # noqa: N802 - the http.server API
+    def do_POST(self) -> None:
         type(self).hits += 1
         body = json.dumps({"error": {"message": "Rate limit reached", "type": "rate_limit"}}).encode()
         self.send_response(429)
@@ -142,7 +142,14 @@ def test_rate_limit_is_retried_with_backoff_then_reported():
 
 
 def test_endpoint_from_flags_and_environment(monkeypatch):
-    for k in ("PCGC_LLM_BASE_URL", "PCGC_LLM_MODEL", "PCGC_LLM_API_KEY", "OPENAI_API_KEY", "PCGC_LLM_TIMEOUT", "PCGC_LLM_GRAMMAR"):
+    for k in (
+        "PCGC_LLM_BASE_URL",
+        "PCGC_LLM_MODEL",
+        "PCGC_LLM_API_KEY",
+        "OPENAI_API_KEY",
+        "PCGC_LLM_TIMEOUT",
+        "PCGC_LLM_GRAMMAR",
+    ):
         monkeypatch.delenv(k, raising=False)
     assert Endpoint.from_env() is None  # nothing configured: the embedded model
     monkeypatch.setenv("PCGC_LLM_BASE_URL", "http://localhost:11434/v1/")

@@ -13,12 +13,12 @@ import random
 import subprocess
 
 import pytest
+from conftest import ROOT
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 from lark import Lark
 from lark.exceptions import LarkError
 
-from conftest import ROOT
 from proc3d.diagnostics import PCGError, Source
 from proc3d.driver import check_source, lower_source
 from proc3d.ir.types import BOOL, CURVE, FLOAT, INT, MESH, VECTOR, GeometryType
@@ -47,7 +47,13 @@ STRUCTURE_ERRORS = [p for p in ERRORS if p.stem in ("no_output", "two_outputs", 
 
 def test_the_corpora_are_what_the_tests_say():
     assert len(GOLDEN) == 30
-    assert {p.stem for p in SYNTAX_ERRORS} >= {"missing_paren", "semicolon", "unterminated_label", "bad_escape", "keyword_as_name"}
+    assert {p.stem for p in SYNTAX_ERRORS} >= {
+        "missing_paren",
+        "semicolon",
+        "unterminated_label",
+        "bad_escape",
+        "keyword_as_name",
+    }
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +74,9 @@ def test_lark_grammar_accepts_golden(lark_parser, path):
     assert _lark_accepts(lark_parser, path.read_text(encoding="utf-8"))
 
 
-@pytest.mark.parametrize("path", SYNTAX_ERRORS + STRUCTURE_ERRORS, ids=[p.stem for p in SYNTAX_ERRORS + STRUCTURE_ERRORS])
+@pytest.mark.parametrize(
+    "path", SYNTAX_ERRORS + STRUCTURE_ERRORS, ids=[p.stem for p in SYNTAX_ERRORS + STRUCTURE_ERRORS]
+)
 def test_lark_grammar_rejects_syntax_errors(lark_parser, path):
     assert not _lark_accepts(lark_parser, path.read_text(encoding="utf-8"))
 
@@ -79,7 +87,13 @@ def gbnf_verdicts(llama_python: str, grammar: str, texts: list[str], tmp: pathli
     (tmp / "g.gbnf").write_text(grammar, encoding="utf-8")
     (tmp / "t.json").write_text(json.dumps(texts), encoding="utf-8")
     run = subprocess.run(
-        [llama_python, str(ROOT / "tools" / "gbnf_accepts.py"), str(tmp / "g.gbnf"), str(tmp / "t.json"), gguf_path(llama_python)],
+        [
+            llama_python,
+            str(ROOT / "tools" / "gbnf_accepts.py"),
+            str(tmp / "g.gbnf"),
+            str(tmp / "t.json"),
+            gguf_path(llama_python),
+        ],
         capture_output=True,
         text=True,
         timeout=900,
@@ -93,7 +107,9 @@ def test_gbnf_grammar_in_llama_cpp(llama_python, tmp_path):
     bad = [p.read_text(encoding="utf-8") for p in SYNTAX_ERRORS + STRUCTURE_ERRORS]
     verdicts = gbnf_verdicts(llama_python, export("gbnf"), good + bad, tmp_path)
     rejected_golden = [p.stem for p, ok in zip(GOLDEN, verdicts[: len(good)], strict=True) if not ok]
-    accepted_errors = [p.stem for p, ok in zip(SYNTAX_ERRORS + STRUCTURE_ERRORS, verdicts[len(good) :], strict=True) if ok]
+    accepted_errors = [
+        p.stem for p, ok in zip(SYNTAX_ERRORS + STRUCTURE_ERRORS, verdicts[len(good) :], strict=True) if ok
+    ]
     assert rejected_golden == [] and accepted_errors == []
 
 

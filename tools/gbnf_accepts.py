@@ -2,7 +2,8 @@
 
 Runs in the llama environment (tools/llama_env.sh), where llama-cpp-python is installed:
     python tools/gbnf_accepts.py GRAMMAR.gbnf TEXTS.json MODEL.gguf  ->  JSON list, one verdict per text
-TEXTS.json is a JSON list of strings; the model gives the vocabulary (proc3d.llm.local.gguf_path). A verdict is {"ok": bool, "at": chars accepted before the
+TEXTS.json is a JSON list of strings; the model gives the vocabulary (proc3d.llm.local.gguf_path).
+A verdict is {"ok": bool, "at": chars accepted before the
 first refused token}. A grammar that llama.cpp cannot parse prints {"error": ...} and exits 2.
 
 The engine is driven the way a server drives it while decoding: each token of the text (in the
@@ -17,7 +18,6 @@ import json
 import sys
 from typing import Any
 
-
 _QUIET: Any = None
 
 
@@ -28,8 +28,10 @@ def _quiet(level: int, text: bytes, user_data: Any) -> None:
 def main() -> int:
     import llama_cpp as ll
 
-    grammar = open(sys.argv[1], encoding="utf-8").read()
-    texts: list[str] = json.load(open(sys.argv[2], encoding="utf-8"))
+    with open(sys.argv[1], encoding="utf-8") as fh:
+        grammar = fh.read()
+    with open(sys.argv[2], encoding="utf-8") as fh:
+        texts: list[str] = json.load(fh)
     global _QUIET
     _QUIET = ll.llama_log_callback(_quiet)  # kept alive: llama.cpp calls it for the life of the process
     ll.llama_log_set(_QUIET, ctypes.c_void_p(0))

@@ -76,7 +76,11 @@ def main() -> None:
     msgs = [{"role": "system", "content": "You write PCG programs."}, {"role": "user", "content": "a cube"}]
     with local.local_server(quiet=True) as ep:
         record("chat_stream", ep, lambda c: c.chat(msgs, 24))
-        record("complete_grammar", ep, lambda c: c.complete("<|im_start|>user\na table<|im_end|>\n<|im_start|>assistant\n", 40, grammar=line))
+        record(
+            "complete_grammar",
+            ep,
+            lambda c: c.complete("<|im_start|>user\na table<|im_end|>\n<|im_start|>assistant\n", 40, grammar=line),
+        )
         # A grammar with no short way out: the answer can only end at the token limit.
         record("complete_cut", ep, lambda c: c.complete("Count:", 5, grammar='root ::= (" " [0-9]){40}'))
         record("models", ep, lambda c: c.models())

@@ -268,7 +268,14 @@ def _gbnf(e: Expr, names: Mapping[str, str], top: bool = False) -> str:
         return inner + "*"
     if (e.min, e.max) == (1, None):
         return inner + "+"
-    return inner + "{" + str(e.min) + ("," if e.max != e.min else "") + (str(e.max) if e.max not in (None, e.min) else "") + "}"
+    return (
+        inner
+        + "{"
+        + str(e.min)
+        + ("," if e.max != e.min else "")
+        + (str(e.max) if e.max not in (None, e.min) else "")
+        + "}"
+    )
 
 
 class _LarkPrinter:

@@ -114,7 +114,9 @@ class Client:
             chat=True,
         )
 
-    def complete(self, prompt: str, max_tokens: int, grammar: str | None = None, stop: Sequence[str] = ()) -> Completion:
+    def complete(
+        self, prompt: str, max_tokens: int, grammar: str | None = None, stop: Sequence[str] = ()
+    ) -> Completion:
         """A raw text completion (the scoped generator continues its own prompt line by line)."""
         body = self._extra(grammar)
         return self._run(
@@ -132,7 +134,8 @@ class Client:
         )
 
     def models(self) -> list[str]:
-        return self._run_plain(lambda sdk: [m.id for m in sdk.models.list()])
+        names: list[str] = self._run_plain(lambda sdk: [m.id for m in sdk.models.list()])
+        return names
 
     def _extra(self, grammar: str | None) -> dict[str, object]:
         return {"grammar": grammar} if grammar is not None and self.endpoint.grammar else {}
@@ -158,7 +161,8 @@ class Client:
                         finish = choice.finish_reason
             return Completion("".join(parts), tokens or len(parts), prompt_tokens, finish, time.monotonic() - start)
 
-        return self._run_plain(consume)
+        completion: Completion = self._run_plain(consume)
+        return completion
 
     def _run_plain(self, call: Callable[[Any], Any]) -> Any:
         import openai
@@ -168,14 +172,15 @@ class Client:
         except openai.APITimeoutError:
             raise llm_error(
                 "PCG604",
-                f"the LLM server at {self.endpoint.base_url} did not answer within {self.endpoint.timeout:g} s",
+                f"the LLM server did not answer within {self.endpoint.timeout:g} s",
                 "is it overloaded or stuck? raise the limit with --timeout (or PCGC_LLM_TIMEOUT)",
             ) from None
         except openai.APIConnectionError:
             raise llm_error(
                 "PCG600",
                 f"cannot reach an LLM server at {self.endpoint.base_url}",
-                "start the server, or check --base-url (PCGC_LLM_BASE_URL); with neither set, pcgc runs its own tiny local model",
+                "start the server, or check --base-url (PCGC_LLM_BASE_URL); "
+                "with neither set, pcgc runs its own tiny local model",
             ) from None
         except (openai.AuthenticationError, openai.PermissionDeniedError) as err:
             raise llm_error(
@@ -199,7 +204,7 @@ class Client:
             raise llm_error(
                 "PCG605",
                 f"the LLM server refused the request ({err.status_code}): {_message(err)}",
-                "if it does not take a grammar, run without --grammar (pcgc then repairs from diagnostics)",
+                "if it does not take a grammar, drop --server-grammar (pcgc then repairs from diagnostics)",
             ) from None
 
     def _served(self) -> str:

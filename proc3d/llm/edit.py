@@ -23,7 +23,7 @@ from proc3d.ir.core import ParamSpec, Program, format_value
 from proc3d.ir.types import BOOL, FLOAT, INT
 from proc3d.llm import prompt as prompts
 from proc3d.llm.cfg import Chars, Grammar, alt, rep, seq, words
-from proc3d.llm.generate import Generator, Result, compile_errors
+from proc3d.llm.generate import Generator, Result, compile_errors, require_compiled
 
 KINDS = ("parametric", "structural")
 
@@ -33,7 +33,7 @@ class Change:
     name: str
     old: object
     new: object
-    note: str = ""
+    note: str = ""  # what was done to the model's value (clamped into the range)
 
 
 @dataclass
@@ -54,7 +54,7 @@ class EditResult:
 def parameter_table(program: Program) -> str:
     rows = []
     for p in program.params:
-        rng = f" in [{format_value(p.min)}, {format_value(p.max)}]" if p.min is not None else ""
+        rng = f" in [{format_value(p.min)}, {format_value(p.max)}]" if p.min is not None and p.max is not None else ""
         label = f' "{p.label}"' if p.label else ""
         rows.append(f"- {p.name} ({p.type}) = {format_value(p.default)}{rng}{label}")
     return "\n".join(rows) or "(none)"
@@ -75,7 +75,13 @@ def values_grammar(program: Program) -> str:
         if value is not None:
             lines.append(seq(p.name, " = ", value, "\n"))
     if not lines:
-        raise PCGError([Diagnostic("PCG611", "the program has no number or bool parameter to change", None, "ask for a structural edit")])
+        raise PCGError(
+            [
+                Diagnostic(
+                    "PCG611", "the program has no number or bool parameter to change", None, "ask for a structural edit"
+                )
+            ]
+        )
     return Grammar.of({"root": rep(alt(*lines), 1, 8)}, "root").gbnf()
 
 
@@ -84,7 +90,9 @@ class Editor:
         self.gen = generator
         self.client = generator.client
 
-    def edit(self, text: str, instruction: str, mode: str, filename: str = "in.pcg", kind: str | None = None) -> EditResult:
+    def edit(
+        self, text: str, instruction: str, mode: str, filename: str = "in.pcg", kind: str | None = None
+    ) -> EditResult:
         program = check_source(Source(text, filename))
         kind = kind or self.classify(program, text, instruction)
         if kind == "parametric" and program.params:
@@ -126,18 +134,7 @@ class Editor:
             "of the parts and parameters that stay: "
         )
         result = self.gen.generate(instruction, mode, context=context)
-        if not result.ok:
-            first = result.diagnostics.splitlines()[0] if result.diagnostics else ""
-            raise PCGError(
-                [
-                    Diagnostic(
-                        "PCG610",
-                        f"the model's program still does not compile after {result.repairs} repair rounds",
-                        None,
-                        f"{first}; try a larger model (--base-url) or the scoped grammar",
-                    )
-                ]
-            )
+        require_compiled(result, self.gen.max_repairs)
         return EditResult("structural", text, result.program, generation=result)
 
 
@@ -154,7 +151,14 @@ def apply_values(program: Program, reply: str) -> list[Change]:
             changes[spec.name] = change
     if not changes:
         raise PCGError(
-            [Diagnostic("PCG611", "the model proposed no change to any parameter", None, "rephrase the edit, or name the parameter")]
+            [
+                Diagnostic(
+                    "PCG611",
+                    "the model proposed no change to any parameter",
+                    None,
+                    "rephrase the edit, or name the parameter",
+                )
+            ]
         )
     return list(changes.values())
 
@@ -168,7 +172,7 @@ def _coerce(spec: ParamSpec, raw: str) -> Change | None:
         return None
     note = ""
     if spec.min is not None and spec.max is not None:
-        lo, hi = float(spec.min), float(spec.max)  # type: ignore[arg-type]
+        lo, hi = float(spec.min), float(spec.max)
         if not lo <= value <= hi:
             note = f"clamped from {raw} to the slider's range [{format_value(spec.min)}, {format_value(spec.max)}]"
             value = min(max(value, lo), hi)
@@ -186,5 +190,7 @@ def rewrite_defaults(text: str, program: Program, changes: list[Change]) -> str:
             continue
         i = spec.span.line - 1
         pattern = re.compile(rf"^(\s*in\s+{re.escape(c.name)}\s*=\s*)(\([^)]*\)|[^\s\[\"@#]+)")
-        lines[i] = pattern.sub(lambda m, c=c: m.group(1) + format_value(c.new), lines[i], count=1)
+        m = pattern.match(lines[i])
+        if m is not None:
+            lines[i] = m.group(1) + format_value(c.new) + lines[i][m.end() :]  # type: ignore[arg-type]
     return "".join(lines)

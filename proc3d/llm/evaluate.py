@@ -77,7 +77,9 @@ def references(store_examples: Iterable[Any]) -> dict[str, Any]:
     return out
 
 
-def measure(result: Result, prompt: Prompt, refs: dict[str, Any], count_tokens: Callable[[str], int] | None) -> dict[str, Any]:
+def measure(
+    result: Result, prompt: Prompt, refs: dict[str, Any], count_tokens: Callable[[str], int] | None
+) -> dict[str, Any]:
     from proc3d.diagnostics import PCGError
     from proc3d.llm.similarity import nearest, surface_samples
 
@@ -99,7 +101,14 @@ def measure(result: Result, prompt: Prompt, refs: dict[str, Any], count_tokens: 
         "nearest": None,
         "chamfer": None,
         "rounds": [
-            {"kind": r.kind, "ok": r.ok, "tokens": r.tokens, "seconds": round(r.seconds, 2), "cut": r.cut, "diagnostics": r.diagnostics}
+            {
+                "kind": r.kind,
+                "ok": r.ok,
+                "tokens": r.tokens,
+                "seconds": round(r.seconds, 2),
+                "cut": r.cut,
+                "diagnostics": r.diagnostics,
+            }
             for r in result.rounds
         ],
     }
@@ -128,7 +137,8 @@ class Progress:
                 width = 30
                 filled = width * self.done // max(self.total, 1)
                 per = (time.monotonic() - self.start) / self.done
-                bar = f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total}  {self.ok} compiled  {per:.1f} s each"
+                bar = f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total}"
+                bar += f"  {self.ok} compiled  {per:.1f} s each"
                 print(("\r" + bar) if tty else bar, end="" if tty else "\n", file=sys.stderr)
 
 
@@ -218,10 +228,14 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def summary_markdown(summary: dict[str, Any]) -> str:
-    head = "| split | mode | prompts | compiled, first try | compiled, after repair | repair rounds | tokens (o200k) | seconds | Chamfer to nearest |\n"
+    head = (
+        "| split | mode | prompts | compiled, first try | compiled, after repair | repair rounds "
+        "| tokens (o200k) | seconds | Chamfer to nearest |\n"
+    )
     head += "|---|---|---|---|---|---|---|---|---|\n"
     body = "".join(
-        f"| {t['split']} | {t['mode']} | {t['prompts']} | {100 * t['compiled_first']:.1f}% | {100 * t['compiled']:.1f}% "
+        f"| {t['split']} | {t['mode']} | {t['prompts']} "
+        f"| {100 * t['compiled_first']:.1f}% | {100 * t['compiled']:.1f}% "
         f"| {_fmt(t['repairs'])} | {_fmt(t['tokens_o200k'], 0)} | {_fmt(t['seconds'], 1)} | {_fmt(t['chamfer'], 3)} |\n"
         for t in summary["table"]
     )
@@ -251,7 +265,10 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
     fig.tight_layout()
     fig.savefig(out / "compile_rate.png", dpi=100, metadata={"Software": None})
     plt.close(fig)
-    for field, name, xlabel in (("tokens_o200k", "tokens.png", "program tokens (o200k)"), ("chamfer", "chamfer.png", "Chamfer to nearest reference")):
+    for field, name, xlabel in (
+        ("tokens_o200k", "tokens.png", "program tokens (o200k)"),
+        ("chamfer", "chamfer.png", "Chamfer to nearest reference"),
+    ):
         fig, ax = plt.subplots(figsize=(6, 4))
         for mode in sorted({r["mode"] for r in rows}):
             xs2 = [r[field] for r in rows if r["mode"] == mode and r.get(field) is not None]

@@ -21,7 +21,7 @@ import re
 import time
 from dataclasses import dataclass, field
 
-from proc3d.diagnostics import PCGError, Source
+from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.driver import check_source, lower_source
 from proc3d.ir.core import toposort
 from proc3d.ir.types import GeometryType
@@ -74,6 +74,24 @@ class Result:
     @property
     def repairs(self) -> int:
         return sum(1 for r in self.rounds if r.kind == "repair")
+
+
+def require_compiled(result: Result, repairs: int) -> None:
+    """PCG610 unless the result compiled."""
+    if result.ok:
+        return
+    first = result.diagnostics.splitlines()[0] if result.diagnostics else ""
+    raise PCGError(
+        [
+            Diagnostic(
+                "PCG610",
+                f"the model's program does not compile after {repairs} repair rounds; nothing written",
+                None,
+                f"first error: {first.strip()}; decode with --decoding scoped "
+                "(a server that takes a grammar), or use a larger model",
+            )
+        ]
+    )
 
 
 def compile_errors(text: str) -> str:
@@ -137,7 +155,11 @@ class Generator:
                 result.first_ok = not errors
             if not errors:
                 break
-            msgs = [*msgs, {"role": "assistant", "content": text}, {"role": "user", "content": repair_request(text, errors)}]
+            msgs = [
+                *msgs,
+                {"role": "assistant", "content": text},
+                {"role": "user", "content": repair_request(text, errors)},
+            ]
         return result
 
     # ── scoped: line by line ─────────────────────────────────────────────────────────────────
@@ -223,7 +245,9 @@ def scope_of(text: str) -> Scope:
     types = {n: op.type for op, n in program.names.items()}
     # Two lines with the same value share one op, so one of the names is missing from program.names:
     # it is not offered for use, but it is still taken.
-    taken = frozenset(s.name for s in parse_source(Source(text, "generated.pcg")).statements if isinstance(s, ast.Param | ast.Assign))
+    taken = frozenset(
+        s.name for s in parse_source(Source(text, "generated.pcg")).statements if isinstance(s, ast.Param | ast.Assign)
+    )
     return Scope(types, frozenset(n for op, n in program.names.items() if op in dynamic), taken)
 
 

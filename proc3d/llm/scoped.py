@@ -20,9 +20,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from proc3d.ir import table
-from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType, Type
+from proc3d.ir.types import GeometryType, Type
 from proc3d.lang.parser import KEYWORDS
-from proc3d.llm.cfg import NEVER, Chars, Expr, Grammar, Ref, alt, excluding, opt, rep, seq, words
+from proc3d.llm.cfg import NEVER, Chars, Expr, Grammar, Lit, Ref, alt, excluding, opt, rep, seq, words
 from proc3d.llm.signatures import (
     GEOMETRY_CLASSES,
     NONE,
@@ -187,10 +187,19 @@ class _Builder:
         key = f"g-atom-{cls}-{d}"
         if key not in self.rules:
             self.rules[key] = Chars("\\x00")
-            names = [Ref(self.rule(f"name-{n}", seq(n)).name) for n in self.scope.names(cls) if cls in _most_specific(_classes(self.scope.types[n]))]
-            calls = [] if d >= MAX_DEPTH else [
-                self.call(s, d) for s in _keep_widest(s for s in _all_signatures() if cls in _most_specific(s.result))
+            names = [
+                Ref(self.rule(f"name-{n}", seq(n)).name)
+                for n in self.scope.names(cls)
+                if cls in _most_specific(_classes(self.scope.types[n]))
             ]
+            calls = (
+                []
+                if d >= MAX_DEPTH
+                else [
+                    self.call(s, d)
+                    for s in _keep_widest(s for s in _all_signatures() if cls in _most_specific(s.result))
+                ]
+            )
             joins = self.joins(cls, d) if d < MAX_DEPTH else []
             self.rules[key] = alt(*names, *calls, *joins)
         return Ref(key)
@@ -312,7 +321,7 @@ class _Builder:
 def _commas(items: list[Expr]) -> list[Expr]:
     out: list[Expr] = []
     for i, x in enumerate(items):
-        out.extend([", ", x] if i else [x])
+        out.extend([Lit(", "), x] if i else [x])
     return out
 
 
@@ -335,7 +344,10 @@ def _pipe_steps(have: str) -> list[Signature]:
     fits = [
         s
         for s in signatures()
-        if s.slots and s.slots[0].input.required and s.slots[0].cls in GEOMETRY_CLASSES and _covers(s.slots[0].cls, have)
+        if s.slots
+        and s.slots[0].input.required
+        and s.slots[0].cls in GEOMETRY_CLASSES
+        and _covers(s.slots[0].cls, have)
     ]
     # The widest for each function and result: `T` on a mesh and `T` on any geometry are one step.
     best: dict[tuple[str, frozenset[str], tuple[str, ...]], Signature] = {}
@@ -373,7 +385,3 @@ def line_grammar(scope: Scope, strict: bool = False, statements: Iterable[str] =
         choices.append(b.out_line())
     rules = {"line": alt(*choices), **b.rules}
     return Grammar.of(rules, "line")
-
-
-def scalar_type_name(t: Type) -> str:
-    return {FLOAT: "float", INT: "int", BOOL: "bool", VECTOR: "vector"}.get(t, "geometry")  # type: ignore[call-overload]

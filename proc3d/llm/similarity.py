@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -22,7 +22,7 @@ from proc3d.diagnostics import Source
 from proc3d.driver import check_source
 
 SAMPLES = 1024
-F64 = np.ndarray
+F64 = np.ndarray[Any, np.dtype[np.float64]]
 
 
 class AlignmentScorer(Protocol):
@@ -51,7 +51,8 @@ def surface_samples(text: str, count: int = SAMPLES, seed: int = 0) -> F64 | Non
     points = np.asarray(trimesh.sample.sample_surface(tm, count, seed=seed)[0], dtype=np.float64)
     lo, hi = points.min(axis=0), points.max(axis=0)
     diag = float(np.linalg.norm(hi - lo)) or 1.0
-    return (points - (lo + hi) / 2) / diag
+    normalised: F64 = (points - (lo + hi) / 2) / diag
+    return normalised
 
 
 def chamfer(a: F64, b: F64) -> float:
