@@ -9,8 +9,8 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import ROOT, check
+
 from proc3d.llm.client import Client
 from proc3d.llm.generate import Generator
 from proc3d.llm.store import Store

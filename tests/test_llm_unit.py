@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from conftest import ROOT, check
+
 from proc3d.diagnostics import PCGError
 from proc3d.ir import table
 from proc3d.llm import prompt
@@ -108,3 +108,13 @@ def test_values_grammar_names_only_parameters():
     for p in program.params:
         assert f'"{p.name}"' in g
     assert "leg_radius (float) = 0.04 in [0.01, 0.2]" in parameter_table(program)
+
+
+def test_model_output_is_only_compiled_never_run(tmp_path):
+    # A hostile reply: code in Python and shell. It is parsed as PCG and refused with diagnostics.
+    marker = tmp_path / "ran"
+    reply = (
+        f"```pcg\nimport os; os.system('touch {marker}')\n__import__('os').system('touch {marker}')\nout cube()\n```"
+    )
+    errors = compile_errors(extract_program(reply))
+    assert "error[PCG" in errors and not marker.exists()
