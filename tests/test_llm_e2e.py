@@ -35,15 +35,15 @@ def pcgc(*args: str, env: dict[str, str] | None = None, timeout: int = 900) -> s
 def test_generate_with_the_embedded_default(llama_python, tmp_path):
     # No endpoint configured: pcgc starts the tiny model itself, says so, and the program compiles.
     out = tmp_path / "table.pcg"
-    run = pcgc("generate", "a table with four legs", "-o", str(out), "--examples", "1", "--log", str(tmp_path / "log.json"),
-               env={"PROC3D_LLAMA_PYTHON": llama_python})  # fmt: skip
+    log = tmp_path / "log.json"
+    args = ("generate", "a table with four legs", "-o", str(out), "--examples", "1", "--log", str(log))
+    run = pcgc(*args, env={"PROC3D_LLAMA_PYTHON": llama_python})
     assert run.returncode == 0, run.stderr
     assert "embedded tiny model" in run.stderr and "--base-url" in run.stderr
     assert "scoped decoding; compiled on the first try" in run.stderr
     check(out.read_text())
     assert "Traceback" not in run.stderr
-    log = (tmp_path / "log.json").read_text()
-    assert '"kind": "line"' in log  # every request is recorded
+    assert '"kind": "line"' in log.read_text()  # every request is recorded
 
 
 def _endpoint_env(server) -> dict[str, str]:
