@@ -99,38 +99,32 @@ class Client:
         self, messages: Sequence[dict[str, str]], max_tokens: int, grammar: str | None = None, stop: Sequence[str] = ()
     ) -> Completion:
         """A chat completion, streamed."""
-        body = self._extra(grammar)
-        return self._run(
-            lambda sdk: sdk.chat.completions.create(
-                model=self.endpoint.model,
-                messages=list(messages),
-                max_tokens=max_tokens,
-                temperature=0,
-                stream=True,
-                stream_options={"include_usage": True},
-                stop=list(stop) or None,
-                extra_body=body or None,
-            ),
-            chat=True,
-        )
+        return self._stream(True, {"messages": list(messages)}, max_tokens, grammar, stop)
 
     def complete(
         self, prompt: str, max_tokens: int, grammar: str | None = None, stop: Sequence[str] = ()
     ) -> Completion:
         """A raw text completion (the scoped generator continues its own prompt line by line)."""
+        return self._stream(False, {"prompt": prompt}, max_tokens, grammar, stop)
+
+    def _stream(
+        self, chat: bool, what: dict[str, Any], max_tokens: int, grammar: str | None, stop: Sequence[str]
+    ) -> Completion:
+        # Greedy, streamed, with the usage in the last chunk; a grammar only where the server takes one.
         body = self._extra(grammar)
+        args = {
+            "model": self.endpoint.model,
+            "max_tokens": max_tokens,
+            "temperature": 0,
+            "stream": True,
+            "stream_options": {"include_usage": True},
+            "stop": list(stop) or None,
+            "extra_body": body or None,
+            **what,
+        }
         return self._run(
-            lambda sdk: sdk.completions.create(
-                model=self.endpoint.model,
-                prompt=prompt,
-                max_tokens=max_tokens,
-                temperature=0,
-                stream=True,
-                stream_options={"include_usage": True},
-                stop=list(stop) or None,
-                extra_body=body or None,
-            ),
-            chat=False,
+            lambda sdk: (sdk.chat.completions if chat else sdk.completions).create(**args),
+            chat=chat,
         )
 
     def models(self) -> list[str]:
