@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.driver import check_source
-from proc3d.ir.core import ParamSpec, Program, format_value
+from proc3d.ir.core import ParamSpec, Program, Value, format_value
 from proc3d.ir.types import BOOL, FLOAT, INT
 from proc3d.llm import prompt as prompts
 from proc3d.llm.cfg import Chars, Grammar, alt, rep, seq, words
@@ -31,8 +31,8 @@ KINDS = ("parametric", "structural")
 @dataclass
 class Change:
     name: str
-    old: object
-    new: object
+    old: Value
+    new: Value
     note: str = ""  # what was done to the model's value (clamped into the range)
 
 
@@ -192,5 +192,5 @@ def rewrite_defaults(text: str, program: Program, changes: list[Change]) -> str:
         pattern = re.compile(rf"^(\s*in\s+{re.escape(c.name)}\s*=\s*)(\([^)]*\)|[^\s\[\"@#]+)")
         m = pattern.match(lines[i])
         if m is not None:
-            lines[i] = m.group(1) + format_value(c.new) + lines[i][m.end() :]  # type: ignore[arg-type]
+            lines[i] = m.group(1) + format_value(c.new) + lines[i][m.end() :]
     return "".join(lines)

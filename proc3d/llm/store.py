@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import pathlib
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -71,7 +72,7 @@ class Store:
         self.examples = examples
 
     @staticmethod
-    def default(extra: list[str] = ()) -> Store:  # type: ignore[assignment]
+    def default(extra: Sequence[str] = ()) -> Store:
         examples = golden_examples()
         for path in extra:
             examples.extend(jsonl_examples(path))
