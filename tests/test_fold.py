@@ -116,3 +116,13 @@ def test_folding_matches_blender_float32_on_random_constants(a: float, b: float,
     want = sm.f32(want)
     if math.isfinite(want):
         assert f"({format_value(float(want))}, {format_value(float(want))}, {format_value(float(want))})" in text
+
+
+@pytest.mark.parametrize("after", ["transform()", "mirror", "realize", "T(0, 0, 1)"])
+def test_a_folded_switch_narrows_the_types_downstream(after: str):
+    # switch(false, mesh, curve) folds to the curve; the ops after it must be retyped to curve, not
+    # keep mesh|curve (which failed verification with PCG061 before graph_rewrite re-derived types).
+    from conftest import check
+
+    program = check(f"outline = curve_circle()\nout switch(false, cube(), outline) |> {after}\n")
+    assert str(program.output.type) == "curve"

@@ -121,7 +121,7 @@ def excluding(head: str, tail: str, max_len: int, banned: Iterable[str]) -> Expr
             rest = rep(Chars(tail), 0, max_len - depth - 1)
             outside = _minus(klass, children)
             if outside is not None:
-                choices.append(seq(Chars(outside[0], outside[1]), rest))
+                choices.append(seq(Chars(outside), rest))
             for ch in children:
                 below = walk(node[ch], depth + 1)  # type: ignore[arg-type]
                 if below is not None:
@@ -138,13 +138,13 @@ def _fits(word: str, head: str, tail: str) -> bool:
     return bool(re.fullmatch(f"[{head}][{tail}]*", word))
 
 
-def _minus(klass: str, chars: list[str]) -> tuple[str, bool] | None:
-    """The class `klass` without `chars`, as a (spec, negated) pair both dialects read."""
+def _minus(klass: str, chars: list[str]) -> str | None:
+    """The class `klass` without `chars`, spelled as a class both dialects read (None if empty)."""
     members = [chr(c) for c in range(32, 127) if re.fullmatch(f"[{klass}]", chr(c))]
     kept = [c for c in members if c not in chars]
     if not kept:
         return None
-    return _spec(kept), False
+    return _spec(kept)
 
 
 def _spec(chars: list[str]) -> str:

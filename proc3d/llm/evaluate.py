@@ -17,7 +17,6 @@ before a group names the category of the prompts under it. The file's stem names
 from __future__ import annotations
 
 import json
-import os
 import pathlib
 import sys
 import threading
@@ -300,7 +299,3 @@ def tiles(rows: list[dict[str, Any]], out: pathlib.Path, count: int = 12) -> Non
                 render(programs[0], str(out / f"tiles_{mode}.png"), size=(256, 256), more=tuple(programs[1:]))
             except (PCGError, OSError) as err:
                 print(f"tiles for {mode} not rendered: {err}", file=sys.stderr)
-
-
-def default_jobs() -> int:
-    return max(1, min(4, os.cpu_count() or 1))

@@ -139,7 +139,7 @@ class _Builder:
     def calls(self, cls: str, d: int) -> list[Expr]:
         if d >= MAX_DEPTH:
             return []
-        return [self.call(s, d) for s in _keep_widest(s for s in _all_signatures() if cls in s.result)]
+        return [self.call(s, d) for s in _keep_widest(s for s in signatures() if cls in s.result)]
 
     def nested(self, cls: str, d: int) -> list[Expr]:
         return [seq("(", self.expr(cls, d + 1), ")")] if d < MAX_DEPTH else []
@@ -195,10 +195,7 @@ class _Builder:
             calls = (
                 []
                 if d >= MAX_DEPTH
-                else [
-                    self.call(s, d)
-                    for s in _keep_widest(s for s in _all_signatures() if cls in _most_specific(s.result))
-                ]
+                else [self.call(s, d) for s in _keep_widest(s for s in signatures() if cls in _most_specific(s.result))]
             )
             joins = self.joins(cls, d) if d < MAX_DEPTH else []
             self.rules[key] = alt(*names, *calls, *joins)
@@ -366,10 +363,6 @@ def _arith() -> dict[str, str]:
     from proc3d.ir.lower import _ARITH
 
     return _ARITH
-
-
-def _all_signatures() -> tuple[Signature, ...]:
-    return signatures()
 
 
 def line_grammar(scope: Scope, strict: bool = False, statements: Iterable[str] = ("param", "assign", "out")) -> Grammar:

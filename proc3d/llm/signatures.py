@@ -80,10 +80,6 @@ class Signature:
     result: frozenset[str]  # classes of the call's value
     positional_only: bool  # overloaded functions: every argument by position (no defaults to guess)
 
-    @property
-    def required(self) -> int:
-        return sum(1 for s in self.slots if s.input.required)
-
 
 def _slot_classes(inp: In, overloaded: bool, int_closed: bool) -> tuple[str, ...]:
     t = inp.type
