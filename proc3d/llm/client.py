@@ -37,6 +37,9 @@ class Endpoint:
     retries: int = DEFAULT_RETRIES
     grammar: bool = False  # the server takes a GBNF `grammar` field (llama.cpp's servers do)
     local: bool = False  # the embedded tiny model that pcgc started itself
+    # For a server pcgc started itself: says why it is gone (a crash, an exit) or None while it runs.
+    # Asked whenever a request fails, so a dead server is never reported as unreachable (PCG600).
+    health: Callable[[], PCGError | None] | None = field(default=None, compare=False, repr=False)
 
     @staticmethod
     def from_env(
@@ -135,13 +138,28 @@ class Client:
         return {"grammar": grammar} if grammar is not None and self.endpoint.grammar else {}
 
     def _run(self, request: Callable[[Any], Any], chat: bool) -> Completion:
+        import openai
+
         start = time.monotonic()
 
         def consume(sdk: Any) -> Completion:
             parts: list[str] = []
             tokens = prompt_tokens = 0
             finish = "stop"
-            for chunk in request(sdk):
+            stream = iter(request(sdk))
+            while True:
+                try:
+                    chunk = next(stream)
+                except StopIteration:
+                    break
+                except openai.APIConnectionError:
+                    # The SDK reports a stream cut after its first chunk as a connection error too.
+                    got = f"{len(parts)} streamed piece{'s' if len(parts) != 1 else ''}"
+                    raise llm_error(
+                        "PCG608",
+                        f"the LLM server broke off its answer after {got}",
+                        "it closed the connection mid-answer: check the server's log, then run again",
+                    ) from None
                 usage = getattr(chunk, "usage", None)
                 if usage is not None:
                     tokens, prompt_tokens = usage.completion_tokens or tokens, usage.prompt_tokens or 0
@@ -159,6 +177,15 @@ class Client:
         return completion
 
     def _run_plain(self, call: Callable[[Any], Any]) -> Any:
+        try:
+            return self._request(call)
+        except Exception:
+            dead = self.endpoint.health() if self.endpoint.health is not None else None
+            if dead is not None:
+                raise dead from None
+            raise
+
+    def _request(self, call: Callable[[Any], Any]) -> Any:
         import openai
 
         try:

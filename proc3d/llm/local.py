@@ -13,13 +13,17 @@ from __future__ import annotations
 import contextlib
 import os
 import pathlib
+import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from collections.abc import Iterator
+from typing import IO
 
+from proc3d.diagnostics import Diagnostic, PCGError
 from proc3d.llm.client import Endpoint, llm_error
 
 MODEL_ALIAS = "smollm2-135m-instruct"
@@ -93,27 +97,36 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
         "--n_ctx", str(CONTEXT), "--n_threads", str(max(1, os.cpu_count() or 1)),
         "--verbose", "False",
     ]  # fmt: skip
-    log = open(os.devnull, "w")  # noqa: SIM115 - closed in the finally below, after the server stops
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
-    base = f"http://127.0.0.1:{port}/v1"
-    try:
-        _wait_ready(proc, base, startup_timeout)
-        yield Endpoint(base_url=base, model=MODEL_ALIAS, timeout=timeout, grammar=True, local=True)
-    finally:
-        proc.terminate()
+    # The server's own output goes to a log file, kept until it stops: when it crashes (a native
+    # library can die on a signal), its last lines say why.
+    with tempfile.TemporaryFile(mode="w+b", prefix="pcgc-llama-") as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        base = f"http://127.0.0.1:{port}/v1"
         try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        log.close()
+            _wait_ready(proc, log, base, startup_timeout)
+            yield Endpoint(
+                base_url=base,
+                model=MODEL_ALIAS,
+                timeout=timeout,
+                grammar=True,
+                local=True,
+                health=lambda: _crashed(proc, log, "while answering"),
+            )
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
 
 
-def _wait_ready(proc: subprocess.Popen[bytes], base: str, limit: float) -> None:
+def _wait_ready(proc: subprocess.Popen[bytes], log: IO[bytes], base: str, limit: float) -> None:
     deadline = time.monotonic() + limit
     while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise _unavailable(f"its server exited with status {proc.returncode} while starting")
+        dead = _crashed(proc, log, "while starting")
+        if dead is not None:
+            raise dead
         try:
             with urllib.request.urlopen(f"{base}/models", timeout=2) as r:
                 if r.status == 200:
@@ -121,3 +134,44 @@ def _wait_ready(proc: subprocess.Popen[bytes], base: str, limit: float) -> None:
         except OSError:
             time.sleep(0.3)
     raise _unavailable(f"its server did not start within {limit:g} s")
+
+
+def _crashed(proc: subprocess.Popen[bytes], log: IO[bytes], when: str) -> PCGError | None:
+    """PCG607 with the exit status or signal and the log's tail, if the server is gone; else None."""
+    status = proc.poll()
+    if status is None:
+        return None
+    how = f"was killed by {_signal_name(-status)}" if status < 0 else f"exited with status {status}"
+    hint = "see the server's last lines above"
+    if status < 0 and -status in (signal.SIGSEGV, signal.SIGILL, signal.SIGBUS):
+        hint = (
+            "a native crash often means llama.cpp was built for another CPU: rebuild the environment "
+            "(make llm-env after removing ~/.cache/proc3d/llama-cpp-python-*), or use --base-url"
+        )
+    return PCGError(
+        [
+            Diagnostic(
+                "PCG607",
+                f"the embedded model's server (llama-cpp-python) {how} {when}",
+                None,
+                hint,
+                notes=tuple(f"server log: {line}" for line in _tail(log)),
+            )
+        ]
+    )
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return f"signal {signal.Signals(number).name}"
+    except ValueError:
+        return f"signal {number}"
+
+
+def _tail(log: IO[bytes], lines: int = 12) -> list[str]:
+    log.flush()
+    log.seek(0, os.SEEK_END)
+    size = log.tell()
+    log.seek(max(0, size - 8192))
+    text = log.read().decode("utf-8", "replace")
+    return [line.rstrip() for line in text.splitlines()[-lines:] if line.strip()] or ["(empty)"]

@@ -1,0 +1,103 @@
+"""The embedded model's server, when it dies: reported as a crash with its signal or status and the
+last lines of its log (PCG607), never as an unreachable server (PCG600).
+
+The real server no longer crashes here (tools/llama_env.sh builds without host tuning, and its smoke
+run proves a completion), so a crash is made on purpose: PROC3D_LLAMA_PYTHON names a small script
+that answers like llama-cpp-python's server until the first completion, then dies as a native
+library does, on SIGSEGV. What is under test is pcgc's handling of that, not llama.cpp.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+from conftest import ROOT
+
+from proc3d import PCGError
+from proc3d.llm.client import Client
+from proc3d.llm.local import local_server
+
+FAKE_SERVER = textwrap.dedent(
+    """\
+    #!{python}
+    import http.server, json, os, signal, sys
+    if sys.argv[1] == "-c":  # the GGUF lookup: any existing file will do
+        print(os.path.abspath(__file__))
+        sys.exit(0)
+    if os.environ.get("FAKE_EXIT_AT_START"):
+        print("llama_model_load: error loading model", file=sys.stderr, flush=True)
+        sys.exit(int(os.environ["FAKE_EXIT_AT_START"]))
+    port = int(sys.argv[sys.argv.index("--port") + 1])
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+        def do_GET(self):
+            body = json.dumps({{"object": "list", "data": [{{"id": "smollm2-135m-instruct", "object": "model"}}]}})
+            self.send_response(200)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(body)))
+            self.end_headers()
+            self.wfile.write(body.encode())
+
+        def do_POST(self):
+            print("ggml_cpu: AMX_INT8 = 1 | REPACK = 1", file=sys.stderr, flush=True)
+            os.kill(os.getpid(), signal.SIGSEGV)
+
+    print("llama server: listening", file=sys.stderr, flush=True)
+    http.server.HTTPServer(("127.0.0.1", port), Handler).serve_forever()
+    """
+)
+
+
+@pytest.fixture
+def fake_llama(tmp_path, monkeypatch):
+    script = tmp_path / "python"
+    script.write_text(FAKE_SERVER.format(python=sys.executable))
+    script.chmod(0o755)
+    monkeypatch.setenv("PROC3D_LLAMA_PYTHON", str(script))
+    return script
+
+
+def test_a_crash_while_answering_is_reported_with_its_signal_and_log(fake_llama):
+    with local_server(quiet=True, startup_timeout=30) as endpoint:
+        client = Client(endpoint)
+        with pytest.raises(PCGError) as err:
+            client.complete("out cube(", 8)
+    (diag,) = err.value.diagnostics
+    assert diag.code == "PCG607", diag
+    assert "killed by signal SIGSEGV while answering" in diag.message
+    assert any("AMX_INT8 = 1" in n for n in diag.notes)  # the log's tail
+    assert "another CPU" in (diag.help or "")
+
+
+def test_an_exit_at_start_is_reported_with_its_status(fake_llama, monkeypatch):
+    monkeypatch.setenv("FAKE_EXIT_AT_START", "3")
+    with pytest.raises(PCGError) as err, local_server(quiet=True, startup_timeout=30):
+        pass
+    (diag,) = err.value.diagnostics
+    assert diag.code == "PCG607"
+    assert "exited with status 3 while starting" in diag.message
+    assert any("error loading model" in n for n in diag.notes)
+
+
+def test_pcgc_generate_reports_the_crash_not_an_unreachable_server(fake_llama, tmp_path):
+    out = tmp_path / "table.pcg"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PCGC_LLM_")}
+    run = subprocess.run(
+        [sys.executable, "-m", "proc3d.cli", "generate", "a table", "-o", str(out), "--examples", "1"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=120,
+    )
+    assert run.returncode == 1
+    assert "error[PCG607]" in run.stderr and "SIGSEGV" in run.stderr
+    assert "PCG600" not in run.stderr and "Traceback" not in run.stderr
+    assert not out.exists()
