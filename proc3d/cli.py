@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from proc3d.llm.generate import Generator, Result
 
 COMMANDS = ("check", "ir", "params", "fmt", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm")
-PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize")
+PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize", "ranges")
 
 _DESCRIPTION = """\
 pcgc compiles PCG (Procedural Compact Graph) programs to 3D targets.

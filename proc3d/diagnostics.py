@@ -14,8 +14,9 @@ The catalogue of codes lives in `proc3d.errors`; this module only carries and re
 
 from __future__ import annotations
 
+import bisect
 import difflib
-from collections.abc import Iterable, Sequence
+from collections.abc import Container, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -113,9 +114,11 @@ class Diagnostics:
 
     source: Source | None = None
     items: list[Diagnostic] = field(default_factory=list)
+    _seen: set[Diagnostic] = field(default_factory=set, repr=False)  # a set: 20,000 warnings stay linear
 
     def add(self, diag: Diagnostic) -> None:
-        if diag not in self.items:
+        if diag not in self._seen:
+            self._seen.add(diag)
             self.items.append(diag)
 
     def error(self, code: str, message: str, span: Span | None = None, help: str | None = None) -> None:
@@ -149,7 +152,10 @@ class PCGError(Exception):
     def __init__(self, diagnostics: Sequence[Diagnostic], source: Source | None = None) -> None:
         self.diagnostics = list(diagnostics)
         self.source = source
-        super().__init__(self.render())
+        super().__init__(f"{len(self.diagnostics)} diagnostics")  # rendered only when shown: see __str__
+
+    def __str__(self) -> str:
+        return self.render()
 
     @property
     def codes(self) -> list[str]:
@@ -166,7 +172,51 @@ def render_all(diags: Iterable[Diagnostic], source: Source | None) -> str:
     return "\n\n".join(d.render(source) for d in diags)
 
 
+def merged(warnings: tuple[Diagnostic, ...], more: Iterable[Diagnostic]) -> tuple[Diagnostic, ...]:
+    """`warnings` followed by those of `more` it does not hold yet (in linear time)."""
+    seen = set(warnings)
+    out = list(warnings)
+    for w in more:
+        if w not in seen:
+            seen.add(w)
+            out.append(w)
+    return tuple(out)
+
+
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
     """A 'did you mean' hint for a misspelt name, or None when nothing is close."""
-    matches = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
-    return f"did you mean '{matches[0]}'?" if matches else None
+    return NameIndex(candidates).suggest(name)
+
+
+class NameIndex:
+    """Names to suggest from, found in time independent of how many there are.
+
+    difflib compares a name with every candidate; a program with 3,000 misspelt names among 3,000
+    defined ones made that 9 million comparisons. A typo usually keeps either the start or the end
+    of the name, so only the neighbours of `name` in two sorted orders (by the name, and by the name
+    reversed) are compared: at most 4 * NEIGHBOURS candidates per lookup, found by bisection."""
+
+    NEIGHBOURS = 5
+    MAX_LENGTH = 64  # longer names get no suggestion: nobody misspells a 5,000-character name
+
+    def __init__(self, names: Iterable[str]) -> None:
+        unique = set(names)
+        self.forward = sorted(unique)
+        self.backward = sorted(n[::-1] for n in unique)
+
+    def suggest(self, name: str, allowed: Container[str] | None = None) -> str | None:
+        """The hint for `name`, among the indexed names that are in `allowed` (all if None)."""
+        if len(name) > self.MAX_LENGTH:
+            return None
+        if len(self.forward) <= 4 * self.NEIGHBOURS:
+            near = set(self.forward)  # few enough to compare with all of them
+        else:
+            near = {*self._around(self.forward, name), *(n[::-1] for n in self._around(self.backward, name[::-1]))}
+        pool = sorted(n for n in near if n != name and (allowed is None or n in allowed))
+        matches = difflib.get_close_matches(name, pool, n=1, cutoff=0.6)
+        return f"did you mean '{matches[0]}'?" if matches else None
+
+    def _around(self, ordered: list[str], key: str) -> list[str]:
+        i = bisect.bisect_left(ordered, key)
+        k = self.NEIGHBOURS
+        return ordered[max(0, i - k) : i + k]

@@ -36,6 +36,26 @@ def _range(i: In) -> str:
     return f"[{lo}, {hi}]" if hi else f"≥ {lo}"
 
 
+_POLICY = {
+    "empty": "the node makes nothing",
+    "clamp": "clamped",
+    "unchanged": "geometry unchanged",
+    "raw": "used as is",
+}
+
+
+def _outside(i: In) -> str:
+    """What a value computed outside the range does (PCG110), as Blender does it."""
+    if i.min is None and i.max is None:
+        return ""
+    parts = []
+    if i.min is not None:
+        parts.append(f"below: {_POLICY[i.below]}")
+    if i.max is not None:
+        parts.append(f"above: {_POLICY[i.above]}")
+    return "computed outside the range (PCG110): " + ", ".join(parts)
+
+
 def _opt(o: Opt) -> str:
     def lit(c: str | bool) -> str:
         return ("true" if c else "false") if isinstance(c, bool) else f'"{c}"'
@@ -59,6 +79,8 @@ def _node_section(n: NodeDef) -> list[str]:
     lines += ["| input | type | default | range | notes |", "|---|---|---|---|---|"]
     for i in n.inputs:
         notes = [i.doc] if i.doc else []
+        if _outside(i):
+            notes.append(_outside(i))
         if i.socket is not None:
             notes.append(f"Blender socket `{i.socket}`")
         lines.append(

@@ -8,7 +8,8 @@ from collections.abc import Iterator, Mapping
 
 from proc3d import backends
 from proc3d.atomic import write_atomic
-from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source
+from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source, merged
+from proc3d.ir import compute, ranges
 from proc3d.ir.core import Program
 from proc3d.ir.lower import lower
 from proc3d.ir.passes import PipelineOptions, run_pipeline, specialize
@@ -61,7 +62,7 @@ def check_source(source: Source, after: str | None = None) -> Program:
         if after is not None:
             return program
         extra = [*_ineffective_params(lowered, program), *_default_range_warnings(program)]
-    return program.with_(warnings=program.warnings + tuple(w for w in extra if w not in program.warnings))
+    return program.with_(warnings=merged(program.warnings, extra))
 
 
 def _ineffective_params(lowered: Program, final: Program) -> list[Diagnostic]:
@@ -84,16 +85,18 @@ def _ineffective_params(lowered: Program, final: Program) -> list[Diagnostic]:
 
 
 def _default_range_warnings(program: Program) -> list[Diagnostic]:
-    # Bake the defaults: an input that leaves its range there will fail every baked target.
+    # Bake the defaults: what a node does with them outside its range (PCG110), or a result no
+    # socket holds (PCG034, which every baked target would refuse), is worth saying at check time.
     try:
-        run_pipeline(program, PipelineOptions(values={}, bake=True))
+        baked = run_pipeline(program, PipelineOptions(values={}, bake=True))
     except PCGError as err:
-        return [
-            Diagnostic("PCG102", f"with the default parameters, {d.message}", d.span, d.help, severity="warning")
-            for d in err.diagnostics
-            if d.code == "PCG032"
-        ]
-    return []
+        found = [d for d in err.diagnostics if d.code == compute.CODE]
+    else:
+        found = [w for w in baked.warnings if w.code == ranges.CODE]
+    return [
+        Diagnostic("PCG102", f"with the default parameters, {d.message}", d.span, d.help, severity="warning")
+        for d in found
+    ]
 
 
 def unknown_target(name: str, source: Source | None) -> PCGError:

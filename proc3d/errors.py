@@ -7,6 +7,7 @@ it with a snapshot, so each code is proven to exist, to fire, and to read well.
 from __future__ import annotations
 
 import os
+import socket
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -61,7 +62,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG006",
         "file too large",
-        "Files over 4 MiB are refused before they are read: no PCG program is that big.",
+        "Programs over 128 KiB (131,072 bytes) are refused before they are parsed, from a file (unread), a pipe or the API alike: no PCG program is that big (the largest golden one is 38 KB), and up to it the front end stays under 2 seconds.",
         None,
         kind="huge",
     ),
@@ -156,8 +157,8 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG026",
         "number too large",
-        "A number literal beyond the range of a 64-bit float.",
-        "out cube(size=1e400)\n",
+        "A number literal that no Blender socket can hold: an int outside the 32-bit range (-2147483648 to 2147483647), or a float beyond float32's (about 3.4e38). Every target would hold another number (or infinity), and unbounded ints would make folding unbounded.",
+        "out cube(size=1e39)\n",
     ),
     Entry(
         "PCG030",
@@ -174,7 +175,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG032",
         "constant outside an input's range",
-        "A constant input lies outside what the node accepts (a cylinder needs 3 or more vertices).",
+        "A constant input, written or folded from constants, lies outside what the node accepts (a cylinder needs 3 or more vertices). A value computed from a parameter is not refused: the node treats it as Blender does (PCG110).",
         "out cylinder(vertices=2)\n",
     ),
     Entry(
@@ -182,6 +183,14 @@ CATALOGUE: tuple[Entry, ...] = (
         "default is not a literal",
         "A parameter's default is a literal; derived values are node lines.",
         "in width = 1.0\nin depth = width * 2\nout cube(size=(width, depth, 1))\n",
+    ),
+    Entry(
+        "PCG034",
+        "result no socket can hold",
+        "A node computes a value Blender's sockets cannot hold: a float beyond float32 (exp(1000), a large power), an int beyond 32 bits, or coordinates that leave float32. It is reported at the node that made it, at check time when its operands are constants, when a baked target binds the parameters, and in a live edit (Model.mesh); a switch branch that is not chosen does not count. No target ever receives inf or NaN.",
+        "in size = 2.0 [1, 3]\nout cube(size=exp(size * 100))\n",
+        kind="set",
+        params=(("size", "2"),),
     ),
     Entry("PCG040", "no output", "Every program ends with one `out` statement.", "leg = cube()\n"),
     Entry(
@@ -249,7 +258,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG102",
         "out of range at the defaults",
-        "Warning: with every parameter at its default, a computed input leaves its range; every baked target would refuse the program.",
+        "Warning: with every parameter at its default, a computed input leaves its range, and the node treats it as Blender does (PCG110: it makes nothing, clamps, or computes with the value); or a node's result is one no socket holds (PCG034), which every baked target would refuse.",
         "in wall = 0.3 [0.01, 0.5]\nin radius = 0.2 [0.1, 1]\nout cylinder(radius=radius - wall)\n",
     ),
     Entry(
@@ -263,6 +272,14 @@ CATALOGUE: tuple[Entry, ...] = (
         "parameter with no effect",
         "Warning: a parameter is used, but every expression using it folds to a constant, so moving its slider changes nothing.",
         "in on = true\nout switch(on or true, cube())\n",
+    ),
+    Entry(
+        "PCG110",
+        "input computed outside its range",
+        "Warning: a value computed from the parameters falls outside a node input's range. The node does what Blender does with it, per input (docs/nodes.md lists each input's rule): it makes nothing (a cylinder with fewer than 3 vertices), clamps it (a curve circle's resolution), leaves its geometry unchanged (a fillet with no segments), or computes with it as it is (a negative radius mirrors). Baked targets, live edits and the check at the defaults (PCG102) apply the same rule.",
+        "in n = 5 [3, 10]\nout cylinder(vertices=n - 4)\n",
+        kind="set",
+        params=(("n", "6"),),
     ),
     Entry(
         "PCG300",
@@ -302,7 +319,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG400",
         "not computable by the reference evaluator",
-        "The reference evaluator (live edits, mesh output) refuses the program: a node would make more vertices than its limit (10 million unless set), checked before anything is allocated; or an optional library it needs (manifold3d, for booleans) is missing.",
+        "The reference evaluator (live edits, mesh output) refuses the program: a node would bring the vertices (or faces) held by all the program's node outputs over the budget, 2 million each unless set (proc3d.load(path, vertex_limit=N)). Every node's output counts, join, mirror, realize, instance and array included, and each is checked before anything is allocated, which keeps the evaluator and every mesh target under 2 GB of memory. Also: an optional library it needs (manifold3d, for booleans) is missing.",
         "out grid(vertices_x=10000, vertices_y=5000)\n",
         kind="evaluate",
     ),
@@ -366,6 +383,20 @@ LLM_CATALOGUE: tuple[Entry, ...] = (
         kind="llm-local",
     ),
     Entry(
+        "PCG607",
+        "embedded model's server crashed",
+        "The tiny local model's server (llama-cpp-python, started by pcgc on 127.0.0.1) exited or was killed while starting or answering. The message gives its exit status or signal, the notes the last lines of its log. A native crash (SIGSEGV, SIGILL) usually means llama.cpp was built for another CPU: tools/llama_env.sh builds it without host tuning (GGML_NATIVE=OFF) and proves a completion before it marks the environment ready.",
+        None,
+        kind="llm-crash",
+    ),
+    Entry(
+        "PCG608",
+        "answer broken off",
+        "The LLM server accepted the request and started answering, then closed the connection before the answer was complete.",
+        None,
+        kind="llm-broken",
+    ),
+    Entry(
         "PCG610",
         "generated program does not compile",
         "Without a grammar the model's program still failed to compile after the repair rounds (--repairs). Nothing is written, and an edited file is left as it was.",
@@ -385,9 +416,24 @@ CATALOGUE = CATALOGUE + LLM_CATALOGUE
 CODES = {e.code: e for e in CATALOGUE}
 
 
+def _answer_one_piece(listener: socket.socket) -> None:
+    """A server that streams one piece of a completion, then hangs up."""
+    conn, _ = listener.accept()
+    with conn:
+        data = b""
+        while b"\r\n\r\n" not in data:
+            data += conn.recv(65536)
+        head, _, body = data.partition(b"\r\n\r\n")
+        length = next(int(h.split(b":")[1]) for h in head.split(b"\r\n") if h.lower().startswith(b"content-length"))
+        while len(body) < length:
+            body += conn.recv(65536)
+        piece = b'data: {"id":"x","object":"text_completion","created":1,"model":"m","choices":[{"index":0,"text":"out","finish_reason":null}]}\n\n'
+        head = b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nTransfer-Encoding: chunked\r\n\r\n"
+        conn.sendall(head + f"{len(piece):x}\r\n".encode() + piece + b"\r\n")
+
+
 def _trigger_llm(entry: Entry) -> None:
     import json
-    import socket
 
     from proc3d.llm.client import Client, Endpoint
 
@@ -416,6 +462,27 @@ def _trigger_llm(entry: Entry) -> None:
 
         with mock.patch.dict(os.environ, {"PROC3D_LLAMA_PYTHON": sys.executable}):  # a python without the model
             local.gguf_path(local.llama_python())
+    elif entry.kind == "llm-crash":
+        import subprocess
+
+        from proc3d.llm import local
+
+        crash = "import os, signal; print('ggml_cpu: AMX_INT8 = 1', flush=True); os.kill(os.getpid(), signal.SIGSEGV)"
+        with tempfile.TemporaryFile() as log:
+            proc = subprocess.Popen([sys.executable, "-c", crash], stdout=log, stderr=subprocess.STDOUT)
+            proc.wait()
+            dead = local._crashed(proc, log, "while answering")
+        assert dead is not None
+        raise dead
+    elif entry.kind == "llm-broken":
+        import threading
+
+        with socket.socket() as listener:
+            listener.bind(("127.0.0.1", 0))
+            listener.listen()
+            threading.Thread(target=_answer_one_piece, args=(listener,), daemon=True).start()
+            url = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
+            Client(Endpoint(url, "default", timeout=10, retries=0)).complete("a chair", 8)
     elif entry.kind == "llm-repair":
         from proc3d.llm.generate import Result, compile_errors, require_compiled
 
@@ -445,8 +512,7 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             return list(check_source(Source(entry.example, "example.pcg")).warnings)
         if entry.kind == "set":
             assert entry.example is not None
-            compile_program(Source(entry.example, "example.pcg"), "ir", dict(entry.params))
-            return []
+            return list(compile_program(Source(entry.example, "example.pcg"), "ir", dict(entry.params))[0].warnings)
         if entry.kind == "usd-binary":
             from proc3d.backends.usd import write_binary
 
@@ -507,7 +573,7 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
                     fh.write(entry.example.encode("latin-1"))
             elif entry.kind == "huge":
                 with open(path, "wb") as fh:
-                    fh.write(b"# padding\n" * (5 * 1024 * 1024 // 10))
+                    fh.write(b"# padding\n" * (200 * 1024 // 10))
             else:
                 path = entry.example or "missing.pcg"  # relative, so the message is the same anywhere
             try:
@@ -532,7 +598,7 @@ def render_example(entry: Entry) -> str:
     from proc3d.diagnostics import Diagnostic, render_all
 
     diags, source = trigger(entry)
-    if source is None and entry.example is not None and entry.kind == "source":
+    if source is None and entry.example is not None and entry.kind in ("source", "set"):
         source = Source(entry.example, "example.pcg")
     items = [d for d in diags if isinstance(d, Diagnostic)]
     return render_all(items, source)

@@ -78,11 +78,67 @@ NODE_CASES = [
     "intersect(cylinder(vertices=16), cube(size=1.5))",
 ]
 
+# Inputs driven outside their range by a parameter (issue 13): the node must do what Blender does,
+# per input (proc3d.ir.ranges; measured on 4.2 and 5.0): make nothing, clamp, pass its geometry
+# through, or compute with the raw value. Each program is evaluated at each setting, here and in bpy.
+RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
+    ("in n = 2 [-2, 2000]\nout cube(vertices_x=n)", [{"n": 1}, {"n": 0}, {"n": -1}, {"n": 1200}]),
+    (
+        "in a = 2 [-2, 5]\nin b = 2 [-2, 5]\nout cube(size=(1, 2, 3), vertices_x=a, vertices_y=b, vertices_z=3)",
+        [{"a": 1}, {"b": 1}, {"a": 1, "b": 1}, {"a": 0}],
+    ),
+    (
+        "in a = 2 [-2, 5]\nin b = 2 [-2, 5]\nout cube(size=(1, 2, 3), vertices_x=3, vertices_y=a, vertices_z=b)",
+        [{"b": 1}, {"a": 1, "b": 1}],
+    ),
+    ("in s = 1.0 [-2, 2]\nout cube(size=(s, 1, 2))", [{"s": -0.5}]),
+    ("in n = 8 [-2, 5000]\nout cylinder(vertices=n)", [{"n": 2}, {"n": 0}, {"n": 4500}]),
+    ("in n = 1 [-2, 4]\nout cylinder(vertices=6, side_segments=n)", [{"n": 0}]),
+    ("in n = 1 [-2, 4]\nout cylinder(vertices=6, fill_segments=n)", [{"n": 0}]),
+    ('in n = 1 [-2, 4]\nout cylinder(vertices=6, fill_segments=n, fill="none")', [{"n": 0}, {"n": -1}]),
+    ("in r = 1.0 [-2, 2]\nout cylinder(radius=r, depth=r, vertices=7)", [{"r": -0.5}]),
+    ("in r = 0.5 [-2, 2]\nout cone(radius_bottom=1, radius_top=r, vertices=6)", [{"r": -0.5}]),
+    ("in r = 0.5 [-2, 2]\nout cone(radius_bottom=r, radius_top=0.2, vertices=6, side_segments=2)", [{"r": -0.5}]),
+    ("in n = 3 [-2, 8]\nout cone(vertices=n)", [{"n": 2}]),
+    (
+        "in s = 8 [-2, 20]\nin r = 4 [-2, 20]\nout uv_sphere(segments=s, rings=r)",
+        [{"s": 2}, {"r": 1}, {"r": 2}, {"s": 3, "r": 2}],
+    ),
+    (
+        "in r = 1.0 [-2, 2]\nin k = 2 [-2, 12]\nout ico_sphere(radius=r, subdivisions=k)",
+        [{"r": -0.5}, {"k": 0}, {"k": -1}, {"k": 8}],
+    ),
+    (
+        "in a = 3 [-2, 20]\nin b = 3 [-2, 20]\nout grid(size_x=2, size_y=3, vertices_x=a, vertices_y=b)",
+        [{"a": 1}, {"b": 1}, {"a": 1, "b": 1}, {"a": 0}],
+    ),
+    ("in s = 1.0 [-2, 2]\nout grid(size_x=s, vertices_x=4)", [{"s": -0.5}]),
+    ("in n = 8 [-2, 20]\nout circle(vertices=n)", [{"n": 2}, {"n": 0}]),
+    ('in r = 1.0 [-2, 2]\nout circle(radius=r, vertices=5, fill="ngon")', [{"r": -0.5}]),
+    ("in n = 3 [-2, 20]\nout line(count=n, offset=(1, 0, 0))", [{"n": 0}, {"n": -1}]),
+    ("in w = 1.0 [-2, 2]\nout curve_to_mesh(rectangle(width=w, height=1))", [{"w": -0.5}]),
+    ("in w = 1.0 [-2, 2]\nout fill(rectangle(width=2, height=w))", [{"w": -0.5}]),
+    ("in n = 8 [-2, 20]\nout curve_to_mesh(curve_circle(resolution=n))", [{"n": 2}, {"n": 0}, {"n": -1}]),
+    ("in r = 1.0 [-2, 2]\nout curve_to_mesh(curve_circle(radius=r, resolution=6))", [{"r": -0.5}]),
+    (
+        "in c = 2 [-2, 8]\nin r = 0.3 [-1, 1]\n"
+        "out curve_to_mesh(fillet(rectangle(width=2, height=1), radius=r, count=c))",
+        [{"c": 0}, {"c": -1}, {"r": -0.5}, {"r": -0.5, "c": 3}],
+    ),
+    ("in r = 0.25 [-1, 1]\nin n = 12 [-2, 20]\nout torus(1, r, 8, n)", [{"r": -0.25}, {"n": 2}]),
+    ("in n = 8 [-2, 20]\nout torus(1, 0.25, n, 6)", [{"n": 2}, {"n": 0}]),
+    ("in n = 3 [-2, 8]\nout array(cube(size=0.5), n, (1, 0, 0))", [{"n": 0}, {"n": -1}]),
+    ("in h = 0.5 [-1, 1]\nout fill(rectangle()) |> extrude(h)", [{"h": 0.0}, {"h": -0.5}]),
+]
+
 
 def _cases() -> list[tuple[str, Program, list[dict[str, Value]]]]:
     cases = []
     for i, expr in enumerate(NODE_CASES):
         cases.append((f"node{i}: {expr}", check_source(Source(f"out {expr}\n", f"node{i}.pcg")), [{}]))
+    for i, (text, settings) in enumerate(RANGE_CASES):
+        name = f"range{i}: {text.splitlines()[-1][4:]}"
+        cases.append((name, check_source(Source(text + "\n", f"range{i}.pcg")), settings))
     for path in EXAMPLES:
         prog = check_source(Source(path.read_text(), str(path)))
         cases.append((path.stem, prog, settings_for(prog)))

@@ -9,6 +9,7 @@ from conftest import lower
 from hypothesis import given
 from hypothesis import strategies as st
 
+from proc3d.diagnostics import PCGError
 from proc3d.ir.core import Program, format_value
 from proc3d.ir.passes import fold
 from proc3d.ir.passes.dce import run as dce
@@ -84,9 +85,27 @@ def test_fold_agrees_with_blender_safe_math():
     assert "cube((-1.0, 3.0, -2.0), 2, 2, 2)" in text
 
 
-def test_non_finite_results_are_left_to_the_target():
-    _, text = folded("cube(size=exp(1000))")
-    assert "math.exp(1000.0)" in text
+def test_a_result_no_socket_holds_is_an_error_at_its_node():
+    # Issue 13: exp(1000) used to stay unfolded and reach glTF as NaN; now it is PCG034 at its span.
+    with pytest.raises(PCGError) as err:
+        folded("cube(size=exp(1000))")
+    (d,) = err.value.diagnostics
+    assert d.code == "PCG034" and "exp" in d.message
+    assert d.span is not None and (d.span.line, d.span.col) == (4, 15)
+
+
+def test_int_overflow_and_big_powers_are_bounded_errors():
+    # 3 ** 2147483647 would be a billion-digit integer: operands of a float input are float32 first.
+    for expr, name in (("2147483647 + 1", "add"), ("3 ** 2147483647", "power"), ("46341 * 46341", "multiply")):
+        with pytest.raises(PCGError) as err:
+            folded(f"cube(size={expr})")
+        assert err.value.codes == ["PCG034"] and name in err.value.diagnostics[0].message
+
+
+def test_a_dropped_branch_does_not_fail():
+    # A constant switch drops the branch before its value matters, as Blender's lazy switch does.
+    _, text = folded("switch(false, cube(size=exp(1000)), cube())")
+    assert "exp" not in text
 
 
 def test_int_folds_stay_ints():

@@ -1,25 +1,43 @@
 """The reference evaluator: runs a legalized program on numbers and geometry.
 
-Value nodes run their node-table `fold` (Blender's safe math); geometry nodes run their kernel.
-`Evaluator` keeps every op's last value and, given the parameters that changed, recomputes only
-the ops downstream of them: the basis of live edits.
+Value nodes run their node-table `fold` through `proc3d.ir.compute` (Blender's safe math, in
+float32, refusing results no socket holds); geometry nodes run their kernel. `Evaluator` keeps
+every op's last value and, given the parameters that changed, recomputes only the ops downstream
+of them: the basis of live edits.
+
+Three checks keep hostile programs from crashing or exhausting the machine, each the same rule as
+the baked targets apply, so a live edit and `pcgc --target stl` agree:
+- an operand outside its input's range is settled by the node's policy (`proc3d.ir.ranges`), with a
+  warning kept in `Evaluator.warnings`;
+- every node's output is counted against the budget before its kernel runs (`budget`);
+- a value no Blender socket holds (`compute.UnrepresentableError`), or geometry whose coordinates
+  leave float32, becomes an `Invalid` value naming its node: it passes through the ops that use it
+  (a switch may still choose the other branch, as Blender's lazy switch does) and is raised as a
+  diagnostic (PCG034) only if it reaches the output.
 """
 
 from __future__ import annotations
 
 import weakref
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from typing import Any, NoReturn
 
-from proc3d.diagnostics import Diagnostics, PCGError
+import numpy as np
+
+from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError
+from proc3d.geometry.budget import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, NOTHING, Budget
 from proc3d.geometry.data import EMPTY, GeometrySet, Instances, Mesh
-from proc3d.geometry.kernels import KERNELS, SIZES, NotEvaluableError
+from proc3d.geometry.kernels import ESTIMATES, KERNELS, NotEvaluableError
 from proc3d.geometry.operations import realize
+from proc3d.ir import compute, ranges
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.passes import dce, fold, legalize
-from proc3d.ir.safe_math import as_socket, f32
+from proc3d.ir.safe_math import F32_MAX, as_socket
 from proc3d.ir.table import NODES
-from proc3d.ir.types import FLOAT
+from proc3d.ir.types import ScalarType
+
+__all__ = ["DEFAULT_FACE_LIMIT", "DEFAULT_VERTEX_LIMIT", "Evaluator", "evaluate", "prepare"]
 
 
 def prepare(program: Program) -> Program:
@@ -38,15 +56,23 @@ def prepare(program: Program) -> Program:
 _PREPARED: weakref.WeakKeyDictionary[Program, Program] = weakref.WeakKeyDictionary()
 
 
-DEFAULT_VERTEX_LIMIT = 10_000_000
+@dataclass(frozen=True)
+class Invalid:
+    """A value that could not be computed: carries the diagnostic to raise if it reaches the output."""
+
+    diagnostic: Diagnostic
 
 
 class Evaluator:
-    def __init__(self, program: Program, vertex_limit: int = DEFAULT_VERTEX_LIMIT) -> None:
+    def __init__(
+        self, program: Program, vertex_limit: int = DEFAULT_VERTEX_LIMIT, face_limit: int = DEFAULT_FACE_LIMIT
+    ) -> None:
         self.vertex_limit = vertex_limit
         self.program = prepare(program)
         self.ops = self.program.live()
         self.values: dict[Op, Any] = {}
+        self.budget = Budget(vertex_limit, face_limit)
+        self._warnings: dict[Op, list[Diagnostic]] = {}  # per op, from its last evaluation
         # For each parameter, the ops that depend on it (in evaluation order).
         users: dict[str, list[Op]] = {}
         deps: dict[Op, set[str]] = {}
@@ -64,6 +90,11 @@ class Evaluator:
         self._steps = [self._step(op) for op in self.ops]
         self._dirty = {name: [self._order[op] for op in ops] for name, ops in users.items()}
 
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        """What the last evaluation settled as Blender does (inputs outside their ranges, PCG110)."""
+        return [w for op in self.ops for w in self._warnings.get(op, ())]
+
     def run(self, params: Mapping[str, Value], changed: Iterable[str] | None = None) -> GeometrySet:
         """Evaluate with `params`; with `changed`, only what depends on those parameters."""
         if changed is None or not self.values:
@@ -78,6 +109,10 @@ class Evaluator:
         for i in todo:
             values[ops[i]] = steps[i](params)
         out = values[self.program.output]
+        if isinstance(out, Invalid):
+            raise PCGError([out.diagnostic], self.program.source)
+        if isinstance(out, GeometrySet) and not _finite(out):
+            self._raise_nonfinite()
         return out if isinstance(out, GeometrySet) else EMPTY
 
     def _step(self, op: Op) -> Any:
@@ -94,27 +129,78 @@ class Evaluator:
             return lambda params: EMPTY
         nd = NODES[op.name]
         if nd.fold is not None:
-            fold, options = nd.fold, [op.attr(o.name) for o in nd.options]
-            if op.type == FLOAT:
-                return lambda params: f32(fold(*[values[o] for o in operands], *options))  # type: ignore[arg-type]
-            return lambda params: _f32(fold(*[values[o] for o in operands], *options), op)
+            assert isinstance(op.type, ScalarType)
+            kinds = compute.operand_kinds(nd, [o.type for o in operands])
+            options = [op.attr(o.name) for o in nd.options]
+            result, span = op.type, self.program.spans.get(op)
+
+            def value(params: Mapping[str, Value]) -> Any:
+                args = [values[o] for o in operands]
+                for a in args:
+                    if isinstance(a, Invalid):
+                        return a
+                try:
+                    return compute.compute(nd, result, kinds, args, options)
+                except compute.UnrepresentableError as err:
+                    return Invalid(compute.diagnostic(err, span))
+
+            return value
+        if op.name == "switch":  # lazy as Blender's: only the chosen branch's failure matters
+            cond, on_true, on_false = operands
+
+            switch_name = self.program.names.get(op)
+
+            def choose(params: Mapping[str, Value]) -> Any:
+                c = values[cond]
+                chosen = c if isinstance(c, Invalid) else values[on_true] if c else values[on_false]
+                return self._labelled(op, chosen, switch_name)
+
+            return choose
         kernel, attrs = KERNELS[op.name], dict(op.attrs)
-        size = SIZES.get(op.name)
+        estimate = ESTIMATES[op.name]
         name = self.program.names.get(op)
-        return lambda params: self._eval(op, [values[o] for o in operands], kernel, attrs, size, name)
+        positions = ranges.ranged_inputs(nd, attrs)
+        return lambda params: self._eval(op, [values[o] for o in operands], kernel, attrs, estimate, name, positions)
 
     def _refuse(self, op: Op, message: str, hint: str) -> NoReturn:
         d = Diagnostics(self.program.source)
         d.error("PCG400", message, self.program.spans.get(op), hint)
         raise PCGError(d.items, self.program.source)
 
-    def _eval(self, op: Op, args: list[Any], kernel: Any, attrs: dict[str, Any], size: Any, name: str | None) -> Any:
-        expected = size(args) if size is not None else 0
-        if expected > self.vertex_limit:
+    def _eval(
+        self,
+        op: Op,
+        args: list[Any],
+        kernel: Any,
+        attrs: dict[str, Any],
+        estimate: Any,
+        name: str | None,
+        positions: tuple[int, ...],
+    ) -> Any:
+        for a in args:
+            if isinstance(a, Invalid):
+                return a
+        self._warnings.pop(op, None)
+        if positions:
+            settled = ranges.settle(NODES[op.name], args, positions)
+            if settled is not None:
+                self._warnings[op] = ranges.warnings(NODES[op.name], settled, self.program.spans.get(op))
+                if settled.policy == "empty":
+                    self.budget.claim(op, NOTHING)
+                    return EMPTY
+                if settled.policy == "unchanged":
+                    self.budget.claim(op, NOTHING)
+                    return args[0]
+                args = list(settled.values)
+        if op.name == "boolean" and not all(_finite(a) for a in args[:2]):
+            self._raise_nonfinite()  # manifold3d must never see inf; the culprit is upstream
+        refused = self.budget.claim(op, estimate(args))
+        if refused is not None:
             self._refuse(
                 op,
-                f"{op.name} would make {expected:,} vertices, over the limit of {self.vertex_limit:,}",
-                "lower the counts, or raise the limit: proc3d.load(path, vertex_limit=N)",
+                f"{op.name} {refused}",
+                "lower the counts (or the number of such nodes); from Python, raise the limit: "
+                "proc3d.load(path, vertex_limit=N)",
             )
         try:
             value = kernel(args, attrs)
@@ -124,6 +210,9 @@ class Evaluator:
                 f"the reference evaluator cannot compute {err.args[0]}",
                 "the `ir` target still compiles the program; live edits and mesh targets need the evaluator",
             )
+        return self._labelled(op, value, name)
+
+    def _labelled(self, op: Op, value: Any, name: str | None) -> Any:
         if not name or not isinstance(value, GeometrySet):
             return value
         mesh = value.mesh
@@ -136,6 +225,35 @@ class Evaluator:
                 self._labels[op] = last
             return GeometrySet(Mesh(mesh.vertices, mesh.face_sizes, mesh.corners, mesh.edges, last[1], last[2]))
         return label(value, name)
+
+    def _raise_nonfinite(self) -> NoReturn:
+        # The first geometry op (in evaluation order) whose own output left float32 made it.
+        for op in self.ops:
+            v = self.values.get(op)
+            if isinstance(v, GeometrySet) and not _finite(v):
+                d = Diagnostic(
+                    compute.CODE,
+                    f"{op.name} makes coordinates beyond what Blender's 32-bit floats hold (about 3.4e38)",
+                    self.program.spans.get(op),
+                    "keep sizes, offsets and scales smaller; if they come from parameters, narrow their ranges",
+                )
+                raise PCGError([d], self.program.source)
+        raise AssertionError("no op made the non-finite geometry")
+
+
+def _finite(geo: Any) -> bool:
+    """Every coordinate of `geo` (and of what it instances, through their transforms) in float32."""
+    if not isinstance(geo, GeometrySet):
+        return True
+    arrays = []
+    if geo.mesh is not None and len(geo.mesh.vertices):
+        arrays.append(geo.mesh.vertices)
+    if geo.curves is not None:
+        arrays += [s.points for s in geo.curves.splines if len(s.points)]
+    arrays += [i.transforms for i in geo.instances if len(i.transforms)]
+    if not all(bool(np.abs(a).max() <= F32_MAX) for a in arrays):  # NaN compares False: caught too
+        return False
+    return all(_finite(i.geometry) for i in geo.instances)
 
 
 def _f32(v: Any, op: Op) -> Any:

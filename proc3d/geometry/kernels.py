@@ -7,7 +7,6 @@ compute them. `tests/test_evaluate.py` checks that every geometry node has a ker
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -15,8 +14,9 @@ import numpy as np
 
 from proc3d.geometry import operations as ops
 from proc3d.geometry import primitives as prim
+from proc3d.geometry.budget import NOTHING, Size, curve_points, realized, shallow
 from proc3d.geometry.data import GeometrySet, Mesh
-from proc3d.geometry.topology import ValueCache
+from proc3d.geometry.topology import ValueCache, bounded_cache
 
 Kernel = Callable[[list[Any], Mapping[str, Any]], GeometrySet]
 
@@ -25,7 +25,7 @@ class NotEvaluableError(Exception):
     """A node the reference evaluator cannot compute (yet); carries the node name."""
 
 
-@functools.lru_cache(maxsize=512)
+@bounded_cache(512)
 def _unit(name: str, *topology: Any) -> Mesh:
     """A primitive at unit size: its faces are shared by every size made from it."""
     makers: dict[str, Callable[..., GeometrySet]] = {
@@ -72,7 +72,8 @@ KERNELS: dict[str, Kernel] = {
     # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
     "cone": lambda a, o: _interned(prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0)),
     "uv_sphere": lambda a, o: _scaled("uv_sphere", (a[0], a[0], a[0]), a[1], a[2]),
-    "ico_sphere": lambda a, o: _scaled("ico_sphere", (a[0], a[0], a[0]), a[1]),
+    # Blender builds the icosphere from |radius| (measured): a negative one is not mirrored.
+    "ico_sphere": lambda a, o: _scaled("ico_sphere", (abs(a[0]),) * 3, _ico_level(a[1])),
     "grid": lambda a, o: _scaled("grid", (a[0], a[1], 1.0), a[2], a[3]),
     "circle": lambda a, o: _scaled("circle", (a[0], a[0], 1.0), a[1], str(o["fill"])),
     "line": lambda a, o: prim.line(a[0], a[1], a[2]),
@@ -93,37 +94,68 @@ KERNELS: dict[str, Kernel] = {
 }
 
 
-def size(geo: GeometrySet) -> int:
-    """Vertices plus curve points once everything is realized (no arrays are touched)."""
-    n = len(geo.mesh.vertices) if geo.mesh is not None else 0
-    if geo.curves is not None:
-        n += sum(len(s.points) for s in geo.curves.splines)
-    return n + sum(len(i.transforms) * size(i.geometry) for i in geo.instances)
+def _ico_level(subdivisions: int) -> int:
+    return min(max(subdivisions, 1), 10)  # Blender's own bounds for Subdivisions
 
 
-def _points(geo: GeometrySet) -> int:
-    return size(GeometrySet(geo.mesh, geo.curves))
+def _cube_size(nx: int, ny: int, nz: int) -> Size:
+    inner = max(nx - 2, 0) * max(ny - 2, 0) * max(nz - 2, 0)
+    faces = 2 * ((nx - 1) * (ny - 1) + (ny - 1) * (nz - 1) + (nx - 1) * (nz - 1))
+    return Size(nx * ny * nz - inner, faces, 4 * faces)
 
 
-# The number of vertices (or curve points) a kernel is about to make, from its arguments alone:
-# checked against the evaluator's limit before the kernel allocates anything.
-SIZES: dict[str, Callable[[list[Any]], int]] = {
-    "cube": lambda a: a[1] * a[2] * a[3],
-    "cylinder": lambda a: a[2] * (a[3] + 2 * a[4] + 1) + 2,
-    "cone": lambda a: a[3] * (a[4] + 2 * a[5] + 1) + 2,
-    "uv_sphere": lambda a: a[1] * a[2] + 2,
-    "ico_sphere": lambda a: 10 * 4 ** (max(a[1], 1) - 1) + 2,
-    "grid": lambda a: a[2] * a[3],
-    "circle": lambda a: a[1] + 1,
-    "line": lambda a: max(a[0], 0),
-    "rectangle": lambda a: 4,
-    "curve_circle": lambda a: a[1],
-    "curve_line": lambda a: 2,
-    "instance": lambda a: _points(a[0]) * size(a[1]),
-    "realize": lambda a: size(a[0]),
-    "extrude": lambda a: 2 * size(a[0]),
-    "fillet": lambda a: size(a[0]) * (a[2] + 1),
-    "fill": lambda a: size(a[0]),
-    "curve_to_mesh": lambda a: size(a[0]) * max(size(a[1]), 1),
-    "boolean": lambda a: 2 * (size(a[0]) + size(a[1])),
+def _cone_size(n: int, side: int, fill_segments: int) -> Size:
+    faces = n * (side + 2 * fill_segments) + 2
+    return Size(n * (side + 2 * fill_segments + 1) + 2, faces, 4 * faces)
+
+
+def _sweep_size(curve: GeometrySet, profile: GeometrySet) -> Size:
+    path, prof = curve_points(curve), curve_points(profile)
+    if not prof:
+        return Size(sum(path))
+    n = sum(path) * sum(prof)
+    return Size(n, n + 2 * len(path) * len(prof), 4 * n + 2 * len(path) * sum(prof))
+
+
+def _extrude_size(geo: GeometrySet) -> Size:
+    s = shallow(geo)
+    return Size(2 * s.vertices, s.faces + s.corners, 5 * s.corners)
+
+
+def _boolean_size(a: GeometrySet, b: GeometrySet) -> Size:
+    # manifold3d triangulates both operands; the result rarely exceeds twice their triangles.
+    tris = sum(max(shallow(g).corners - 2 * shallow(g).faces, 0) for g in (a, b))
+    return Size(2 * (shallow(a).vertices + shallow(b).vertices), 2 * tris, 6 * tris)
+
+
+def _grid_size(nx: int, ny: int) -> Size:
+    faces = max(nx - 1, 0) * max(ny - 1, 0)
+    return Size(nx * ny, faces, 4 * faces)
+
+
+# What each kernel is about to allocate, from its arguments alone (after the range policies): the
+# budget (proc3d.geometry.budget) adds it up before the kernel runs. Upper bounds, close to exact.
+ESTIMATES: dict[str, Callable[[list[Any]], Size]] = {
+    "cube": lambda a: _cube_size(a[1], a[2], a[3]),
+    "cylinder": lambda a: _cone_size(a[2], a[3], a[4]),
+    "cone": lambda a: _cone_size(a[3], a[4], a[5]),
+    "uv_sphere": lambda a: Size(a[1] * (a[2] - 1) + 2, a[1] * a[2], 4 * a[1] * a[2]),
+    "ico_sphere": lambda a: Size(10 * 4 ** (_ico_level(a[1]) - 1) + 2, 20 * 4 ** (_ico_level(a[1]) - 1)),
+    "grid": lambda a: _grid_size(a[2], a[3]),
+    "circle": lambda a: Size(a[1] + 1, a[1], 3 * a[1]),
+    "line": lambda a: Size(max(a[0], 0)),
+    "rectangle": lambda a: Size(4),
+    "curve_circle": lambda a: Size(a[1]),
+    "curve_line": lambda a: Size(2),
+    "transform": lambda a: Size(shallow(a[0]).vertices),  # new positions; faces are shared
+    "join": lambda a: sum((shallow(g) for g in a), NOTHING),
+    "switch": lambda a: NOTHING,
+    "instance": lambda a: Size(shallow(GeometrySet(a[0].mesh, a[0].curves)).vertices),  # a transform per point
+    "realize": lambda a: realized(a[0]),
+    "extrude": lambda a: _extrude_size(a[0]),
+    "fillet": lambda a: Size(sum(curve_points(a[0])) * (max(a[2], 0) + 1)),
+    "fill": lambda a: Size(sum(curve_points(a[0])), sum(curve_points(a[0])), 3 * sum(curve_points(a[0]))),
+    "curve_to_mesh": lambda a: _sweep_size(a[0], a[1]),
+    "boolean": lambda a: _boolean_size(a[0], a[1]),
+    "flip_faces": lambda a: Size(0, shallow(a[0]).faces, shallow(a[0]).corners),
 }

@@ -3,7 +3,12 @@
 model = proc3d.load("examples/table.pcg")
 model.set(leg_height=1.0)      # checked; a bad value raises PCGError and changes nothing
 mesh = model.mesh()            # only what depends on leg_height is recomputed
+model.warnings                 # what that evaluation settled as Blender does (PCG110)
 model.undo(); model.redo()
+
+The model computes what the baked targets compute at the same values: an input driven outside
+its range is settled by the same rule (a warning, PCG110, in `warnings`), and a result no socket
+holds raises the same diagnostic (PCG034) from `mesh()`.
 """
 
 from __future__ import annotations
@@ -11,7 +16,7 @@ from __future__ import annotations
 import builtins
 from typing import Any
 
-from proc3d.diagnostics import Diagnostics
+from proc3d.diagnostics import Diagnostic, Diagnostics
 from proc3d.geometry.data import Mesh
 from proc3d.geometry.evaluate import DEFAULT_VERTEX_LIMIT, Evaluator
 from proc3d.geometry.operations import realize
@@ -70,6 +75,11 @@ class Model:
         if self._pending is not None:
             self._pending |= changed
         self._mesh = None
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        """The warnings of the last `mesh()`: inputs computed outside their range (PCG110)."""
+        return self._evaluator.warnings
 
     def mesh(self) -> Mesh:
         if self._mesh is None:

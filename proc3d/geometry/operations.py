@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 
 from proc3d.geometry.data import F64, I64, Curves, GeometrySet, Instances, Mesh, Spline, join_meshes
-from proc3d.geometry.topology import IdentityCache
+from proc3d.geometry.topology import IdentityCache, bounded_cache
 
 Vec = tuple[float, float, float]
 
@@ -158,7 +157,7 @@ def fill(geo: GeometrySet, mode: str) -> GeometrySet:
     return GeometrySet(mesh=Mesh(verts, sizes, corners, face_part=parts))
 
 
-@functools.lru_cache(maxsize=1024)
+@bounded_cache()
 def _fill_topology(lengths: tuple[int, ...], mode: str) -> tuple[I64, I64, I64]:
     faces: list[list[int]] = []
     offset = 0
@@ -192,7 +191,7 @@ def _wire(s: Spline) -> Mesh:
     return Mesh(s.points, edges=_wire_edges(len(s.points), s.cyclic))
 
 
-@functools.lru_cache(maxsize=1024)
+@bounded_cache()
 def _wire_edges(n: int, cyclic: bool) -> I64:
     idx = np.arange(n)
     edges = np.stack([idx[:-1], idx[1:]], axis=1)
@@ -254,7 +253,7 @@ def _sweep(path: Spline, profile: Spline, caps: bool) -> Mesh:
     return Mesh(verts, sizes, corners, face_part=parts)
 
 
-@functools.lru_cache(maxsize=1024)
+@bounded_cache()
 def _sweep_topology(n_path: int, path_cyclic: bool, n_prof: int, prof_cyclic: bool, caps: bool) -> tuple[I64, I64, I64]:
     rows = n_path if path_cyclic else n_path - 1
     cols = n_prof if prof_cyclic else n_prof - 1

@@ -8,6 +8,7 @@ hence the 1e-5 tolerance of the comparisons.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -30,6 +31,25 @@ def _ring(n: int, radius: float, z: float) -> F64:
 
 
 def cube(size: Vec, nx: int, ny: int, nz: int) -> GeometrySet:
+    """Blender's cube: with an axis of one vertex it is a grid in the other two (turned into their
+    plane), with two such axes a line, with three a single point."""
+    flat = [k for k, n in enumerate((nx, ny, nz)) if n == 1]
+    if len(flat) == 3:
+        return line(1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    if len(flat) == 2:
+        (axis,) = {0, 1, 2} - set(flat)
+        n = (nx, ny, nz)[axis]
+        start, delta = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        start[axis], delta[axis] = -size[axis] / 2, size[axis] / (n - 1)
+        return line(n, (start[0], start[1], start[2]), (delta[0], delta[1], delta[2]))
+    if flat == [2]:
+        return grid(size[0], size[1], nx, ny)
+    if flat == [1]:  # the XZ plane: a grid turned 90° about X, (x, y, 0) -> (x, 0, y)
+        g = grid(size[0], size[2], nx, nz)
+        return _with_positions(g, lambda v: np.stack([v[:, 0], -v[:, 2], v[:, 1]], axis=1))
+    if flat == [0]:  # the YZ plane: a grid of (z, y) turned 90° about Y, (x, y, 0) -> (0, y, -x)
+        g = grid(size[2], size[1], nz, ny)
+        return _with_positions(g, lambda v: np.stack([v[:, 2], v[:, 1], -v[:, 0]], axis=1))
     # Surface vertices only, z-major then y then x; faces bottom, front, top, back, left, right.
     xs = np.linspace(-size[0] / 2, size[0] / 2, nx)
     ys = np.linspace(-size[1] / 2, size[1] / 2, ny)
@@ -178,16 +198,33 @@ def uv_sphere(radius: float, segments: int, rings: int) -> GeometrySet:
 
 
 def grid(size_x: float, size_y: float, nx: int, ny: int) -> GeometrySet:
-    x = np.linspace(-size_x / 2, size_x / 2, nx)
-    y = np.linspace(-size_y / 2, size_y / 2, ny)
+    # One vertex along an axis sits at 0 (Blender's step is 0 there), and the grid is then a line
+    # of loose edges; vertex i, j is at index i * ny + j, as Blender numbers them.
+    x = np.linspace(-size_x / 2, size_x / 2, nx) if nx > 1 else np.zeros(1)
+    y = np.linspace(-size_y / 2, size_y / 2, ny) if ny > 1 else np.zeros(1)
     xx, yy = np.meshgrid(x, y, indexing="ij")
     verts = np.stack([xx.ravel(), yy.ravel(), np.zeros(nx * ny)], axis=1)
-    faces = [
-        [i * ny + j, (i + 1) * ny + j, (i + 1) * ny + j + 1, i * ny + j + 1]
-        for i in range(nx - 1)
-        for j in range(ny - 1)
-    ]
-    return _mesh(verts, faces)
+    if nx == 1 or ny == 1:
+        n = nx * ny
+        edges = np.stack([np.arange(n - 1), np.arange(1, n)], axis=1).astype(np.int64) if n > 1 else None
+        return _mesh(verts, [], edges)
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
+    base = (i * ny + j).ravel()
+    quads = np.stack([base, base + ny, base + ny + 1, base + 1], axis=1)
+    return _quads(verts, quads)
+
+
+def _quads(verts: F64, quads: I64) -> GeometrySet:
+    """A mesh of quads given as an F×4 array (vectorised: a million faces in milliseconds)."""
+    n = len(quads)
+    sizes = np.full(n, 4, dtype=np.int64)
+    mesh = Mesh(verts.astype(np.float64), sizes, quads.astype(np.int64).ravel(), NO_EDGES, np.full(n, -1, np.int64))
+    return GeometrySet(mesh=mesh)
+
+
+def _with_positions(geo: GeometrySet, move: Callable[[F64], F64]) -> GeometrySet:
+    assert geo.mesh is not None
+    return GeometrySet(mesh=geo.mesh.with_vertices(move(geo.mesh.vertices)))
 
 
 def circle(radius: float, n: int, fill: str) -> GeometrySet:

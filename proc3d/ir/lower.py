@@ -11,7 +11,8 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from proc3d.diagnostics import Diagnostics, Source, Span, did_you_mean
+from proc3d.diagnostics import Diagnostics, NameIndex, Source, Span, did_you_mean
+from proc3d.ir import safe_math as sm
 from proc3d.ir import table
 from proc3d.ir.build import full_attrs, result_type
 from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, param, toposort
@@ -22,6 +23,7 @@ from proc3d.lang import ast
 _ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "mod", "**": "power"}
 _DEG = math.pi / 180.0
 _SUGAR_SLOT = {"T": ("move", "translation"), "R": ("rotate", "rotation"), "S": ("scale", "scale")}
+_NODE_NAMES = NameIndex([*table.FUNCTIONS, *table.SUGARS])
 
 
 def program_name(filename: str) -> str:
@@ -50,6 +52,7 @@ class Lowerer:
         self.defined_at: dict[str, Span] = {}
         self.later: dict[str, Span] = {}
         self.referenced: set[str] = set()
+        self._name_index: NameIndex | None = None
 
     # ── bookkeeping ──────────────────────────────────────────────────────────────────────────
 
@@ -61,6 +64,12 @@ class Lowerer:
 
     def error(self, code: str, message: str, span: Span | None, hint: str | None = None) -> None:
         self.diags.error(code, message, span, hint)
+
+    def _names(self) -> NameIndex:
+        # Every name the module defines, indexed once; a lookup keeps those defined so far.
+        if self._name_index is None:
+            self._name_index = NameIndex(self.later)
+        return self._name_index
 
     # ── statements ───────────────────────────────────────────────────────────────────────────
 
@@ -164,11 +173,11 @@ class Lowerer:
     def literal(self, e: ast.Expr) -> Value | None:
         """The value of a literal (number, bool, vector of numbers, negated number), else None."""
         if isinstance(e, ast.Number):
-            return e.value
+            return self.number(e)
         if isinstance(e, ast.Bool):
             return e.value
         if isinstance(e, ast.UnaryOp) and e.op == "-" and isinstance(e.operand, ast.Number):
-            return -e.operand.value
+            return self.number(e.operand, negated=True)
         if isinstance(e, ast.Vector):
             parts = [self.literal(c) for c in (e.x, e.y, e.z)]
             if all(isinstance(p, int | float) and not isinstance(p, bool) for p in parts):
@@ -176,7 +185,10 @@ class Lowerer:
         return None
 
     def param(self, stmt: ast.Param) -> Op | None:
+        reported = len(self.diags.items)
         default = self.literal(stmt.default)
+        if default is None and len(self.diags.items) > reported:
+            return None  # a number no socket can hold (PCG026), already reported
         if default is None:
             self.error(
                 "PCG033",
@@ -192,6 +204,8 @@ class Lowerer:
             lo_e, hi_e = stmt.range
             lo, hi = self.literal(lo_e), self.literal(hi_e)
             span = lo_e.span.merge(hi_e.span)
+            if len(self.diags.items) > reported:
+                return None
             if t not in (FLOAT, INT):
                 self.error(
                     "PCG031",
@@ -250,16 +264,38 @@ class Lowerer:
 
     # ── expressions ──────────────────────────────────────────────────────────────────────────
 
-    def expr(self, e: ast.Expr) -> Op | None:
-        if isinstance(e, ast.Number) and not math.isfinite(e.value):
+    def number(self, e: ast.Number, negated: bool = False) -> int | float | None:
+        """A number literal's value, or None (reported: PCG026) when no Blender socket can hold it.
+
+        Ints are 32-bit and floats are 32-bit in Blender: a literal beyond that would be another
+        number (or infinity) in every target, and big ints would make folding unbounded."""
+        value = -e.value if negated else e.value
+        text = ("-" if negated else "") + e.text
+        if e.is_int and not (isinstance(value, int) and sm.INT_MIN <= value <= sm.INT_MAX):
+            shown = text if len(text) <= 24 else f"{text[:12]}…({len(e.text)} digits)"
             self.error(
                 "PCG026",
-                f"number {e.text} is too large",
+                f"int {shown} is outside the 32-bit range of Blender's ints",
                 e.span,
-                "PCG numbers are 64-bit floats: at most about 1.8e308",
+                f"ints go from {sm.INT_MIN} to {sm.INT_MAX}; write a float (such as 3e9) for a large number",
             )
             return None
-        if isinstance(e, ast.Number | ast.Bool):
+        if not sm.representable(float(value), "float"):
+            shown = text if len(text) <= 24 else f"{text[:12]}…({len(e.text)} characters)"
+            self.error(
+                "PCG026",
+                f"number {shown} is too large",
+                e.span,
+                "Blender holds numbers as 32-bit floats: at most about 3.4e38",
+            )
+            return None
+        return value
+
+    def expr(self, e: ast.Expr) -> Op | None:
+        if isinstance(e, ast.Number):
+            value = self.number(e)
+            return None if value is None else const(value)
+        if isinstance(e, ast.Bool):
             return const(e.value)
         if isinstance(e, ast.Name):
             return self.name(e)
@@ -304,7 +340,7 @@ class Lowerer:
                 f"call it: {e.id}(…)",
             )
             return None
-        hint = did_you_mean(e.id, self.env) or "define it above with `name = …` or `in name = default`"
+        hint = self._names().suggest(e.id, self.env) or "define it above with `name = …` or `in name = default`"
         self.error("PCG010", f"unknown name '{e.id}'", e.span, hint)
         return None
 
@@ -346,7 +382,8 @@ class Lowerer:
 
     def unary(self, e: ast.UnaryOp) -> Op | None:
         if e.op == "-" and isinstance(e.operand, ast.Number):
-            return const(-e.operand.value)  # the literal -2, not an operation
+            value = self.number(e.operand, negated=True)  # the literal -2, not an operation
+            return None if value is None else const(value)
         x = self.expr(e.operand)
         if x is None:
             return None
@@ -419,8 +456,7 @@ class Lowerer:
             if e.func in self.env or e.func in self.later:
                 self.error("PCG012", f"'{e.func}' is a value, not a node", e.func_span, f"use it by name: {e.func}")
             else:
-                names = [*table.FUNCTIONS, *table.SUGARS]
-                hint = did_you_mean(e.func, names) or "see docs/nodes.md for the list of nodes"
+                hint = _NODE_NAMES.suggest(e.func) or "see docs/nodes.md for the list of nodes"
                 self.error("PCG012", f"unknown node '{e.func}'", e.func_span, hint)
             for a in (*e.args, *(k.value for k in e.kwargs)):
                 self.expr(a)  # still report errors inside the arguments

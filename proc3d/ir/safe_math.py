@@ -142,6 +142,37 @@ def scale(a: Vec, s: float) -> Vec:
 
 # ── float32, as Blender's sockets hold numbers ─────────────────────────────────────────────────
 
+F32_MAX = 3.4028234663852886e38  # the largest finite float32: beyond it Blender holds inf
+INT_MIN, INT_MAX = -(2**31), 2**31 - 1  # Blender's int sockets are 32-bit
+
+
+def representable(v: object, kind: str) -> bool:
+    """Does a socket of `kind` ("float", "int", "vector", "bool") hold `v` exactly as a finite value?
+
+    Every value PCG computes must be: a literal, a parameter value and the result of each node. That
+    is what keeps folding bounded (no unbounded integers) and NaN and inf out of every target."""
+    if isinstance(v, bool):
+        return kind == "bool"
+    if isinstance(v, int):
+        return INT_MIN <= v <= INT_MAX if kind == "int" else abs(v) <= F32_MAX
+    if isinstance(v, float):
+        return math.isfinite(v) and abs(v) <= F32_MAX
+    if isinstance(v, tuple):
+        return all(isinstance(c, int | float) and representable(float(c), "float") for c in v)
+    return False
+
+
+def describe(v: object) -> str:
+    """A value for a message: non-finite floats spelled out, big numbers short."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return "NaN" if math.isnan(v) else ("infinity" if v > 0 else "minus infinity")
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10**12:
+        return f"{v:.3e}".replace("e+", "e")
+    if isinstance(v, tuple):
+        return "(" + ", ".join(describe(c) for c in v) + ")"
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
 _F32 = struct.Struct("f")
 _F32X3 = struct.Struct("fff")
 

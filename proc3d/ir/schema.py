@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from proc3d.ir.types import GeometryType, ScalarType, Type
 
@@ -16,6 +16,14 @@ ResultRule = Callable[[Sequence[Type], Mapping[str, "AttrValue"]], "Type | str"]
 # A lowering builds the node out of core nodes: (operands, options) -> op.
 Lowering = Callable[[Sequence["Op"], Mapping[str, "AttrValue"]], "Op"]
 Fold = Callable[..., "Value"]
+
+
+# What a node does with a value computed at run time outside its input's [min, max], as Blender
+# does (measured on Blender 4.2 and 5.0 for every ranged input): the node makes nothing ("empty",
+# with Blender's "Vertices must be at least 3"), uses the nearest bound ("clamp"), passes its
+# geometry through untouched ("unchanged": a fillet with no segments), or computes with the value
+# as it is ("raw": a negative radius mirrors the shape). A literal outside the range is an error.
+Policy = Literal["empty", "clamp", "unchanged", "raw"]
 
 
 @dataclass(frozen=True)
@@ -31,6 +39,8 @@ class In:
     angle: bool = False  # written in degrees in PCG, radians in the IR and Blender
     doc: str = ""
     optional_geometry: bool = False  # a geometry input that may be left unconnected
+    below: Policy = "raw"  # a computed value under `min` (see Policy)
+    above: Policy = "raw"  # a computed value over `max`
 
     @property
     def required(self) -> bool:

@@ -102,9 +102,9 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
                 socket="Size",
                 doc="edge lengths; a number for all three",
             ),
-            In("vertices_x", INT, 2, min=2, max=1000, socket="Vertices X"),
-            In("vertices_y", INT, 2, min=2, max=1000, socket="Vertices Y"),
-            In("vertices_z", INT, 2, min=2, max=1000, socket="Vertices Z"),
+            In("vertices_x", INT, 2, min=1, max=1000, socket="Vertices X", below="empty"),
+            In("vertices_y", INT, 2, min=1, max=1000, socket="Vertices Y", below="empty"),
+            In("vertices_z", INT, 2, min=1, max=1000, socket="Vertices Z", below="empty"),
         ),
         MESH,
         aliases=(Alias("box"),),
@@ -117,9 +117,9 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         (
             In("radius", FLOAT, 1.0, min=0, socket="Radius"),
             In("depth", FLOAT, 2.0, min=0, socket="Depth", doc="height along Z"),
-            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", doc=VERTS),
-            In("side_segments", INT, 1, min=1, max=512, socket="Side Segments"),
-            In("fill_segments", INT, 1, min=1, max=512, socket="Fill Segments"),
+            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", doc=VERTS, below="empty"),
+            In("side_segments", INT, 1, min=1, max=512, socket="Side Segments", below="empty"),
+            In("fill_segments", INT, 1, min=1, max=512, socket="Fill Segments", below="empty"),
         ),
         MESH,
         options=(FILL_TYPE,),
@@ -133,9 +133,9 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
             In("radius_bottom", FLOAT, 1.0, min=0, socket="Radius Bottom"),
             In("radius_top", FLOAT, 0.0, min=0, socket="Radius Top"),
             In("depth", FLOAT, 2.0, min=0, socket="Depth"),
-            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", doc=VERTS),
-            In("side_segments", INT, 1, min=1, max=512, socket="Side Segments"),
-            In("fill_segments", INT, 1, min=1, max=512, socket="Fill Segments"),
+            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", doc=VERTS, below="empty"),
+            In("side_segments", INT, 1, min=1, max=512, socket="Side Segments", below="empty"),
+            In("fill_segments", INT, 1, min=1, max=512, socket="Fill Segments", below="empty"),
         ),
         MESH,
         options=(FILL_TYPE,),
@@ -147,8 +147,8 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "A UV sphere centred on the origin.",
         (
             In("radius", FLOAT, 1.0, min=0, socket="Radius"),
-            In("segments", INT, 32, min=3, max=1024, socket="Segments", doc="vertical cuts"),
-            In("rings", INT, 16, min=2, max=1024, socket="Rings", doc="horizontal cuts"),
+            In("segments", INT, 32, min=3, max=1024, socket="Segments", doc="vertical cuts", below="empty"),
+            In("rings", INT, 16, min=2, max=1024, socket="Rings", doc="horizontal cuts", below="empty"),
         ),
         MESH,
         aliases=(Alias("sphere"),),
@@ -160,7 +160,8 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "An icosphere centred on the origin.",
         (
             In("radius", FLOAT, 1.0, min=0, socket="Radius"),
-            In("subdivisions", INT, 1, min=1, max=7, socket="Subdivisions"),
+            # Blender's own cap is 10 (the kernel applies it); 7 keeps a literal under 200,000 vertices.
+            In("subdivisions", INT, 1, min=1, max=7, socket="Subdivisions", below="clamp"),
         ),
         MESH,
         blender=Blender("GeometryNodeMeshIcoSphere", output="Mesh"),
@@ -172,8 +173,8 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         (
             In("size_x", FLOAT, 1.0, min=0, socket="Size X"),
             In("size_y", FLOAT, 1.0, min=0, socket="Size Y"),
-            In("vertices_x", INT, 3, min=2, max=10000, socket="Vertices X"),
-            In("vertices_y", INT, 3, min=2, max=10000, socket="Vertices Y"),
+            In("vertices_x", INT, 3, min=1, max=10000, socket="Vertices X", below="empty"),
+            In("vertices_y", INT, 3, min=1, max=10000, socket="Vertices Y", below="empty"),
         ),
         MESH,
         blender=Blender("GeometryNodeMeshGrid", output="Mesh"),
@@ -184,7 +185,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "A mesh circle in the XY plane: a ring of edges, or a filled disc.",
         (
             In("radius", FLOAT, 1.0, min=0, socket="Radius"),
-            In("vertices", INT, 32, min=3, max=4096, socket="Vertices"),
+            In("vertices", INT, 32, min=3, max=4096, socket="Vertices", below="empty"),
         ),
         MESH,
         options=(
@@ -203,7 +204,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "mesh primitive",
         "A line of `count` mesh points from `start`, each `offset` from the last.",
         (
-            In("count", INT, 10, min=1, max=100000, socket="Count"),
+            In("count", INT, 10, min=1, max=100000, socket="Count", below="empty"),
             In("start", VECTOR, (0.0, 0.0, 0.0), socket="Start Location"),
             In("offset", VECTOR, (0.0, 0.0, 1.0), socket="Offset"),
         ),
@@ -215,8 +216,8 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "curve primitive",
         "A closed rectangular curve (Blender's Quadrilateral) in the XY plane, centred on the origin.",
         (
-            In("width", FLOAT, 2.0, min=0, socket="Width", doc="along X"),
-            In("height", FLOAT, 2.0, min=0, socket="Height", doc="along Y"),
+            In("width", FLOAT, 2.0, min=0, socket="Width", doc="along X", below="clamp"),
+            In("height", FLOAT, 2.0, min=0, socket="Height", doc="along Y", below="clamp"),
         ),
         CURVE,
         aliases=(Alias("quadrilateral"),),
@@ -228,7 +229,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "A closed circular poly curve in the XY plane.",
         (
             In("radius", FLOAT, 1.0, min=0, socket="Radius"),
-            In("resolution", INT, 32, min=3, max=4096, socket="Resolution"),
+            In("resolution", INT, 32, min=3, max=4096, socket="Resolution", below="clamp"),
         ),
         CURVE,
         blender=Blender("GeometryNodeCurvePrimitiveCircle", output="Curve", props=(("mode", "RADIUS"),)),
@@ -330,7 +331,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         (
             In("curve", CURVE, socket="Curve"),
             In("radius", FLOAT, 0.25, min=0, socket="Radius"),
-            In("count", INT, 1, min=1, max=1000, socket="Count", doc="segments per corner"),
+            In("count", INT, 1, min=1, max=1000, socket="Count", doc="segments per corner", below="unchanged"),
             In("limit_radius", BOOL, False, socket="Limit Radius"),
         ),
         CURVE,
@@ -460,8 +461,8 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         (
             In("major_radius", FLOAT, 1.0, min=0),
             In("minor_radius", FLOAT, 0.25, min=0),
-            In("major_segments", INT, 48, min=3, max=4096),
-            In("minor_segments", INT, 12, min=3, max=4096),
+            In("major_segments", INT, 48, min=3, max=4096, below="clamp"),  # as its curve circles
+            In("minor_segments", INT, 12, min=3, max=4096, below="clamp"),
         ),
         MESH,
         lowering=_lower_torus,
@@ -482,7 +483,7 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         "`count` copies of the geometry, the i-th moved by i × `offset` (the first stays in place).",
         (
             In("geometry", GEOMETRY),
-            In("count", INT, 2, min=0, max=100000),
+            In("count", INT, 2, min=0, max=100000, below="empty"),
             In("offset", VECTOR, (1.0, 0.0, 0.0)),
         ),
         _realized_first,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from proc3d.diagnostics import Span
@@ -25,7 +26,11 @@ class Number(Node):
 
     @property
     def value(self) -> int | float:
-        return int(self.text) if self.is_int else float(self.text)
+        if self.is_int:
+            # Python refuses to convert more than 4,300 digits; such a literal is beyond every range
+            # anyway (the lowering reports it, PCG026), so it reads as infinity instead of crashing.
+            return int(self.text) if len(self.text) <= 4000 else math.inf
+        return float(self.text)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,10 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from proc3d.diagnostics import Diagnostics, Source, Span
 from proc3d.lang import ast
 
-MAX_SOURCE_BYTES = 4 * 1024 * 1024  # a PCG file is a few KB; anything this big is not a program
+# A PCG file is a few KB (the largest golden program, a stress test, is 38 KB). Up to this size the
+# whole front end (parse, lower, check) stays under 2 s on 2 slow cores (docs/benchmarks.md,
+# "Budgets"); beyond it the input is refused unread, from a file, a pipe or the API alike.
+MAX_SOURCE_BYTES = 128 * 1024
 MAX_SYNTAX_ERRORS = 20
 _BRACKETS = {"LPAR": 1, "LSQB": 1, "RPAR": -1, "RSQB": -1}
 KEYWORDS = {k: k.upper() for k in ("in", "out", "true", "false", "and", "or", "not")}
@@ -438,15 +441,11 @@ def read_source(path: str) -> Source:
     try:
         size = os.path.getsize(path)
         if size > MAX_SOURCE_BYTES:
-            diags.error(
-                "PCG006",
-                f"file is too large ({size} bytes; the limit is {MAX_SOURCE_BYTES})",
-                None,
-                "a PCG program is a few kilobytes; is this the right file?",
-            )
-            diags.raise_if_errors()
+            _too_large(diags, f"{size} bytes")
         with open(path, "rb") as fh:
             data = fh.read(MAX_SOURCE_BYTES + 1)
+        if len(data) > MAX_SOURCE_BYTES:  # a pipe or a device reports no size up front
+            _too_large(diags, f"more than {MAX_SOURCE_BYTES} bytes")
     except IsADirectoryError:
         diags.error("PCG004", f"cannot read '{path}': it is a directory", None, "pass a .pcg file")
     except FileNotFoundError:
@@ -475,7 +474,19 @@ def read_source(path: str) -> Source:
     return Source(text, path)
 
 
+def _too_large(diags: Diagnostics, size: str) -> None:
+    diags.error(
+        "PCG006",
+        f"the program is too large ({size}; the limit is {MAX_SOURCE_BYTES} bytes)",
+        None,
+        "a PCG program is a few kilobytes; is this the right file? Split a generated one into parts",
+    )
+    diags.raise_if_errors()
+
+
 def parse_source(source: Source) -> ast.Module:
+    if len(source.text) > MAX_SOURCE_BYTES or len(source.text.encode("utf-8", "surrogatepass")) > MAX_SOURCE_BYTES:
+        _too_large(Diagnostics(source), f"{len(source.text.encode('utf-8', 'surrogatepass'))} bytes")
     if not source.text.strip():
         diags = Diagnostics(source)
         diags.error("PCG007", "the program is empty", None, "a program needs at least `out <geometry>`")

@@ -1,9 +1,12 @@
 """The IR passes, one file each, and the pipeline that runs them in order.
 
-    verify → fold → verify → dce → legalize → fold → dce → specialize → fold → verify → dce
+    verify → fold → verify → dce → legalize → fold → dce
+           → specialize → fold → ranges → fold → dce → verify
 
 `legalize` runs when a target is known; `specialize` when parameters are bound (baked targets,
-`--set`). `pcgc ir --after NAME` prints the program right after the first run of pass NAME.
+`--set`), with `ranges` after it: what a bound value puts outside a node's range is handled as
+Blender handles it (a warning), not refused as a literal is. `pcgc ir --after NAME` prints the
+program right after the first run of pass NAME.
 """
 
 from __future__ import annotations
@@ -12,9 +15,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from proc3d.ir.core import Program, Value
-from proc3d.ir.passes import dce, fold, legalize, specialize, verify
+from proc3d.ir.passes import dce, fold, legalize, ranges, specialize, verify
 
-PASS_NAMES = ("lower", verify.NAME, fold.NAME, dce.NAME, legalize.NAME, specialize.NAME)
+PASS_NAMES = ("lower", verify.NAME, fold.NAME, dce.NAME, legalize.NAME, specialize.NAME, ranges.NAME)
 
 
 @dataclass(frozen=True)
@@ -59,8 +62,10 @@ def run_pipeline(program: Program, opts: PipelineOptions | None = None) -> Progr
         values = opts.values or {}
         r.step(specialize.NAME, lambda p: specialize.run(p, values, opts.bake))
         r.step(fold.NAME + "#3", fold.run)
-        r.step(dce.NAME + "#3", dce.run)  # first: a branch folded away is not checked
-        r.step(verify.NAME + "#2", verify.run)  # bound values may put an input out of its range
+        r.step(ranges.NAME, ranges.run)  # bound values may put an input out of its range
+        r.step(fold.NAME + "#4", fold.run)
+        r.step(dce.NAME + "#3", dce.run)
+        r.step(verify.NAME + "#2", lambda p: verify.run(p, check_ranges=False))  # `ranges` settled them
     return r.program
 
 

@@ -1,29 +1,23 @@
 """Pass `fold`: constant folding and algebraic simplification, as a table of rewrite rules.
 
 Every node with a `fold` function in the node table folds when all its operands are constants
-(the values agree with Blender's safe math; non-finite results are left unfolded). The other rules
-are identities that hold for every input, one per line.
+(the values agree with Blender's safe math, `proc3d.ir.compute`); a result no Blender socket holds
+(inf, an int past 32 bits) is an error at its node (PCG034). The other rules are identities that
+hold for every input, one per line.
 """
 
 from __future__ import annotations
 
-import math
-
-from proc3d.ir import safe_math as sm
+from proc3d.diagnostics import Diagnostics
 from proc3d.ir.build import node
-from proc3d.ir.core import Op, Program, Value, const, empty
+from proc3d.ir.compute import UnrepresentableError, compute, diagnostic, operand_kinds
+from proc3d.ir.core import Op, Program, const, empty
 from proc3d.ir.rewrite import Pat, Rule, cst, graph_rewrite, var
 from proc3d.ir.table import NODES
-from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType
+from proc3d.ir.types import FLOAT, INT, GeometryType, ScalarType
 
 NAME = "fold"
 ZERO3, ONE3 = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
-
-
-def _finite(v: Value) -> bool:
-    if isinstance(v, tuple):
-        return all(math.isfinite(c) for c in v)
-    return isinstance(v, bool) or math.isfinite(v)
 
 
 def fold_constants(op: Op) -> Op | None:
@@ -32,25 +26,13 @@ def fold_constants(op: Op) -> Op | None:
         return None
     # Blender holds every number in float32: fold what it would compute, operands and result
     # rounded alike (or ceil(2.7 / 0.18) would fold to 16 where Blender makes 15).
-    operands = [sm.as_socket(o.value, str(o.type)) for o in op.operands]
-    args = operands + [op.attr(o.name) for o in nd.options]
+    assert isinstance(op.type, ScalarType)
+    kinds = operand_kinds(nd, [o.type for o in op.operands])
     try:
-        value = nd.fold(*args)
-    except (ArithmeticError, ValueError):
-        return None  # e.g. overflow: leave it for the target to compute
-    if not _finite(value):
-        return None
-    if op.type == INT and isinstance(value, float):
-        if not value.is_integer():
-            return None
-        value = int(value)
-    if op.type == FLOAT and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    assert op.type in (FLOAT, INT, VECTOR) or isinstance(value, bool)
-    value = sm.as_socket(value, str(op.type))  # type: ignore[assignment]
-    if not _finite(value):
-        return None
-    return const(value, op.type)  # type: ignore[arg-type]
+        value = compute(nd, op.type, kinds, [o.value for o in op.operands], [op.attr(o.name) for o in nd.options])
+    except UnrepresentableError:
+        return None  # left as it is: `run` reports it where it is still live
+    return const(value, op.type)
 
 
 def _same_type(x: Op, like: Op) -> Op | None:
@@ -152,4 +134,23 @@ RULES: tuple[Rule, ...] = (
 
 
 def run(program: Program, trace: list[str] | None = None) -> Program:
-    return graph_rewrite(program, RULES, trace=trace)
+    folded = graph_rewrite(program, RULES, trace=trace)
+    _report_unrepresentable(folded)
+    return folded
+
+
+def _report_unrepresentable(program: Program) -> None:
+    # A value node whose operands are all constants is still there only when its result is not a
+    # value Blender holds (PCG034). Only live ops count: a branch a constant switch dropped does not.
+    diags = Diagnostics(program.source)
+    for op in program.live():
+        nd = NODES.get(op.name)
+        if nd is None or nd.fold is None or not op.operands or not all(o.is_const for o in op.operands):
+            continue
+        assert isinstance(op.type, ScalarType)
+        kinds = operand_kinds(nd, [o.type for o in op.operands])
+        try:
+            compute(nd, op.type, kinds, [o.value for o in op.operands], [op.attr(o.name) for o in nd.options])
+        except UnrepresentableError as err:
+            diags.add(diagnostic(err, program.spans.get(op)))
+    diags.raise_if_errors()

@@ -7,6 +7,7 @@ their defaults, which is what `--set` means for a parametric target (Blender, Op
 
 from __future__ import annotations
 
+import numbers
 import re
 from collections.abc import Mapping
 from dataclasses import replace
@@ -14,10 +15,14 @@ from dataclasses import replace
 from proc3d.diagnostics import Diagnostics, Span, did_you_mean
 from proc3d.ir.core import Op, ParamSpec, Program, Value, const, format_value, param
 from proc3d.ir.rewrite import Pat, Rule, graph_rewrite
+from proc3d.ir.safe_math import INT_MAX, INT_MIN, describe, representable
 from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR
 
 NAME = "specialize"
-_NUM = r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+# ASCII only: `\d` would take full-width and other Unicode digits, which int() and float() read.
+_NUM = re.compile(r"[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?", re.ASCII)
+_INT = re.compile(r"[-+]?[0-9]+", re.ASCII)
+_BRACKETS = {"(": ")", "[": "]"}
 
 
 def parse_value(text: str, spec: ParamSpec) -> Value | None:
@@ -26,11 +31,15 @@ def parse_value(text: str, spec: ParamSpec) -> Value | None:
     if spec.type == BOOL:
         return {"true": True, "false": False, "1": True, "0": False}.get(s.lower())
     if spec.type == INT:
-        return int(s) if re.fullmatch(r"[-+]?\d+", s) else None
+        return int(s) if _INT.fullmatch(s) and len(s) <= 12 else None  # 12 digits: past every int32
     if spec.type == FLOAT:
-        return float(s) if re.fullmatch(_NUM, s) else None
-    parts = [p.strip() for p in s.strip("()[]").split(",")]
-    if len(parts) == 3 and all(re.fullmatch(_NUM, p) for p in parts):
+        return float(s) if _NUM.fullmatch(s) else None
+    if s[:1] in _BRACKETS:
+        if s[-1:] != _BRACKETS[s[0]]:
+            return None  # unbalanced: (1, 2, 3]  or  (1, 2, 3
+        s = s[1:-1]
+    parts = [p.strip() for p in s.split(",")]
+    if len(parts) == 3 and all(_NUM.fullmatch(p) for p in parts):
         return (float(parts[0]), float(parts[1]), float(parts[2]))
     return None
 
@@ -49,9 +58,19 @@ def check_values(program: Program, values: Mapping[str, object], diags: Diagnost
         if value is None:
             diags.error(
                 "PCG051",
-                f"'{raw}' is not a valid {spec.type} for parameter '{name}'",
+                f"'{_shown(raw)}' is not a valid {spec.type} for parameter '{name}'",
                 _span(spec),
                 _example(spec),
+            )
+            continue
+        if not representable(value, spec.type.name):
+            # NaN passes every comparison with a range, so finiteness is checked first, apart.
+            limit = f"from {INT_MIN} to {INT_MAX}" if spec.type == INT else "finite, at most about 3.4e38 in size"
+            diags.error(
+                "PCG051",
+                f"{name}={describe(value)} cannot be held by Blender's 32-bit {spec.type} sockets",
+                _span(spec),
+                f"a {spec.type} value is {limit}",
             )
             continue
         number = isinstance(value, int | float) and not isinstance(value, bool)
@@ -73,18 +92,30 @@ def _outside(value: object, spec: ParamSpec) -> bool:
 
 
 def _coerce(raw: object, spec: ParamSpec) -> Value | None:
+    # From the API: Python or numpy numbers (numbers.Real / Integral), never a bool for a number.
     if isinstance(raw, str):
         return parse_value(raw, spec)
     if spec.type == BOOL:
-        return raw if isinstance(raw, bool) else None
+        return bool(raw) if _is_bool(raw) else None
     if spec.type == INT:
-        return raw if isinstance(raw, int) and not isinstance(raw, bool) else None
+        return int(raw) if isinstance(raw, numbers.Integral) and not _is_bool(raw) else None
     if spec.type == FLOAT:
-        return float(raw) if isinstance(raw, int | float) and not isinstance(raw, bool) else None
-    numbers = isinstance(raw, tuple | list) and all(isinstance(c, int | float) and not isinstance(c, bool) for c in raw)
-    if spec.type == VECTOR and numbers and len(raw) == 3:  # type: ignore[arg-type]
-        return (float(raw[0]), float(raw[1]), float(raw[2]))  # type: ignore[index]
-    return None
+        return float(raw) if isinstance(raw, numbers.Real) and not _is_bool(raw) else None
+    items = raw.tolist() if hasattr(raw, "tolist") else raw  # a numpy array of three
+    if spec.type != VECTOR or not isinstance(items, tuple | list) or len(items) != 3:
+        return None
+    if not all(isinstance(c, numbers.Real) and not _is_bool(c) for c in items):
+        return None
+    return (float(items[0]), float(items[1]), float(items[2]))
+
+
+def _is_bool(raw: object) -> bool:
+    return isinstance(raw, bool) or type(raw).__name__ == "bool_"  # numpy's bool is not a bool
+
+
+def _shown(raw: object) -> str:
+    text = str(raw)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _span(spec: ParamSpec) -> Span | None:

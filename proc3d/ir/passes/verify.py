@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from proc3d.diagnostics import Diagnostics, Source, Span
+from proc3d.diagnostics import Diagnostics, Source, Span, merged
 from proc3d.ir.build import result_type
 from proc3d.ir.core import Op, ParamSpec, Program, format_value
 from proc3d.ir.table import NODES
@@ -17,7 +17,7 @@ from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType, assignable
 NAME = "verify"
 
 
-def check(program: Program) -> Diagnostics:
+def check(program: Program, check_ranges: bool = True) -> Diagnostics:
     diags = Diagnostics(program.source)
     params = {p.name: p for p in program.params}
     for p in program.params:
@@ -30,7 +30,7 @@ def check(program: Program) -> Diagnostics:
                 "move the default into the range, or widen the range",
             )
     for op in program.body:
-        _check_op(op, program, params, diags)
+        _check_op(op, program, params, diags, check_ranges)
     if not any(op is program.output for op in program.body):
         diags.error("PCG061", "the output is not defined in the program body", None, None)
     return diags
@@ -49,7 +49,9 @@ class _IRDiagnostics:
         self.diags.error(code, message, span, hint or (_IR_HINT if code == "PCG061" else None))
 
 
-def _check_op(op: Op, program: Program, params: Mapping[str, ParamSpec], raw: Diagnostics) -> None:
+def _check_op(
+    op: Op, program: Program, params: Mapping[str, ParamSpec], raw: Diagnostics, check_ranges: bool = True
+) -> None:
     diags = _IRDiagnostics(raw)
     span: Span | None = program.spans.get(op)
     if op.name == "const":
@@ -105,7 +107,7 @@ def _check_op(op: Op, program: Program, params: Mapping[str, ParamSpec], raw: Di
                         spec.span,
                         f"narrow the range of '{spec.name}' to fit [{_b(inp.min)}, {_b(inp.max)}]",
                     )
-        if operand.is_const and inp.type in (FLOAT, INT, VECTOR):
+        if check_ranges and operand.is_const and inp.type in (FLOAT, INT, VECTOR):
             v = operand.value
             worst = _outside(v, inp.min, inp.max)
             if worst is not None:
@@ -141,11 +143,13 @@ def _b(v: float | None) -> str:
     return "…" if v is None else format_value(v)
 
 
-def run(program: Program) -> Program:
-    diags = check(program)
+def run(program: Program, check_ranges: bool = True) -> Program:
+    """`check_ranges=False` after the `ranges` pass: what is still outside a range there is a value
+    Blender computes with (a negative radius), derived from a parameter, not a literal."""
+    diags = check(program, check_ranges)
     diags.raise_if_errors()
-    new = [w for w in diags.warnings if w not in program.warnings]
-    return program.with_(warnings=program.warnings + tuple(new)) if new else program
+    warnings = merged(program.warnings, diags.warnings)
+    return program.with_(warnings=warnings) if len(warnings) > len(program.warnings) else program
 
 
 __all__ = ["NAME", "Source", "check", "run"]
