@@ -78,6 +78,10 @@ def _print_warnings(warnings: Sequence[Diagnostic], source: Source | None) -> No
         print(w.render(source) + "\n", file=sys.stderr)
 
 
+def _shown(path: str) -> str:
+    return "standard output" if path in ("-", "/dev/stdout") else path
+
+
 def _guard(fn: Callable[[], int]) -> int:
     from proc3d.diagnostics import PCGError
 
@@ -109,7 +113,8 @@ def cmd_compile(argv: Sequence[str]) -> int:
 
     def run() -> int:
         from proc3d import backends
-        from proc3d.driver import compile_program, read_source, unknown_target, write_atomic
+        from proc3d.driver import compile_program, read_source, unknown_target
+        from proc3d.output import write_output
 
         if args.target == "help":
             for name in backends.available():
@@ -129,18 +134,13 @@ def cmd_compile(argv: Sequence[str]) -> int:
             from proc3d.backends.usd import write_binary  # the extension picks the USD format
 
             write_binary(program, str(out), args.output)
-        elif args.output:
-            write_atomic(args.output, out)
-        elif not args.blend:
-            if isinstance(out, bytes):
-                sys.stdout.buffer.write(out)
-            else:
-                sys.stdout.write(out)
+        elif args.output or not args.blend:
+            write_output(args.output or "-", out)  # `-o -`, or no -o: standard output
         if args.blend:
             from proc3d.render import save_blend
 
             save_blend(program, str(out), args.blend)
-            print(f"wrote {args.blend}", file=sys.stderr)
+            print(f"wrote {_shown(args.blend)}", file=sys.stderr)
         return 0
 
     return _guard(run)
@@ -265,9 +265,10 @@ def cmd_fmt(argv: Sequence[str]) -> int:
         import difflib
 
         from proc3d.diagnostics import PCGError
-        from proc3d.driver import read_source, write_atomic
+        from proc3d.driver import read_source
         from proc3d.lang.formatter import format_module
         from proc3d.lang.parser import parse_source
+        from proc3d.output import write_output
 
         changed = errors = 0
         for path in args.files:
@@ -293,7 +294,12 @@ def cmd_fmt(argv: Sequence[str]) -> int:
                     )
                 )
             else:
-                write_atomic(path, formatted)
+                try:
+                    write_output(path, formatted)  # in place: the file keeps its mode, a link its target
+                except PCGError as err:
+                    _print_error(err)
+                    errors += 1
+                    continue
                 print(f"reformatted {path}", file=sys.stderr)
         if errors:
             return 1
@@ -335,7 +341,7 @@ def cmd_render(argv: Sequence[str]) -> int:
         values = specialize.check_values(program, sets, d)
         d.raise_if_errors()
         render(program, args.output, values, args.views, (width, height), more)
-        print(f"wrote {args.output}", file=sys.stderr)
+        print(f"wrote {_shown(args.output)}", file=sys.stderr)
         return 0
 
     return _guard(run)
@@ -374,7 +380,7 @@ def cmd_extract(argv: Sequence[str]) -> int:
             if o.compacted:
                 shorter = 100 * (o.plain_chars - o.chars) / max(o.plain_chars, 1)
                 extra += f"; symmetry wrote {o.compacted} boxes as copies, {shorter:.0f}% shorter"
-            print(f"wrote {args.output}: {o.leaves} boxes{extra}", file=sys.stderr)
+            print(f"wrote {_shown(args.output)}: {o.leaves} boxes{extra}", file=sys.stderr)
             for n in o.notes:
                 print(f"  note: {n}", file=sys.stderr)
             return 0
@@ -407,7 +413,7 @@ def cmd_dataset(argv: Sequence[str]) -> int:
         dataset.write(rows, args.output)
         for s in skipped:
             print(f"skipped {s}", file=sys.stderr)
-        print(f"wrote {args.output}: {len(rows)} pairs, {len(skipped)} programs skipped", file=sys.stderr)
+        print(f"wrote {_shown(args.output)}: {len(rows)} pairs, {len(skipped)} programs skipped", file=sys.stderr)
         return 1 if skipped else 0
 
     return _guard(run)
@@ -440,14 +446,19 @@ def _llm_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--store", action="append", default=[], metavar="JSONL", help="more examples: `pcgc dataset` output")
 
 
-def _open_llm(args: argparse.Namespace, quiet: bool = False) -> ContextManager[tuple[Generator, str]]:
-    """A context manager yielding (Generator, decoding mode) for the configured or embedded endpoint."""
+def _open_llm(
+    args: argparse.Namespace, command: str, quiet: bool = False, needs: tuple[str, ...] = ()
+) -> ContextManager[tuple[Generator, str]]:
+    """A context manager yielding (Generator, decoding mode) for the configured or embedded endpoint.
+    The optional libraries the command needs are checked first, before a server is started."""
     import contextlib
 
     from proc3d.llm.client import Client, Endpoint, stderr_progress
     from proc3d.llm.generate import Generator
     from proc3d.llm.local import local_server
     from proc3d.llm.store import Store
+
+    require_llm(command, needs)
 
     @contextlib.contextmanager
     def session() -> Iterator[tuple[Generator, str]]:
@@ -466,11 +477,20 @@ def _open_llm(args: argparse.Namespace, quiet: bool = False) -> ContextManager[t
     return session()
 
 
+def require_llm(command: str, needs: tuple[str, ...] = ()) -> None:
+    """The optional libraries an LLM command needs (PCG332, or PCG331 for trimesh), checked up front."""
+    from proc3d.diagnostics import Source
+    from proc3d.optional import require
+
+    for module in ("openai", "bm25s", *needs):
+        require(module, f"pcgc {command}", source=Source("", f"pcgc {command}"))
+
+
 def _log_rounds(result: Result, log: str | None) -> None:
     import dataclasses
     import json
 
-    from proc3d.atomic import write_atomic
+    from proc3d.output import write_output
 
     rounds = result.rounds
     kinds: dict[str, int] = {}
@@ -481,7 +501,7 @@ def _log_rounds(result: Result, log: str | None) -> None:
         f"\r\x1b[K{len(rounds)} requests ({listing}), {result.tokens} tokens, {result.seconds:.1f} s", file=sys.stderr
     )
     if log:
-        write_atomic(log, json.dumps(dataclasses.asdict(result), indent=1) + "\n")
+        write_output(log, json.dumps(dataclasses.asdict(result), indent=1) + "\n")
 
 
 def cmd_generate(argv: Sequence[str]) -> int:
@@ -494,16 +514,16 @@ def cmd_generate(argv: Sequence[str]) -> int:
     args = p.parse_args(argv)
 
     def run() -> int:
-        from proc3d.atomic import write_atomic
         from proc3d.llm.generate import require_compiled
+        from proc3d.output import write_output
 
-        with _open_llm(args) as (gen, mode):
+        with _open_llm(args, "generate") as (gen, mode):
             result = gen.generate(args.prompt, mode)
         _log_rounds(result, args.log)
         require_compiled(result, gen.max_repairs)
-        write_atomic(args.output, result.program)
+        write_output(args.output, result.program)
         how = "compiled on the first try" if result.first_ok else f"compiled after {result.repairs} repair rounds"
-        print(f"wrote {args.output} ({mode} decoding; {how})", file=sys.stderr)
+        print(f"wrote {_shown(args.output)} ({mode} decoding; {how})", file=sys.stderr)
         if args.render:
             from proc3d.diagnostics import Source
             from proc3d.driver import check_source
@@ -531,12 +551,12 @@ def cmd_edit(argv: Sequence[str]) -> int:
     args = p.parse_args(argv)
 
     def run() -> int:
-        from proc3d.atomic import write_atomic
         from proc3d.driver import read_source
         from proc3d.llm.edit import Editor
+        from proc3d.output import write_output
 
         source = read_source(args.file)
-        with _open_llm(args) as (gen, mode):
+        with _open_llm(args, "edit") as (gen, mode):
             result = Editor(gen).edit(source.text, args.instruction, mode, args.file, args.kind)
         if result.generation is not None:
             _log_rounds(result.generation, args.log)
@@ -545,8 +565,8 @@ def cmd_edit(argv: Sequence[str]) -> int:
         for c in result.changes:
             print(f"  {c.name}: {c.old} -> {c.new}{f'  ({c.note})' if c.note else ''}", file=sys.stderr)
         print(result.diff(args.file) or "(no change to the text)", end="")
-        write_atomic(out, result.after)
-        print(f"wrote {out}", file=sys.stderr)
+        write_output(out, result.after)
+        print(f"wrote {_shown(out)}", file=sys.stderr)
         return 0
 
     return _guard(run)
@@ -561,15 +581,15 @@ def cmd_grammar(argv: Sequence[str]) -> int:
     p.add_argument("--format", choices=("gbnf", "lark"), default="gbnf")
     p.add_argument("-o", "--output", help="write it here instead of stdout")
     args = p.parse_args(argv)
-    from proc3d.atomic import write_atomic
-    from proc3d.llm.syntax import export
 
-    text = export(args.format)
-    if args.output:
-        write_atomic(args.output, text)
-    else:
-        sys.stdout.write(text)
-    return 0
+    def run() -> int:
+        from proc3d.llm.syntax import export
+        from proc3d.output import write_output
+
+        write_output(args.output or "-", export(args.format))
+        return 0
+
+    return _guard(run)
 
 
 def cmd_eval_llm(argv: Sequence[str]) -> int:
@@ -597,7 +617,8 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
         if args.limit:
             prompts = [q for q in prompts if q.index <= args.limit]
         prompts = [q for q in prompts if (q.index - 1) % max(1, args.every) == 0 and q.index >= args.first]
-        with _open_llm(args, quiet=False) as (gen, mode):
+        # trimesh (the mesh extra) samples the shapes for the Chamfer distance; matplotlib plots.
+        with _open_llm(args, "eval-llm", needs=("matplotlib", "trimesh")) as (gen, mode):
             gen.client.progress = None
             modes = args.modes.split(",") if args.modes else [mode]
             summary = evaluate.run(gen, prompts, modes, pathlib.Path(args.out), max(1, args.jobs), not args.no_render)
@@ -635,10 +656,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if argv[0] in handlers:
             return handlers[argv[0]](argv[1:])
         return cmd_compile(argv)
+    except SystemExit as stop:
+        signum = getattr(stop, "signum", None)  # proc3d.output.Terminated: a write was cleaned up
+        if signum is None:
+            raise
+        import signal
+
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)  # end by the signal itself, so the parent sees how we ended
+        return 128 + int(signum)
     except BrokenPipeError:
         # `pcgc params x.pcg | head`: the reader left; stop quietly, as Unix tools do.
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
 

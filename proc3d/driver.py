@@ -7,7 +7,6 @@ import gc
 from collections.abc import Iterator, Mapping
 
 from proc3d import backends
-from proc3d.atomic import write_atomic
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source
 from proc3d.ir.core import Program
 from proc3d.ir.lower import lower
@@ -159,5 +158,4 @@ __all__ = [
     "lower_source",
     "parse",
     "read_source",
-    "write_atomic",
 ]

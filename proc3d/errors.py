@@ -235,6 +235,48 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="ir",
     ),
     Entry(
+        "PCG070",
+        "output folder missing",
+        "`-o` names a file in a folder that does not exist, or a path through a file as if it were a folder. pcgc does not create folders for `-o` (`extract`, `dataset` and `eval-llm` create the folders of their output trees). Nothing is written.",
+        "pcgc chair.pcg --target stl -o out/chair.stl",
+        kind="output",
+    ),
+    Entry(
+        "PCG071",
+        "output is a folder",
+        "`-o` names a folder (or ends in `/`): give a file name in it.",
+        "mkdir models && pcgc chair.pcg --target stl -o models",
+        kind="output-folder",
+    ),
+    Entry(
+        "PCG072",
+        "output not writable",
+        "The folder may not be written by this user, the existing file is read-only (pcgc refuses it as a shell's `>` would, although it writes by renaming), or the file system is mounted read-only. The existing file is left as it was.",
+        "pcgc chair.pcg --target stl -o /sys/chair.stl",
+        kind="output",
+    ),
+    Entry(
+        "PCG073",
+        "no space for the output",
+        "The device is full, the disk quota is exhausted, or the file exceeds the file system's or the process's size limit. The output is written to a temporary file first, so an existing file is left as it was and the temporary file is removed.",
+        "pcgc chair.pcg --target stl -o /dev/full",
+        kind="output",
+    ),
+    Entry(
+        "PCG074",
+        "output name too long",
+        "A part of the `-o` path is longer than the file system allows (255 bytes on most).",
+        "pcgc chair.pcg --target stl -o aaaa…a.stl   # a 300-letter name",
+        kind="output-long",
+    ),
+    Entry(
+        "PCG075",
+        "cannot write the output",
+        "Another reason the output cannot be written: a loop of symbolic links, a block device or a socket (pcgc writes regular files, FIFOs such as a pipe, and character devices such as /dev/null; `-o -` is standard output), an I/O error, or usd-core failing to write a .usdc or .usdz.",
+        "ln -s loop.stl loop.stl && pcgc chair.pcg --target stl -o loop.stl",
+        kind="output-loop",
+    ),
+    Entry(
         "PCG100",
         "unused parameter",
         "Warning: a parameter that nothing uses would be a slider that does nothing.",
@@ -291,6 +333,27 @@ CATALOGUE: tuple[Entry, ...] = (
         "`-o x.usdc` and `-o x.usdz` convert the .usda text with usd-core (pip install 'proc3d[usd]'); without it, write .usda.",
         "out cube()\n",
         kind="usd-binary",
+    ),
+    Entry(
+        "PCG331",
+        "needs the mesh extra",
+        "The glTF, GLB, OBJ, STL and PLY targets, booleans in the reference evaluator (`difference`, `union`, `intersect`: for every mesh target, the usd target and `proc3d.load`), `pcgc extract` of a mesh file and the Chamfer distance of `pcgc eval-llm` use trimesh, manifold3d or pygltflib, which come with `pip install 'proc3d[mesh]'`. The core install (lark, jinja2, numpy) compiles to ir, blender, infinigen, openscad and usd (.usda) without them.",
+        "pcgc chair.pcg --target gltf   # after pip install proc3d, without [mesh]",
+        kind="optional-mesh",
+    ),
+    Entry(
+        "PCG332",
+        "needs the llm extra",
+        "`pcgc generate`, `edit` and `eval-llm` use openai (the client), bm25s (example retrieval) and, for eval-llm's plots, matplotlib: `pip install 'proc3d[llm]'`. They are checked before a model server is started.",
+        'pcgc generate "a chair" -o chair.pcg   # after pip install proc3d, without [llm]',
+        kind="optional-llm",
+    ),
+    Entry(
+        "PCG333",
+        "optional library does not import",
+        "An optional library is installed but fails to import: one of its own dependencies is missing, or its compiled part does not load. The message gives the library's reason.",
+        "pcgc chair.pcg --target gltf   # pygltflib installed, its dependency dataclasses_json missing",
+        kind="optional-broken",
     ),
     Entry(
         "PCG340",
@@ -430,6 +493,48 @@ def _trigger_llm(entry: Entry) -> None:
         apply_values(check_source(Source(entry.example, "example.pcg")), "height = 1.0\n")
 
 
+def _trigger_output(entry: Entry) -> None:
+    """Run an output example's `-o` path through proc3d.output in an empty folder."""
+    import contextlib
+    import shlex
+
+    from proc3d.output import write_output
+
+    assert entry.example is not None
+    words = shlex.split(entry.example, comments=True)
+    path = words[words.index("-o") + 1]
+    with tempfile.TemporaryDirectory() as tmp, contextlib.chdir(tmp):
+        if entry.kind == "output-folder":
+            os.mkdir(path)
+        elif entry.kind == "output-loop":
+            os.symlink(path, path)
+        elif entry.kind == "output-long":
+            path = "a" * 300 + ".stl"
+        write_output(path, b"solid chair\nendsolid chair\n")
+
+
+def _trigger_optional(entry: Entry) -> None:
+    """Run an optional-library example with the library hidden, as in a core install."""
+    from proc3d import backends
+    from proc3d.cli import require_llm
+    from proc3d.driver import compile_program
+
+    backends.get("gltf")  # the target's own imports (numpy, the evaluator) stay loaded
+    chair = Source("out cube()\n", "chair.pcg")
+    with mock.patch.dict(sys.modules):
+        if entry.kind == "optional-mesh":
+            sys.modules["pygltflib"] = None  # type: ignore[assignment]  # import fails as if absent
+            compile_program(chair, "gltf")
+        elif entry.kind == "optional-llm":
+            sys.modules["openai"] = None  # type: ignore[assignment]
+            require_llm("generate")
+        else:  # installed, but a dependency of it is missing
+            for name in [m for m in sys.modules if m == "pygltflib" or m.startswith("pygltflib.")]:
+                del sys.modules[name]
+            sys.modules["dataclasses_json"] = None  # type: ignore[assignment]
+            compile_program(chair, "gltf")
+
+
 def trigger(entry: Entry) -> tuple[list[object], Source | None]:
     """Run an entry's example; return the diagnostics it produced (errors raised or warnings)."""
     from proc3d.driver import check_source, compile_program, read_source
@@ -439,6 +544,12 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
     def run() -> list[object]:
         if entry.kind.startswith("llm"):
             _trigger_llm(entry)
+            return []
+        if entry.kind.startswith("output"):
+            _trigger_output(entry)
+            return []
+        if entry.kind.startswith("optional"):
+            _trigger_optional(entry)
             return []
         if entry.kind == "source":
             assert entry.example is not None

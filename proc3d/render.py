@@ -14,10 +14,10 @@ import subprocess
 import tempfile
 from collections.abc import Callable, Mapping
 
-from proc3d.atomic import atomic_output
 from proc3d.backends.blender_graph import blender_graph
 from proc3d.diagnostics import Diagnostics, PCGError, Source
 from proc3d.ir.core import Program, Value
+from proc3d.output import output_file, scratch_file
 
 _ROOT = pathlib.Path(__file__).resolve().parent
 
@@ -55,8 +55,9 @@ def render(
         "width": size[0],
         "height": size[1],
     }
-    with tempfile.TemporaryDirectory() as tmp:
-        job_path = os.path.join(tmp, "job.json")
+    # The job (a large program's graph can be megabytes) follows the output files' naming, so a
+    # killed run's copy is removed by a later one (proc3d.output).
+    with scratch_file(tempfile.gettempdir(), ".json") as job_path:
         with open(job_path, "w", encoding="utf-8") as fh:
             json.dump(job, fh)
         _blender_to_file(
@@ -69,8 +70,7 @@ def render(
 
 def save_blend(program: Program, script: str, out_path: str) -> None:
     """Run a generated Blender script in Blender and save the result as a .blend, whole or not at all."""
-    with tempfile.TemporaryDirectory() as tmp:
-        script_path = os.path.join(tmp, f"{program.name}.py")
+    with scratch_file(tempfile.gettempdir(), ".py") as script_path:
         with open(script_path, "w", encoding="utf-8") as fh:
             fh.write(script)
         _blender_to_file(
@@ -81,9 +81,9 @@ def save_blend(program: Program, script: str, out_path: str) -> None:
 def _blender_to_file(program: Program, args: Callable[[str], list[str]], out_path: str, what: str) -> None:
     """Run Blender to write a file: into a temporary file beside `out_path`, renamed only when
     Blender succeeded, so the output is whole or not there (PCG310 says why)."""
-    with atomic_output(out_path, os.path.splitext(out_path)[1]) as tmp:
+    with output_file(out_path, os.path.splitext(out_path)[1]) as tmp:
         run = subprocess.run([blender_python(), *args(tmp)], capture_output=True, text=True, timeout=600)
-        if run.returncode != 0 or not os.path.getsize(tmp):
+        if run.returncode != 0 or not os.path.isfile(tmp) or not os.path.getsize(tmp):
             d = Diagnostics(program.source)
             tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
             hint = "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON"

@@ -351,9 +351,9 @@ def main(argv: list[str] | None = None) -> int:
     for line in notes(matrix):
         print(line)
     if args.write:
-        from proc3d.atomic import write_atomic
+        from proc3d.output import write_output
 
-        write_atomic(args.write, markdown(cases, matrix, seconds))
+        write_output(args.write, markdown(cases, matrix, seconds))
     return 1 if any(c.status == "fail" for col in matrix.values() for c in col.values()) else 0
 
 

@@ -51,9 +51,9 @@ def run_script(python: str, script: pathlib.Path, kind: str, out: pathlib.Path) 
 
 
 def main(argv: list[str]) -> int:
-    from proc3d.atomic import write_atomic
     from proc3d.diagnostics import Source
     from proc3d.driver import compile_program
+    from proc3d.output import write_output
 
     program = pathlib.Path(argv[0]) if argv else ROOT / "examples" / "table.pcg"
     source = Source(program.read_text(encoding="utf-8"), program.name)
@@ -119,7 +119,7 @@ def main(argv: list[str]) -> int:
     )
     if not rest:  # first run: the gallery goes before the per-target sections
         head = doc.partition("\n## blender")[0] + "\n\n"
-    write_atomic(str(doc_path), head + section + tail)
+    write_output(str(doc_path), head + section + tail)
     print(f"wrote {doc_path.relative_to(ROOT)} and {len(LANG)} pictures in {images.relative_to(ROOT)}")
     return 0
 

@@ -21,6 +21,7 @@ from proc3d.backends import Target
 from proc3d.geometry.data import I64, Mesh, triangulate
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Program
+from proc3d.optional import require
 
 _Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -38,8 +39,8 @@ def _parts(mesh: Mesh, fallback: str) -> list[tuple[str, I64]]:
     return out
 
 
-def document(program: Program) -> Any:
-    import pygltflib as g  # imported here only: a target's library
+def document(program: Program, target: str) -> Any:
+    g = require("pygltflib", f"the {target} target", source=program.source)  # a target's library, only here
 
     mesh = evaluate(program)
     blob = bytearray()
@@ -94,14 +95,14 @@ def document(program: Program) -> Any:
 
 
 def emit_gltf(program: Program) -> str:
-    gltf, blob = document(program)
+    gltf, blob = document(program, "gltf")
     if blob:
         gltf.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(blob).decode("ascii")
     return str(gltf.to_json(separators=(",", ":"))) + "\n"
 
 
 def emit_glb(program: Program) -> bytes:
-    gltf, blob = document(program)
+    gltf, blob = document(program, "glb")
     if not blob:
         return _glb_without_buffer(gltf)
     gltf.set_binary_blob(blob)

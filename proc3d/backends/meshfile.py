@@ -10,9 +10,11 @@ from __future__ import annotations
 from proc3d.backends import Target
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Program
+from proc3d.optional import require
 
 
 def _export(program: Program, file_type: str) -> bytes:
+    require("trimesh", f"the {file_type} target", source=program.source)  # before the evaluation's work
     mesh = evaluate(program).to_trimesh()
     data = mesh.export(file_type=file_type)  # type: ignore[attr-defined]
     return data.encode("utf-8") if isinstance(data, str) else bytes(data)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +30,7 @@ import numpy as np
 from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.templating import render, usd_string
+from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
 from proc3d.geometry.evaluate import Evaluator
 from proc3d.geometry.operations import realize
@@ -310,36 +312,64 @@ def emit(program: Program) -> str:
 
 def write_binary(program: Program, usda: str, out_path: str) -> None:
     """.usdc (Sdf's crate format) or .usdz (a package of the .usdc), through usd-core; whole or
-    not at all: written beside `out_path` under a temporary name, then renamed."""
-    import os
-    import tempfile
+    not at all, by proc3d.output's rules.
 
-    from proc3d.atomic import atomic_output
+    The text is parsed from memory (no .usda copy on disk: for a big program that copy was a
+    100 MB file that a killed run left in /tmp). The crate goes to a temporary file beside the
+    output. A usdz entry's zip timestamp is the crate file's modification time, in local time
+    (SdfZipFileWriter::AddFile): the crate is stamped 1980-01-01 00:00 local time (the zip
+    format's first day) before it is packed, so the package's bytes are the same on every run and
+    in every time zone. The entry is named after the program, not the temporary file."""
+    import os
+    import time
+
+    from proc3d.optional import require
+    from proc3d.output import output_file, scratch_file
+
+    name = os.path.basename(out_path)
+    sdf = require("pxr.Sdf", f"writing {name}", alternative="write .usda", source=program.source)
+    utils = require("pxr.UsdUtils", f"writing {name}", alternative="write .usda", source=program.source)
+    suffix = os.path.splitext(out_path)[1].lower()
+    with output_file(out_path, suffix) as partial:
+        layer = sdf.Layer.CreateAnonymous(".usda")
+        if not layer.ImportFromString(usda):
+            raise AssertionError("usd-core refused the .usda the usd target wrote")
+        if suffix == ".usdc":
+            _usd_step(lambda: layer.Export(partial), "export the stage", out_path, partial)
+            return
+        with scratch_file(os.path.dirname(partial), ".usdc") as crate:
+            _usd_step(lambda: layer.Export(crate), "export the stage", out_path, partial)
+            first_day = time.mktime((1980, 1, 1, 0, 0, 0, 0, 0, -1))
+            os.utime(crate, (first_day, first_day))
+            package = sdf.AssetPath(crate)
+            entry = f"{program.name}.usdc"
+            _usd_step(lambda: utils.CreateNewUsdzPackage(package, partial, entry), "pack it", out_path, partial)
+
+
+def _usd_step(step: Callable[[], bool], what: str, out_path: str, partial: str) -> None:
+    """usd-core reports a failed write by a False or a Tf error, not an errno: a diagnostic, PCG073
+    when the disk it was writing to is (nearly) full, else PCG075 with usd-core's own words."""
+    import os
+    import re
 
     try:
-        from pxr import Sdf, UsdUtils
-    except ImportError:
-        from proc3d.diagnostics import Diagnostics, PCGError
-
-        d = Diagnostics(program.source)
-        name = os.path.basename(out_path)
-        d.error("PCG330", f"writing {name} needs usd-core", None, "pip install 'proc3d[usd]', or write .usda")
-        raise PCGError(d.items, program.source) from None
-    suffix = os.path.splitext(out_path)[1].lower()
-    with tempfile.TemporaryDirectory() as tmp:
-        text = os.path.join(tmp, f"{program.name}.usda")
-        with open(text, "w", encoding="utf-8") as fh:
-            fh.write(usda)
-        crate = os.path.join(tmp, f"{program.name}.usdc")
-        layer = Sdf.Layer.FindOrOpen(text)
-        assert layer is not None and layer.Export(crate)
-        with atomic_output(out_path, suffix) as partial:
-            if suffix == ".usdz":
-                os.unlink(partial)  # the packager creates the file itself
-                assert UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(crate), partial)
-            else:
-                with open(crate, "rb") as src, open(partial, "wb") as dst:
-                    dst.write(src.read())
+        if step():
+            return
+        reason = "it gave no reason (see above)"
+    except Exception as err:  # pxr.Tf.ErrorException: "Error in 'func' at line N in file F : 'what'"
+        text = (str(err).strip().splitlines() or [type(err).__name__])[-1].strip()
+        quoted = re.search(r" : '(.*)'$", text)
+        reason = quoted[1] if quoted else text
+    try:
+        st = os.statvfs(os.path.dirname(partial))
+        full = st.f_bavail * st.f_frsize < 1 << 20
+    except OSError:
+        full = False
+    code, hint = ("PCG073", "free some space, or write elsewhere") if full else ("PCG075", "check the path")
+    message = f"cannot write '{out_path}': usd-core could not {what}" + (
+        ": no space left on the device" if full else f": {reason}"
+    )
+    raise PCGError([Diagnostic(code, message, None, hint)], Source("", out_path))
 
 
 TARGET = Target(

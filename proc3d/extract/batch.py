@@ -41,23 +41,27 @@ def program_name(path: pathlib.Path) -> str:
 
 
 def extract_one(source: str, out: str, symmetry: bool = True) -> Outcome:
-    """Extract one input to one .pcg file (whole or not at all); never raises for a bad input."""
-    from proc3d.atomic import write_atomic
+    """Extract one input to one .pcg file (whole or not at all). A bad input is an Outcome; what
+    no input can fix (an output path that cannot be written, trimesh missing) raises PCGError."""
+    from proc3d.diagnostics import PCGError
     from proc3d.extract.hierarchy import ExtractError, load
     from proc3d.extract.program import build
+    from proc3d.output import make_folders, write_output
 
     src = pathlib.Path(source)
     try:
         h = load(src)
         e = build(h, program_name(src), symmetry)
+    except PCGError:
+        raise
     except ExtractError as err:
         return Outcome(source, "failed", str(err))
     except RecursionError:
         return Outcome(source, "failed", "the hierarchy is nested too deeply")
     except Exception as err:  # one odd input must not stop a batch of thousands: report it and go on
         return Outcome(source, "failed", f"unexpected {type(err).__name__}: {err}")
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    write_atomic(out, e.text)
+    make_folders(os.path.dirname(os.path.abspath(out)))
+    write_output(out, e.text)
     return Outcome(source, "written", "", e.notes, e.leaves, e.compacted, len(e.text), e.plain_chars)
 
 
@@ -99,7 +103,13 @@ def find_inputs(root: pathlib.Path) -> Iterator[pathlib.Path]:
 
 
 def _job(args: tuple[str, str, bool]) -> Outcome:
-    return extract_one(*args)
+    from proc3d.diagnostics import PCGError
+
+    try:
+        return extract_one(*args)
+    except PCGError as err:  # in a batch, one more failed file in the summary (and picklable)
+        d = err.diagnostics[0]
+        return Outcome(args[0], "failed", f"{d.code} {d.message}" + (f" ({d.help})" if d.help else ""))
 
 
 def run_batch(root: pathlib.Path, out_root: pathlib.Path, jobs: int, symmetry: bool = True) -> list[Outcome]:

@@ -137,7 +137,7 @@ def _category(program: Any, text: str) -> str:
 
 
 def write(rows: list[dict[str, Any]], out: str) -> None:
-    from proc3d.atomic import write_atomic
+    from proc3d.output import make_folders, write_output
 
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    write_atomic(out, "".join(json.dumps(r, ensure_ascii=False, sort_keys=True) + "\n" for r in rows))
+    make_folders(os.path.dirname(os.path.abspath(out)))
+    write_output(out, "".join(json.dumps(r, ensure_ascii=False, sort_keys=True) + "\n" for r in rows))

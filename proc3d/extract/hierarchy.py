@@ -155,9 +155,11 @@ def _obj_vertices(path: pathlib.Path, where: str) -> np.ndarray[Any, Any]:
 def load_mesh_parts(path: str | os.PathLike[str]) -> Hierarchy:
     """One part per named geometry of a scene trimesh loads; its world vertices fit the box.
     glTF is Y-up like PartNet; other formats are taken as Z-up."""
-    import trimesh
+    from proc3d.diagnostics import Source
+    from proc3d.optional import require
 
     p = pathlib.Path(path)
+    trimesh = require("trimesh", f"reading {p.name}", source=Source("", str(p)))
     try:
         scene: Any = trimesh.load(str(p), force="scene")
     except Exception as err:  # trimesh raises many types for bad files

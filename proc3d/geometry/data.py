@@ -76,7 +76,9 @@ class Mesh:
         return Mesh(self.vertices, self.face_sizes, self.corners, self.edges, labels[0], labels[1])
 
     def to_trimesh(self) -> object:
-        import trimesh  # only here: trimesh is a heavy import
+        from proc3d.optional import require
+
+        trimesh = require("trimesh", "Mesh.to_trimesh")  # only here: trimesh is a heavy import
 
         tris = triangulate(self)
         return trimesh.Trimesh(vertices=self.vertices, faces=tris, process=False)

@@ -20,6 +20,7 @@ from proc3d.ir.passes import dce, fold, legalize
 from proc3d.ir.safe_math import as_socket, f32
 from proc3d.ir.table import NODES
 from proc3d.ir.types import FLOAT
+from proc3d.optional import MissingLibraryError
 
 
 def prepare(program: Program) -> Program:
@@ -118,6 +119,8 @@ class Evaluator:
             )
         try:
             value = kernel(args, attrs)
+        except MissingLibraryError as err:  # a node that needs an optional library: point at it
+            raise err.at(self.program.spans.get(op), self.program.source) from None
         except NotEvaluableError as err:
             self._refuse(
                 op,

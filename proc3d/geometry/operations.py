@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -436,14 +437,12 @@ def boolean(a: GeometrySet, b: GeometrySet, operation: str) -> GeometrySet:
     The result has the volume and surface of Blender's exact solver, but manifold3d triangulates
     and numbers it its own way: compared by volume and bounds in the conformance tests. Inputs that
     are not closed manifolds are refused by manifold3d and give an empty mesh."""
-    try:
-        import manifold3d
-    except ImportError:
-        from proc3d.geometry.kernels import NotEvaluableError
+    from proc3d.optional import require
 
-        raise NotEvaluableError("boolean (install the mesh extra: pip install 'proc3d[mesh]')") from None
+    # Missing, it is PCG331, which the evaluator points at this node.
+    manifold3d = require("manifold3d", "a boolean in the reference evaluator")
 
-    def to_manifold(g: GeometrySet) -> manifold3d.Manifold:
+    def to_manifold(g: GeometrySet) -> Any:
         m = g.mesh
         if m is None or not len(m.face_sizes):
             return manifold3d.Manifold()

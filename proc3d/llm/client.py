@@ -84,8 +84,7 @@ class Client:
 
     def _openai(self) -> Any:
         if self._sdk is None:
-            import openai  # lazily: half a second of imports that `pcgc --help` must not pay
-
+            openai = _openai_module()  # lazily: half a second of imports that `pcgc --help` must not pay
             self._sdk = openai.OpenAI(
                 base_url=self.endpoint.base_url,
                 api_key=self.endpoint.api_key,
@@ -159,8 +158,7 @@ class Client:
         return completion
 
     def _run_plain(self, call: Callable[[Any], Any]) -> Any:
-        import openai
-
+        openai = _openai_module()
         try:
             return call(self._openai())
         except openai.APITimeoutError:
@@ -208,6 +206,12 @@ class Client:
             return f"; it serves: {listed}" if listed else ""
         except Exception:  # a server that cannot list its models: the hint just says less
             return ""
+
+
+def _openai_module() -> Any:
+    from proc3d.optional import require
+
+    return require("openai", "the LLM client")
 
 
 def _message(err: Any) -> str:

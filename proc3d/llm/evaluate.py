@@ -26,8 +26,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from proc3d.atomic import write_atomic
 from proc3d.llm.generate import Generator, Result
+from proc3d.output import make_folders, output_file, write_output
 
 
 @dataclass(frozen=True)
@@ -152,7 +152,7 @@ def run(
     from proc3d.extract.dataset import token_counter
     from proc3d.llm.store import NOT_EXAMPLES
 
-    out.mkdir(parents=True, exist_ok=True)
+    make_folders(str(out))
     results_path = out / "results.jsonl"
     done: dict[tuple[str, str], dict[str, Any]] = {}
     if results_path.exists():  # resume: what an earlier run finished is kept
@@ -171,8 +171,8 @@ def run(
         result = generator.generate(prompt.text, mode)
         row = measure(result, prompt, refs, count)
         folder = out / "programs" / mode
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / f"{prompt.split}-{prompt.index:03d}.pcg").write_text(result.program, encoding="utf-8")
+        make_folders(str(folder))
+        write_output(str(folder / f"{prompt.split}-{prompt.index:03d}.pcg"), result.program)
         with lock:
             done[prompt.key, mode] = row
             with results_path.open("a", encoding="utf-8") as fh:
@@ -188,9 +188,9 @@ def run(
     if todo and sys.stderr.isatty():
         print(file=sys.stderr)
     rows = sorted(done.values(), key=lambda r: (r["mode"], r["key"]))
-    write_atomic(str(results_path), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+    write_output(str(results_path), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
     summary = summarize(rows)
-    write_atomic(str(out / "summary.md"), summary_markdown(summary))
+    write_output(str(out / "summary.md"), summary_markdown(summary))
     plot(summary, rows, out)
     if render_tiles:
         tiles(rows, out)
@@ -246,10 +246,10 @@ def _fmt(x: float | None, digits: int = 2) -> str:
 
 
 def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path) -> None:
-    import matplotlib
+    from proc3d.optional import require
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    require("matplotlib", "the eval-llm plots").use("Agg")  # before pyplot: no display here
+    plt = require("matplotlib.pyplot", "the eval-llm plots")
 
     table = [t for t in summary["table"] if t["split"] != "all"]
     labels = [f"{t['split']}\n{t['mode']}" for t in table]
@@ -262,7 +262,8 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
     ax.set_ylim(0, 105)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out / "compile_rate.png", dpi=100, metadata={"Software": None})
+    with output_file(str(out / "compile_rate.png"), ".png") as png:
+        fig.savefig(png, dpi=100, metadata={"Software": None})
     plt.close(fig)
     for field, name, xlabel in (
         ("tokens_o200k", "tokens.png", "program tokens (o200k)"),
@@ -277,7 +278,8 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
         ax.set_ylabel("programs")
         ax.legend()
         fig.tight_layout()
-        fig.savefig(out / name, dpi=100, metadata={"Software": None})
+        with output_file(str(out / name), ".png") as png:
+            fig.savefig(png, dpi=100, metadata={"Software": None})
         plt.close(fig)
 
 

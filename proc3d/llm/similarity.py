@@ -46,8 +46,9 @@ def surface_samples(text: str, count: int = SAMPLES, seed: int = 0) -> F64 | Non
     tm = mesh.to_trimesh()
     if len(tm.faces) == 0 or tm.area <= 0:  # type: ignore[attr-defined]
         return None
-    import trimesh
+    from proc3d.optional import require
 
+    trimesh = require("trimesh", "the Chamfer distance of eval-llm")
     points = np.asarray(trimesh.sample.sample_surface(tm, count, seed=seed)[0], dtype=np.float64)
     lo, hi = points.min(axis=0), points.max(axis=0)
     diag = float(np.linalg.norm(hi - lo)) or 1.0

@@ -80,8 +80,9 @@ class Store:
 
     @cached_property
     def _index(self) -> Any:
-        import bm25s  # lazily: scipy comes with it
+        from proc3d.optional import require
 
+        bm25s = require("bm25s", "example retrieval (BM25)")  # lazily: scipy comes with it
         index = bm25s.BM25()
         index.index(bm25s.tokenize([e.document for e in self.examples], show_progress=False), show_progress=False)
         return index
@@ -90,8 +91,9 @@ class Store:
         """The k best examples for the query (`exclude`: an id left out, for leave-one-out tests)."""
         if k <= 0 or not self.examples:
             return []
-        import bm25s
+        from proc3d.optional import require
 
+        bm25s = require("bm25s", "example retrieval (BM25)")
         pool = len(self.examples)
         docs, scores = self._index.retrieve(bm25s.tokenize([query], show_progress=False), k=pool, show_progress=False)
         ranked = sorted(zip(docs[0].tolist(), scores[0].tolist(), strict=True), key=lambda p: (-p[1], p[0]))
