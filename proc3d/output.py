@@ -72,10 +72,10 @@ def write_output(path: str, data: str | bytes) -> None:
     blob = data.encode("utf-8") if isinstance(data, str) else data
     target = _target(path)
     if target.real:
+        # No fsync: the rename makes it whole against a failing or killed process, which is the
+        # promise; against a power cut too would cost a disk flush per file (thousands in a batch).
         with _replacing(target, "") as tmp, _mapped(target.shown), open(tmp, "wb") as fh:
             fh.write(blob)
-            fh.flush()
-            os.fsync(fh.fileno())
         return
     with _mapped(target.shown):
         _write_stream(target, [blob])
@@ -109,16 +109,24 @@ def scratch_file(folder: str, suffix: str = "") -> Iterator[str]:
     tmp = stem + suffix
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
     os.close(fd)
+    whole = False
     try:
         yield tmp
+        whole = True
     finally:
-        _remove_prefixed(folder, os.path.basename(stem))
+        if whole:  # renamed away, or a scratch file: only itself to remove (no listing per write)
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        else:  # and whatever a tool left under its name (pxr's .XXXXXX, Blender's @)
+            _remove_prefixed(folder, os.path.basename(stem))
 
 
 def make_folders(path: str) -> None:
     """`mkdir -p` for commands that create their output folders (extract, dataset, eval-llm)."""
     try:
         os.makedirs(path, exist_ok=True)
+    except FileExistsError:  # `path` itself is a file
+        raise _path_error(path, NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR))) from None
     except OSError as err:
         raise _path_error(path, err) from None
     except ValueError:
@@ -313,7 +321,8 @@ def _path_error(path: str, err: OSError) -> PCGError:
         hint = f"create it first (mkdir -p {shlex.quote(folder)}), or write somewhere else"
         return _error("PCG070", f"{head}: the folder '{folder}' does not exist", hint, path)
     if code == errno.ENOTDIR:
-        blocker = next((p for p in _parents(path) if os.path.exists(p) and not os.path.isdir(p)), folder)
+        on_the_way = [*_parents(path), path]
+        blocker = next((p for p in on_the_way if os.path.exists(p) and not os.path.isdir(p)), folder)
         return _error("PCG070", f"{head}: '{blocker}' is a file, not a folder", "check the path", path)
     if code == errno.EISDIR:
         return _error("PCG071", f"{head}: it is a folder", f"add a file name: {os.path.join(path, 'NAME')}", path)

@@ -208,6 +208,17 @@ def test_a_name_too_long(tmp_path):
     assert "too long" in err and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("args", [["extract", str(HIERARCHY)], ["dataset", str(TABLE)]], ids=["extract", "dataset"])
+def test_commands_that_create_their_folders(tmp_path, args):
+    # extract and dataset make the folders of their output (a batch writes a tree), but a file in
+    # the way is still a diagnostic, not a traceback.
+    assert pcgc(*args, "-o", str(tmp_path / "new" / "deeper" / "out.txt")).returncode == 0
+    assert (tmp_path / "new" / "deeper" / "out.txt").stat().st_size > 0
+    (tmp_path / "file").write_text("x")
+    err = refused(pcgc(*args, "-o", str(tmp_path / "file" / "out.txt")), "PCG070")
+    assert "is a file, not a folder" in err and (tmp_path / "file").read_text() == "x"
+
+
 def test_a_folder_this_user_may_not_write(tmp_path):
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o555)

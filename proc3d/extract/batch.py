@@ -60,7 +60,7 @@ def extract_one(source: str, out: str, symmetry: bool = True) -> Outcome:
         return Outcome(source, "failed", "the hierarchy is nested too deeply")
     except Exception as err:  # one odd input must not stop a batch of thousands: report it and go on
         return Outcome(source, "failed", f"unexpected {type(err).__name__}: {err}")
-    make_folders(os.path.dirname(os.path.abspath(out)))
+    make_folders(os.path.dirname(out) or ".")
     write_output(out, e.text)
     return Outcome(source, "written", "", e.notes, e.leaves, e.compacted, len(e.text), e.plain_chars)
 

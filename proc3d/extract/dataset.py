@@ -139,5 +139,5 @@ def _category(program: Any, text: str) -> str:
 def write(rows: list[dict[str, Any]], out: str) -> None:
     from proc3d.output import make_folders, write_output
 
-    make_folders(os.path.dirname(os.path.abspath(out)))
+    make_folders(os.path.dirname(out) or ".")
     write_output(out, "".join(json.dumps(r, ensure_ascii=False, sort_keys=True) + "\n" for r in rows))
