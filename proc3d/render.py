@@ -81,12 +81,17 @@ def save_blend(program: Program, script: str, out_path: str) -> None:
 def _blender_to_file(program: Program, args: Callable[[str], list[str]], out_path: str, what: str) -> None:
     """Run Blender to write a file: into a temporary file beside `out_path`, renamed only when
     Blender succeeded, so the output is whole or not there (PCG310 says why)."""
+    hint = "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON"
     with output_file(out_path, os.path.splitext(out_path)[1]) as tmp:
-        run = subprocess.run([blender_python(), *args(tmp)], capture_output=True, text=True, timeout=600)
+        try:
+            run = subprocess.run([blender_python(), *args(tmp)], capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.SubprocessError) as err:  # no such python, a failed set-up, a timeout
+            d = Diagnostics(program.source)
+            d.error("PCG310", f"Blender could not {what}: {err}", None, hint)
+            raise PCGError(d.items, program.source) from None
         if run.returncode != 0 or not os.path.isfile(tmp) or not os.path.getsize(tmp):
             d = Diagnostics(program.source)
             tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]
-            hint = "check the Blender environment: tools/blender_env.sh, or PROC3D_BLENDER_PYTHON"
             d.error("PCG310", f"Blender could not {what}: {tail[0]}", None, hint)
             raise PCGError(d.items, program.source)
 

@@ -287,6 +287,14 @@ def test_a_failed_compile_leaves_the_old_file(tmp_path):
     assert out.read_text() == "old" and temporaries(tmp_path) == []
 
 
+def test_a_tool_that_cannot_start_leaves_the_old_file(tmp_path):
+    out = tmp_path / "t.png"
+    out.write_bytes(b"old")
+    env = {**ENV, "PROC3D_BLENDER_PYTHON": str(tmp_path / "no-such-python")}
+    err = refused(pcgc("render", str(TABLE), "-o", str(out), env=env), "PCG310")
+    assert "no-such-python" in err and out.read_bytes() == b"old" and temporaries(tmp_path) == []
+
+
 # ── signals and temporary files ───────────────────────────────────────────────────────────────
 
 
