@@ -371,4 +371,4 @@ def _shorten(path: str) -> str:
     return path if len(path) <= 80 else path[:60] + "…" + path[-16:]
 
 
-__all__ = ["STALE_AFTER", "Source", "Terminated", "make_folders", "output_file", "scratch_file", "write_output"]
+__all__ = ["STALE_AFTER", "Terminated", "make_folders", "output_file", "scratch_file", "write_output"]
