@@ -7,7 +7,6 @@ import gc
 from collections.abc import Iterator, Mapping
 
 from proc3d import backends
-from proc3d.atomic import write_atomic
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source, merged
 from proc3d.ir import compute, ranges
 from proc3d.ir.core import Program
@@ -162,5 +161,4 @@ __all__ = [
     "lower_source",
     "parse",
     "read_source",
-    "write_atomic",
 ]

@@ -36,6 +36,7 @@ from proc3d.ir.passes import dce, fold, legalize
 from proc3d.ir.safe_math import F32_MAX, as_socket
 from proc3d.ir.table import NODES
 from proc3d.ir.types import ScalarType
+from proc3d.optional import MissingLibraryError
 
 __all__ = ["DEFAULT_FACE_LIMIT", "DEFAULT_VERTEX_LIMIT", "Evaluator", "evaluate", "prepare"]
 
@@ -204,6 +205,8 @@ class Evaluator:
             )
         try:
             value = kernel(args, attrs)
+        except MissingLibraryError as err:  # a node that needs an optional library: point at it
+            raise err.at(self.program.spans.get(op), self.program.source) from None
         except NotEvaluableError as err:
             self._refuse(
                 op,
