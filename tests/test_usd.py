@@ -274,3 +274,28 @@ def test_native_gprims_tessellate_to_the_reference(tmp_path):
     gap = np.linalg.norm(theirs[:, None] - ours.vertices[None], axis=2).min(axis=1).max()
     assert gap < ATOL  # every tessellated gprim vertex lies on a reference vertex
     assert realized_faces(stage.GetDefaultPrim()) == len(ours.face_sizes)
+
+
+CLASHES = [
+    # the case: the second `a` was renamed a_1, beside the program's own a_1
+    ("a = cube()\na_1 = cube(size=2)\nout join(a, a, a_1)\n", 3),
+    # unnamed parts are named after their node and a counter (cube_1…), which a PCG name may take
+    ("cube_1 = cube(size=2)\ncube_2 = cube(size=3)\nout join(cube(), cube_1, cube(), cube_2, cube_1)\n", 5),
+    ("a = cube() |> T(1, 0, 0)\na_1 = a |> T(0, 1, 0)\na_2 = join(a, a_1)\nout join(a_2, a, a_1, a_2)\n", 6),
+]
+
+
+@pytest.mark.parametrize(("src", "gprims"), CLASHES)
+def test_sibling_prims_get_unique_names(tmp_path, src, gprims):
+    stage = open_stage(tmp_path, str(compile_program(Source(src, "clash.pcg"), "usd")[1]))
+    assert validation_errors(stage) == []
+    prims = list(stage.Traverse())
+    assert len([p for p in prims if p.IsA(UsdGeom.Gprim)]) == gprims  # none lost to a clash
+    for prim in [stage.GetPseudoRoot(), *prims]:
+        names = [c.GetName() for c in prim.GetChildren()]
+        assert len(names) == len(set(names)), names
+
+
+def test_a_clash_renames_the_repeat_not_the_named_part(tmp_path):
+    stage = open_stage(tmp_path, str(compile_program(Source(CLASHES[0][0], "clash.pcg"), "usd")[1]))
+    assert [c.GetName() for c in stage.GetDefaultPrim().GetChildren()] == ["a", "a_2", "a_1"]

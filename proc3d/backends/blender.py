@@ -14,7 +14,7 @@ from typing import Any
 from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.blender_graph import blender_graph
-from proc3d.backends.templating import render
+from proc3d.backends.templating import Code, render
 from proc3d.ir.core import Program
 
 SUPPORT = pathlib.Path(__file__).resolve().parent.parent / "blender_support.py"
@@ -49,7 +49,7 @@ def emit(program: Program) -> str:
         version=__version__,
         source_name=pathlib.PurePath(source_name).name,
         script_name=f"{program.name}.py",
-        support=SUPPORT.read_text(encoding="utf-8"),
+        support=Code(SUPPORT.read_text(encoding="utf-8")),  # proc3d's own code
         name=graph["name"],
         params=graph["params"],
         nodes=nodes,

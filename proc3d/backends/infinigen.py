@@ -16,7 +16,7 @@ from typing import Any
 from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.blender_graph import blender_graph
-from proc3d.backends.templating import py, render
+from proc3d.backends.templating import Code, ident, py, render
 from proc3d.ir.core import Program
 
 # bl_idname -> the attribute of infinigen 1.15.5's `Nodes` that holds it (checked against the real
@@ -56,13 +56,13 @@ NODES_ENUM = {
 _SOCKET_NAMES = {"A_Float": "A", "B_Float": "B", "Factor_Float": "Factor", "A_Vector": "A", "B_Vector": "B"}
 
 
-def _source(entry: dict[str, Any]) -> str:
-    return f"_out({entry['link']}, {py(entry['output'])})"
+def _source(entry: dict[str, Any]) -> Code:
+    return Code(f"_out({ident(entry['link'])}, {py(entry['output'])})")
 
 
 def _node(n: dict[str, Any]) -> dict[str, Any]:
     inputs: list[dict[str, Any]] = []
-    multi: dict[Any, list[str]] = {}
+    multi: dict[Any, list[Code]] = {}
     for i in n["inputs"]:
         if i.get("fixed"):
             continue  # hidden inputs at Blender's defaults: Infinigen's style leaves them out
@@ -70,7 +70,7 @@ def _node(n: dict[str, Any]) -> dict[str, Any]:
         if "value" in i:
             inputs.append({"key": key, "value": py(i["value"])})
         elif "param" in i:
-            inputs.append({"key": key, "value": f"group_input.outputs[{py(i['param'])}]"})
+            inputs.append({"key": key, "value": Code(f"group_input.outputs[{py(i['param'])}]")})
         elif i.get("multi"):
             if key not in multi:
                 multi[key] = []
@@ -81,10 +81,10 @@ def _node(n: dict[str, Any]) -> dict[str, Any]:
     for entry in inputs:
         if entry.pop("multi", False):
             # Blender puts each new link to a multi-input socket first: list them last to first.
-            entry["value"] = "[" + ", ".join(reversed(multi[entry["key"]])) + "]"
+            entry["value"] = Code("[" + ", ".join(reversed(multi[entry["key"]])) + "]")
     attrs = [(p["prop"], p["value"]) for p in n["props"]]
     enum = NODES_ENUM.get(n["idname"])
-    node_type = f"Nodes.{enum}" if enum else py(n["idname"])
+    node_type = Code(f"Nodes.{ident(enum)}") if enum else py(n["idname"])
     return {"id": n["id"], "node_type": node_type, "label": n["label"], "inputs": inputs, "attrs": attrs}
 
 
@@ -95,9 +95,9 @@ def emit(program: Program) -> str:
     if "link" in out:
         output = _source(out)
     elif "param" in out:
-        output = f"group_input.outputs[{py(out['param'])}]"
+        output = Code(f"group_input.outputs[{py(out['param'])}]")
     else:
-        output = "None"
+        output = Code("None")
     first = graph["params"][0] if graph["params"] else None
     example = f"{first['name']}={py(first['default'])}" if first else ""
     return render(

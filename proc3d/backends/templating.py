@@ -1,9 +1,17 @@
-"""Jinja for the text targets: one environment, and filters that write literals safely.
+"""Jinja for the text targets: one environment, and filters that write text safely.
 
-Everything a PCG file supplies (names, labels, descriptions, numbers) reaches generated Python
-only through `py`, which is `repr` for strings (quotes and backslashes escaped, so a label can
-never end the string and become code) and canonical text for numbers; it reaches USD only through
-`usd`, which escapes a USD string literal the same way.
+Everything a PCG file or its name supplies (file names, names, labels, descriptions, numbers)
+reaches a generated file only through a filter that escapes it for its place:
+- `py`: a Python literal (`repr` for strings: quotes, backslashes and every unprintable character
+  escaped, so a label can never end the string and become code);
+- `usd`: a USD string literal, escaped the same way in USD's syntax;
+- `comment`: text inside a comment of any target (Python `#`, OpenSCAD `//` and `/* */`, USD `#`),
+  on one line that nothing can end early;
+- `ident`: an identifier, checked to be one;
+- `code`: text an emitter has already built from the above (statements, expressions), marked
+  `Code` where it was built.
+The environment's `finalize` refuses any value that is not `Code`, so a template that interpolates
+a raw string (`{{ x }}` with no filter) fails on its first render instead of writing it out.
 """
 
 from __future__ import annotations
@@ -11,6 +19,7 @@ from __future__ import annotations
 import functools
 import math
 import pathlib
+import re
 from typing import Any
 
 import jinja2
@@ -18,29 +27,97 @@ import jinja2
 TEMPLATES = pathlib.Path(__file__).resolve().parent.parent / "templates"
 
 
-def py(value: Any) -> str:
+class Code(str):
+    """Text already valid where a template puts it: escaped literals, checked identifiers, and
+    statements an emitter built from them. Only Code may reach a template's output."""
+
+    __slots__ = ()
+
+
+def py(value: Any) -> Code:
     if value is None or isinstance(value, bool):
-        return repr(value)
+        return Code(repr(value))
     if isinstance(value, int):
-        return str(value)
+        return Code(str(value))
     if isinstance(value, float):
         if not math.isfinite(value):
-            return f"float({str(value)!r})"
-        return repr(value)
+            return Code(f"float({str(value)!r})")
+        return Code(repr(value))
     if isinstance(value, str):
-        return repr(value)
+        return Code(repr(str(value)))
     if isinstance(value, list):
-        return "[" + ", ".join(py(v) for v in value) + "]"
+        return Code("[" + ", ".join(py(v) for v in value) + "]")
     if isinstance(value, tuple):
         inner = ", ".join(py(v) for v in value)
-        return f"({inner},)" if len(value) == 1 else f"({inner})"
+        return Code(f"({inner},)" if len(value) == 1 else f"({inner})")
     raise TypeError(f"no Python literal for {value!r}")
 
 
-def usd_string(s: str) -> str:
-    """A USD string literal: every character that could end it or break the line is escaped."""
-    escaped = s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\r", "\\r")
-    return f'"{escaped}"'
+def _unprintable(ch: str) -> bool:
+    # str.isprintable is False for controls (NUL, \t, \n, \v, \f, \r, \x1c-\x1f, \x7f, \x85),
+    # the line and paragraph separators \u2028 and \u2029, format characters (bidi overrides),
+    # unassigned code points and lone surrogates (undecodable bytes of a file name).
+    return not ch.isprintable()
+
+
+def usd_string(s: str) -> Code:
+    """A USD string literal. Quotes and backslashes are escaped; every unprintable character is
+    written as `\\xHH` escapes of its UTF-8 bytes, which is how Sdf's text format reads them (a lone
+    surrogate, which has no UTF-8, as the text of its Python escape)."""
+    out = []
+    for ch in s:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif "\ud800" <= ch <= "\udfff":
+            out.append(f"\\\\u{ord(ch):04x}")
+        elif _unprintable(ch):
+            out.append("".join(f"\\x{b:02x}" for b in ch.encode("utf-8")))
+        else:
+            out.append(ch)
+    return Code('"' + "".join(out) + '"')
+
+
+def comment(text: object) -> Code:
+    """Text for inside a comment, in any target: one line that cannot end the comment early.
+
+    A backslash is doubled, every unprintable character is written as its Python escape (`\\n`,
+    `\\r`, `\\x85`, `\\u2028`…: Python ends a `#` comment at a lone \\r too, and other readers at
+    \\u2028), and `*/` (the end of an OpenSCAD block comment) as `*\\/`."""
+    out = []
+    for ch in str(text):
+        if ch == "\\":
+            out.append("\\\\")
+        elif _unprintable(ch):
+            out.append(ch.encode("unicode_escape", "backslashreplace").decode("ascii"))
+        else:
+            out.append(ch)
+    return Code("".join(out).replace("*/", "*\\/"))
+
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def ident(name: object) -> Code:
+    """An identifier of every target (ASCII letters, digits, `_`), checked: anything else raises."""
+    if not isinstance(name, str) or not _IDENT.fullmatch(name):
+        raise ValueError(f"not an identifier: {name!r}")
+    return Code(name)
+
+
+def code(text: object) -> Code:
+    """Text an emitter built and marked as Code; anything else raises (it was never escaped)."""
+    if not isinstance(text, Code):
+        raise TypeError(f"unescaped text reached a template: {text!r}")
+    return text
+
+
+def _finalize(value: object) -> Code:
+    if isinstance(value, Code):
+        return value
+    raise TypeError(f"a template interpolated {value!r} without a filter (py, usd, comment, ident or code)")
+
+
+FILTERS = {"py": py, "usd": usd_string, "comment": comment, "ident": ident, "code": code}
 
 
 @functools.cache
@@ -51,10 +128,10 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         trim_blocks=True,
         lstrip_blocks=True,
-        autoescape=False,  # Python, not HTML: values go through the `py` filter instead
+        autoescape=False,  # not HTML: every value goes through one of FILTERS, and _finalize checks
+        finalize=_finalize,
     )
-    env.filters["py"] = py
-    env.filters["usd"] = usd_string
+    env.filters.update(FILTERS)
     return env
 
 

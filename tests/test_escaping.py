@@ -1,0 +1,205 @@
+"""Strings from a PCG file and its name never become code in a target.
+
+Each hostile program is compiled twice: with hostile text (a file name, labels, descriptions) and
+with benign text of the same shape. The targets' own parsers then see the same program: Python's
+`ast` (blender, infinigen), OpenSCAD's `-o x.ast`, usd-core's Sdf, json (gltf); and the hostile
+strings come back from them unchanged, as data. Every output holds only printable characters
+and newlines, so no reader can find a line break the emitter did not write.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import pathlib
+import shutil
+import subprocess
+
+import pytest
+
+from proc3d import __version__
+from proc3d.backends import templating
+from proc3d.diagnostics import Source
+from proc3d.driver import compile_program
+from proc3d.ir.lower import program_name
+
+ATTACK = '__import__("os").system("touch PWNED")'
+FILE_NAMES = [
+    f"x\n{ATTACK}\n.pcg",
+    f"x\r{ATTACK}\r.pcg",
+    f"x\r\n{ATTACK}\r\n.pcg",
+    f"x\u2028{ATTACK}\u2029.pcg",
+    f"x\x85\x0b\x0c\x1c\x1d\x1e{ATTACK}.pcg",
+    "x\x00nul.pcg",
+    "q\"'.pcg",
+    "back\\slash\\",
+    "*/ cube(100); /*.pcg",
+    "\"\"\" ''' x.pcg",
+    "\u202eevil.pcg",  # a bidi override
+    "x\udcff.pcg",  # an undecodable byte of a file name, as os.fsdecode gives it
+]
+STRINGS = [
+    f'"); {ATTACK} #',
+    f"\n{ATTACK}\n",
+    f"\r{ATTACK}\r",
+    f"x\u2028{ATTACK}\u2029",
+    f"\x85\x0b\x0c\x1c\x1d\x1e\x7f{ATTACK}",
+    "nul\x00",
+    "*/ cube(100); /*",
+    "\"\"\" ''' end",
+    "trailing backslash\\",
+    '#usda 1.0\n)\ndef Xform "evil" {}\n(',
+    "\t// [1:2:3]\n[0:1:2]",
+]
+TARGETS = ["blender", "infinigen", "openscad", "usd", "gltf"]
+PROGRAM = """in width = 1.0 [0.5, 2] {label} {description} @{group}
+in on = true {label}
+box = cube(size=(width, 1, 1))
+lid = cube(size=0.5) |> T(0, 0, 1)
+out join(box, switch(on, lid))
+"""
+
+
+def pcg_string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t") + '"'
+
+
+def program(label: str, description: str, group: str = "size") -> str:
+    return PROGRAM.format(label=pcg_string(label), description=pcg_string(description), group=group)
+
+
+def emit(text: str, filename: str, target: str) -> str:
+    out = compile_program(Source(text, filename), target)[1]
+    assert isinstance(out, str)
+    return out
+
+
+def assert_printable(text: str) -> None:
+    bad = sorted({ch for ch in text if not (ch.isprintable() or ch == "\n")})
+    assert bad == [], f"unescaped characters in the output: {bad!r}"
+
+
+def python_strings(tree: ast.AST) -> list[str]:
+    return [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+
+
+def python_shape(tree: ast.AST) -> str:
+    """The AST with every string constant blanked: the program's structure, not its data."""
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Constant) and isinstance(n.value, str):
+            n.value = ""
+    return ast.dump(tree)
+
+
+def scad_ast(tmp_path: pathlib.Path, text: str, name: str) -> str:
+    scad = tmp_path / f"{name}.scad"
+    scad.write_text(text, encoding="utf-8")
+    out = tmp_path / f"{name}.ast"
+    run = subprocess.run(["openscad", "-o", str(out), str(scad)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and "ERROR" not in run.stderr, run.stderr
+    return out.read_text(encoding="utf-8")
+
+
+def usd_layer(text: str):
+    sdf = pytest.importorskip("pxr.Sdf")
+    layer = sdf.Layer.CreateAnonymous(".usda")
+    assert layer.ImportFromString(text)
+    return layer
+
+
+def usd_outline(layer) -> list[tuple[str, ...]]:
+    outline: list[tuple[str, ...]] = []
+
+    def visit(spec) -> None:
+        outline.append((str(spec.path), *sorted(spec.properties.keys()), *sorted(spec.variantSets.keys())))
+        for child in spec.nameChildren:
+            visit(child)
+        for vset in spec.variantSets.values():
+            for variant in vset.variants.values():
+                visit(variant.primSpec)
+
+    for root in layer.rootPrims:
+        visit(root)
+    return outline
+
+
+@pytest.mark.parametrize("filename", FILE_NAMES, ids=[f"name{i}" for i in range(len(FILE_NAMES))])
+@pytest.mark.parametrize("target", TARGETS)
+def test_a_hostile_file_name_stays_in_comments(tmp_path, target, filename):
+    # The benign name gives the program the same name (program_name keeps only identifier
+    # characters), so the two outputs may differ in comments and doc strings only.
+    benign_name = program_name(filename) + ".pcg"
+    text = program("Width", "How wide")
+    hostile, benign = emit(text, filename, target), emit(text, benign_name, target)
+    assert_printable(hostile)
+    assert hostile.count("\n") == benign.count("\n")
+    if target in ("blender", "infinigen"):
+        assert ast.dump(ast.parse(hostile)) == ast.dump(ast.parse(benign))
+        assert hostile.splitlines()[0].startswith("# Generated by pcgc")
+    elif target == "openscad":
+        if shutil.which("openscad") is None:
+            pytest.skip("openscad is not installed")
+        assert scad_ast(tmp_path, hostile, "hostile") == scad_ast(tmp_path, benign, "benign")
+    elif target == "usd":
+        layer = usd_layer(hostile)
+        assert usd_outline(layer) == usd_outline(usd_layer(benign))
+        shown = pathlib.PurePath(filename).name.encode("utf-8", "backslashreplace").decode("utf-8")
+        assert layer.documentation == f"Generated by pcgc {__version__} from {shown}"
+    else:
+        assert json.loads(hostile) == json.loads(benign)  # glTF does not name its source
+
+
+@pytest.mark.parametrize("hostile", STRINGS, ids=[f"string{i}" for i in range(len(STRINGS))])
+@pytest.mark.parametrize("target", TARGETS)
+def test_hostile_labels_and_descriptions_stay_data(tmp_path, target, hostile):
+    group = "__import__"
+    text = program(hostile, hostile[::-1], group)
+    out, benign = emit(text, "hostile.pcg", target), emit(program("L", "D", group), "hostile.pcg", target)
+    assert_printable(out)
+    if target in ("blender", "infinigen"):
+        tree = ast.parse(out)
+        assert python_shape(tree) == python_shape(ast.parse(benign))
+        # The strings arrive whole: the label as the node label, the description on the socket.
+        assert {hostile[::-1]} <= set(python_strings(ast.parse(out)))
+    elif target == "openscad":
+        if shutil.which("openscad") is None:
+            pytest.skip("openscad is not installed")
+
+        def code(s: str) -> list[str]:  # Customizer annotations (//Description("…")) hold the text
+            return [line.split("(")[0] if line.startswith("//") else line for line in s.splitlines()]
+
+        assert code(scad_ast(tmp_path, out, "hostile")) == code(scad_ast(tmp_path, benign, "benign"))
+    elif target == "usd":
+        layer = usd_layer(out)
+        assert usd_outline(layer) == usd_outline(usd_layer(benign))
+        data = layer.GetAttributeAtPath("/hostile.userProperties:width").customData
+        assert (data["label"], data["description"]) == (hostile, hostile[::-1])
+        assert layer.GetAttributeAtPath("/hostile.userProperties:on").customData["label"] == hostile
+    else:
+        width, on = json.loads(out)["nodes"][0]["extras"]["pcg"]["params"]
+        assert (width["label"], width["description"], width["group"], on["label"]) == (
+            hostile,
+            hostile[::-1],
+            group,
+            hostile,
+        )
+
+
+def test_a_template_cannot_interpolate_a_raw_string():
+    env = templating.environment()
+    with pytest.raises(TypeError, match="without a filter"):
+        env.from_string("# from {{ name }}\n").render(name="x\nimport os")
+    with pytest.raises(TypeError, match="unescaped text"):
+        env.from_string("{{ body|code }}").render(body="os.system('x')")
+    with pytest.raises(ValueError, match="not an identifier"):
+        env.from_string("{{ n|ident }} = 1").render(n="x = __import__('os')")
+    assert env.from_string("# from {{ name|comment }}").render(name="a\nb\r\u2028*/") == "# from a\\nb\\r\\u2028*\\/"
+
+
+def test_every_template_interpolation_has_a_filter():
+    # The finalize check fires only on what a test renders; this reads every template.
+    import re
+
+    for path in templating.TEMPLATES.rglob("*.j2"):
+        for expr in re.findall(r"{{(.*?)}}", path.read_text(encoding="utf-8"), re.S):
+            assert re.search(r"\|\s*(py|usd|comment|ident|code)\s*$", expr), f"{path.name}: {{{{{expr}}}}}"
