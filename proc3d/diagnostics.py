@@ -15,6 +15,7 @@ The catalogue of codes lives in `proc3d.errors`; this module only carries and re
 from __future__ import annotations
 
 import difflib
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -41,15 +42,37 @@ class Span:
         return Span(start[0], start[1], end[0], end[1])
 
 
+def source_lines(text: str) -> list[str]:
+    """The lines of PCG text as the lexer counts them: only `\n` ends a line (a `\r` before it
+    belongs to the line break). str.splitlines also splits at \r, \v, \f, \x1c-\x1e, \x85,
+    \u2028 and \u2029, which the lexer takes as ordinary characters, so every line number that
+    becomes text goes through here. A final newline ends the last line; it starts no new one."""
+    lines = text.split("\n")
+    if len(lines) > 1 and lines[-1] == "":
+        lines.pop()
+    return [line[:-1] if line.endswith("\r") else line for line in lines]
+
+
 @dataclass(frozen=True)
 class Source:
-    """The text being compiled and the name it is reported under."""
+    """The text being compiled and the name it is reported under.
+
+    A leading UTF-8 byte-order mark (which some editors write) is dropped here, the one place every
+    text passes through, so a file, standard input and the API read the same program."""
 
     text: str
     filename: str = "<input>"
 
+    def __post_init__(self) -> None:
+        if self.text.startswith("\ufeff"):
+            object.__setattr__(self, "text", self.text[1:])
+
+    @functools.cached_property
+    def lines(self) -> list[str]:
+        return source_lines(self.text)
+
     def line_text(self, line: int) -> str:
-        lines = self.text.splitlines()
+        lines = self.lines
         return lines[line - 1] if 0 < line <= len(lines) else ""
 
 
@@ -80,8 +103,8 @@ class Diagnostic:
         return out
 
     def render(self, source: Source | None) -> str:
-        head = f"{self.severity}[{self.code}]: {self.message}"
-        filename = source.filename if source else "<input>"
+        head = f"{self.severity}[{self.code}]: {_visible(self.message)}"
+        filename = _visible(source.filename if source else "<input>", keep="")
         if self.span is None:
             lines = [head, f" --> {filename}"]
             gutter = " "
@@ -91,20 +114,47 @@ class Diagnostic:
             lines = [head, f"{gutter}--> {filename}:{self.span.line}:{self.span.col}"]
             text = source.line_text(self.span.line) if source else ""
             if text:
-                # Tabs would misalign the caret; show them as single spaces.
-                shown = text.replace("\t", " ")
-                end = self.span.end_col if self.span.end_line == self.span.line else len(shown) + 1
-                width = max(1, min(end, len(shown) + 1) - self.span.col)
+                end = self.span.end_col if self.span.end_line == self.span.line else len(text) + 1
+                shown, col, end = _window(text, self.span.col, min(end, len(text) + 1))
                 lines += [
                     f"{gutter} |",
                     f"{num} | {shown}",
-                    f"{gutter} | {' ' * (self.span.col - 1)}{'^' * width}",
+                    f"{gutter} | {' ' * (col - 1)}{'^' * max(1, end - col)}",
                 ]
         for note in self.notes:
-            lines.append(f"{gutter} = note: {note}")
+            lines.append(f"{gutter} = note: {_visible(note)}")
         if self.help:
-            lines.append(f"{gutter} = help: {self.help}")
+            lines.append(f"{gutter} = help: {_visible(self.help)}")
         return "\n".join(lines)
+
+
+_WINDOW = 100  # characters of a long source line shown around a diagnostic's column
+
+
+def _window(text: str, col: int, end: int) -> tuple[str, int, int]:
+    """The part of a source line to quote, and the span's columns in it. Tabs would misalign the
+    caret, and a \r or \f would garble the terminal: every unprintable character shows as one
+    space, so the caret stays under its column. A line longer than the window is cut around the
+    column, with `…` where it was cut."""
+    shown = "".join(c if c.isprintable() else " " for c in text)
+    if len(shown) <= _WINDOW:
+        return shown, col, end
+    start = max(0, min(col - 1 - _WINDOW // 5, len(shown) - _WINDOW))
+    stop = start + _WINDOW
+    lead = "…" if start > 0 else ""
+    tail = "…" if stop < len(shown) else ""
+    shift = start - len(lead)
+    return lead + shown[start:stop] + tail, col - shift, min(end, stop + 1) - shift
+
+
+def _visible(text: str, keep: str = "\n") -> str:
+    """Text for a terminal: unprintable characters (escape sequences, \r) as Python escapes."""
+    if text.isprintable():
+        return text
+    return "".join(
+        c if c.isprintable() or c in keep else c.encode("unicode_escape", "backslashreplace").decode("ascii")
+        for c in text
+    )
 
 
 @dataclass
@@ -164,6 +214,11 @@ class PCGError(Exception):
 
 def render_all(diags: Iterable[Diagnostic], source: Source | None) -> str:
     return "\n\n".join(d.render(source) for d in diags)
+
+
+def too_deep(span: Span | None, hint: str = "split it into named steps, one per line") -> Diagnostic:
+    """PCG008, wherever nesting outgrows Python's recursion (parsing, lowering, passes, emitters)."""
+    return Diagnostic("PCG008", "expression nested too deeply", span, hint)
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:

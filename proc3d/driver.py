@@ -8,7 +8,7 @@ from collections.abc import Iterator, Mapping
 
 from proc3d import backends
 from proc3d.atomic import write_atomic
-from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source
+from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source, Span, too_deep
 from proc3d.ir.core import Program
 from proc3d.ir.lower import lower
 from proc3d.ir.passes import PipelineOptions, run_pipeline, specialize
@@ -43,20 +43,50 @@ def lower_source(source: Source) -> Program:
 
 
 def _lower_source(source: Source) -> Program:
-    module = parse_source(source)
-    try:
-        program, diags = lower(module, source)
-    except RecursionError:
-        d = Diagnostics(source)
-        d.error("PCG008", "expression nested too deeply", None, "split it into named steps, one per line")
-        raise PCGError(d.items, source) from None
+    module = parse_source(source)  # the parser and the lowering report PCG008 per statement
+    program, diags = lower(module, source)
     return program.with_(warnings=tuple(diags.warnings))
+
+
+@contextlib.contextmanager
+def nesting_guard(program: Program) -> Iterator[None]:
+    """Passes and emitters that walk the graph recursively: a graph deeper than Python's recursion
+    allows is PCG008 at the statement of its deepest op, never a RecursionError."""
+    try:
+        yield
+    except RecursionError:
+        hint = "build it from fewer, wider steps: join(a, b, c) rather than join(join(a, b), c)"
+        raise PCGError([too_deep(_deepest_span(program), hint)], program.source) from None
+
+
+def _deepest_span(program: Program) -> Span | None:
+    # The expression nested deepest within its own text (operands whose span lies inside the op's),
+    # then the one deepest in the whole graph (a chain of statements, each using the last).
+    spans = program.spans
+    local: dict[object, int] = {}
+    whole: dict[object, int] = {}
+    best: tuple[int, int] = (0, 0)
+    found: Span | None = None
+    for op in program.body:  # operands come first
+        whole[op] = 1 + max((whole.get(o, 0) for o in op.operands), default=0)
+        span = spans.get(op)
+        if span is None:
+            continue
+        inner = [local.get(o, 0) for o in op.operands if o in spans and _inside(spans[o], span)]
+        local[op] = 1 + max(inner, default=0)
+        if (local[op], whole[op]) > best:
+            best, found = (local[op], whole[op]), span
+    return found
+
+
+def _inside(a: Span, b: Span) -> bool:
+    return (b.line, b.col) <= (a.line, a.col) and (a.end_line, a.end_col) <= (b.end_line, b.end_col)
 
 
 def check_source(source: Source, after: str | None = None) -> Program:
     """Lower and run the passes; also look at the program with its default values (warnings only)."""
     lowered = lower_source(source)
-    with gc_paused():
+    with gc_paused(), nesting_guard(lowered):
         program = run_pipeline(lowered, PipelineOptions(after=after))
         if after is not None:
             return program
@@ -125,11 +155,12 @@ def compile_program(
     opts = PipelineOptions(
         native=tgt.native, values=values if (tgt.baked or values) else None, bake=tgt.baked, after=after
     )
-    with gc_paused():
+    with gc_paused(), nesting_guard(program):
         program = run_pipeline(program, opts)
     if tgt.sliders:
         program = program.with_(warnings=program.warnings + tuple(_unbounded_sliders(program, target)))
-    return program, tgt.emit(program)
+    with nesting_guard(program):
+        return program, tgt.emit(program)
 
 
 def _unbounded_sliders(program: Program, target: str) -> list[Diagnostic]:

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
-from proc3d.diagnostics import Diagnostics, Source, Span, did_you_mean
+from proc3d.diagnostics import Diagnostics, Source, Span, did_you_mean, too_deep
 from proc3d.ir import table
 from proc3d.ir.build import full_attrs, result_type
 from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, param, toposort
@@ -21,6 +22,7 @@ from proc3d.lang import ast
 
 _ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "mod", "**": "power"}
 _DEG = math.pi / 180.0
+S = TypeVar("S", bound=ast.Stmt)
 _SUGAR_SLOT = {"T": ("move", "translation"), "R": ("rotate", "rotation"), "S": ("scale", "scale")}
 
 
@@ -74,9 +76,9 @@ class Lowerer:
         outputs: list[tuple[Op | None, ast.Output]] = []
         for stmt in self.module.statements:
             if isinstance(stmt, ast.Output):
-                outputs.append((self.output(stmt), stmt))
+                outputs.append((self._nested(self.output, stmt), stmt))
             elif self._define(stmt):
-                value = self.param(stmt) if isinstance(stmt, ast.Param) else self.assign(stmt)
+                value = self._nested(self._definition, stmt)
                 self.env[stmt.name] = value
                 if value is not None:
                     self.names.setdefault(value, stmt.name)
@@ -102,6 +104,17 @@ class Lowerer:
             spans=self.spans,
             source=self.diags.source,
         )
+
+    def _nested(self, lower_stmt: Callable[[S], Op | None], stmt: S) -> Op | None:
+        """Lower one statement; one nested deeper than Python's recursion is PCG008 at its span."""
+        try:
+            return lower_stmt(stmt)
+        except RecursionError:
+            self.diags.add(too_deep(stmt.span))
+            return None
+
+    def _definition(self, stmt: ast.Param | ast.Assign) -> Op | None:
+        return self.param(stmt) if isinstance(stmt, ast.Param) else self.assign(stmt)
 
     def _define(self, stmt: ast.Param | ast.Assign) -> bool:
         first = self.defined_at.get(stmt.name)
@@ -814,13 +827,7 @@ def _show_default(i: In) -> str:
 def lower(module: ast.Module, source: Source) -> tuple[Program, Diagnostics]:
     """Lower a parsed module. Raises PCGError on errors; returns warnings with the program."""
     lw = Lowerer(module, source)
-    try:
-        prog = lw.run()
-    except RecursionError:
-        lw.error("PCG008", "expression nested too deeply", None, "split it into named steps, one per line")
-        lw.diags.raise_if_errors()
-        raise
-    return prog, lw.diags
+    return lw.run(), lw.diags
 
 
 __all__ = ["BOOL", "Lowerer", "Type", "lower", "program_name"]

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import re
 
-from proc3d.diagnostics import Diagnostics, PCGError, Source, Span
+from proc3d.diagnostics import Diagnostics, PCGError, Source, Span, source_lines
 from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, format_value, param
 from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, ScalarType, Type, parse_type, split_top_level
 
@@ -120,7 +120,7 @@ class _Reader:
 
 def parse_program(text: str, filename: str = "<ir>") -> Program:
     r = _Reader(text, filename)
-    lines = text.splitlines()
+    lines = source_lines(text)  # as Source.line_text counts them for the diagnostics
     if not lines or lines[0].strip() != HEADER:
         raise r.fail(1, f"IR text must start with '{HEADER}'")
     name = "program"

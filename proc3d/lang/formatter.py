@@ -8,6 +8,7 @@ never rewrites its neighbours in a diff.
 
 from __future__ import annotations
 
+from proc3d.diagnostics import source_lines
 from proc3d.lang import ast
 
 # Binding strength, loosest first; mirrors the grammar in pcg.lark.
@@ -94,7 +95,7 @@ def statement(s: ast.Stmt) -> str:
 
 def format_module(module: ast.Module, source_text: str) -> str:
     """Format a parsed module. `source_text` tells where the blank lines were."""
-    blank = {i for i, line in enumerate(source_text.splitlines(), 1) if not line.strip()}
+    blank = {i for i, line in enumerate(source_lines(source_text), 1) if not line.strip()}
     trailing: dict[int, str] = {}  # statement index -> its end-of-line comment
     leading: dict[int, list[str]] = {}  # statement index -> comments inside it, moved above
     standalone: list[ast.Comment] = []

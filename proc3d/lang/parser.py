@@ -9,10 +9,10 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-from lark import Lark, Token, Transformer
+from lark import Lark, Token, Transformer, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
-from proc3d.diagnostics import Diagnostics, Source, Span
+from proc3d.diagnostics import Diagnostics, Source, Span, source_lines, too_deep
 from proc3d.lang import ast
 
 MAX_SOURCE_BYTES = 4 * 1024 * 1024  # a PCG file is a few KB; anything this big is not a program
@@ -338,7 +338,7 @@ def _syntax_diag(err: UnexpectedInput, source: Source, diags: Diagnostics) -> in
         )
         return 0
     if tok.type == "$END" or tok.line is None:
-        lines = source.text.splitlines() or [""]
+        lines = source.lines or [""]
         span = Span.point(len(lines), len(lines[-1]) + 1)
         line = 0
     else:
@@ -378,6 +378,7 @@ def _syntax_diag(err: UnexpectedInput, source: Source, diags: Diagnostics) -> in
 def parse(text: str, filename: str = "<input>") -> ast.Module:
     """Parse PCG text. Raises PCGError carrying every syntax error found (recovering line by line)."""
     source = Source(text, filename)
+    text = source.text  # without a byte-order mark
     diags = Diagnostics(source)
     comments: list[ast.Comment] = []
     work = text
@@ -394,15 +395,38 @@ def parse(text: str, filename: str = "<input>") -> ast.Module:
     else:
         diags.raise_if_errors()
     diags.raise_if_errors()
-    try:
-        statements = _ToAst().transform(tree)
-    except (RecursionError, VisitError) as err:
-        if isinstance(err, VisitError) and not isinstance(err.orig_exc, RecursionError):
-            raise
-        diags.error("PCG008", "expression nested too deeply", None, "split it into named steps, one per line")
-        diags.raise_if_errors()
+    statements = []
+    to_ast = _ToAst()
+    for stmt in tree.children:  # one at a time, so a statement nested too deeply is named
+        if not isinstance(stmt, Tree):
+            continue  # the newlines between statements
+        try:
+            statements.append(to_ast.transform(stmt))
+        except (RecursionError, VisitError) as err:
+            if isinstance(err, VisitError) and not isinstance(err.orig_exc, RecursionError):
+                raise
+            diags.add(too_deep(_tree_span(stmt)))
+    diags.raise_if_errors()
     comments = list(_scan_comments(text))
     return ast.Module(tuple(statements), tuple(comments), filename)
+
+
+def _tree_span(tree: Tree[Token]) -> Span | None:
+    """A parse tree's span from its first and last tokens, found without recursion (it is deep)."""
+
+    def edge(last: bool) -> Token | None:
+        node: Tree[Token] | Token | None = tree
+        while isinstance(node, Tree):
+            kids = [c for c in node.children if c is not None]
+            if not kids:
+                return None
+            node = kids[-1 if last else 0]
+        return node
+
+    first, end = edge(False), edge(True)
+    if first is None or end is None:
+        return None
+    return _tok_span(first).merge(_tok_span(end))
 
 
 def _blank_line(text: str, line: int) -> str:
@@ -415,7 +439,7 @@ def _blank_line(text: str, line: int) -> str:
 
 def _scan_comments(text: str) -> Iterator[ast.Comment]:
     # Lark ignores comments, so the formatter finds them here: '#' outside a string, to end of line.
-    for lineno, line in enumerate(text.splitlines(), 1):
+    for lineno, line in enumerate(source_lines(text), 1):
         in_string = escaped = False
         for col, ch in enumerate(line):
             if in_string:
@@ -467,8 +491,6 @@ def read_source(path: str) -> Source:
             "save the file as UTF-8",
         )
         diags.raise_if_errors()
-    if text.startswith("\ufeff"):
-        text = text[1:]  # a UTF-8 byte-order mark is harmless; drop it
     if "\x00" in text:
         diags.error("PCG005", "file contains NUL bytes; it is not a text file", None, "pass a .pcg file")
         diags.raise_if_errors()
