@@ -143,6 +143,76 @@ def test_int_parameter_ranges():
     assert codes("in n = 4 [3, 12]\nout cylinder(vertices=n)\n") == []
     assert codes("in n = 4 [3.5, 12]\nout cylinder(vertices=n)\n") == ["PCG031"]
     assert codes("in on = true [0, 1]\nout switch(on, cube())\n") == ["PCG031"]
-    assert codes("in n = -2 [-5, -1]\nout T(cube(), z=n)\n") == []
-    assert codes("in n = -2 [-5, -1]\nout cube(size=n)\n") == ["PCG102"]
+    # Negative int ranges are valid; an int that only moves or sizes something warns (PCG105).
+    assert codes("in n = -2 [-5, -1]\nout T(cube(), z=n)\n") == ["PCG105"]
+    assert codes("in n = -2 [-5, -1]\nout cube(size=n)\n") == ["PCG105", "PCG102"]
     assert codes("in n = 4 [1, 12]\nout cylinder(vertices=n)\n") == ["PCG103"]
+
+
+# ── newcomer hints: PCG105 and the table of common mistakes ───────────────────────────────────
+
+
+def test_an_int_slider_that_only_feeds_floats_warns():
+    assert codes("in x = 1 [0, 2]\nout cube(size=x)\n") == ["PCG105"]
+    assert codes("in a = 45 [0, 90]\nout cube() |> R(0, 0, a)\n") == ["PCG105"]
+    assert codes("in n = 2 [1, 5]\nout switch(n > 2, cube(size=n * 2))\n") == ["PCG105"]
+
+
+def test_an_int_that_reaches_a_count_anywhere_does_not_warn():
+    assert codes("in n = 8 [3, 64]\nout cylinder(vertices=n)\n") == []
+    assert codes("in n = 8 [3, 64]\nout cylinder(radius=n, vertices=n + 1)\n") == []  # through int math
+    assert codes("in n = 4 [3, 9]\nm = switch(true, n, 3) * 2\nout cylinder(vertices=m, depth=n)\n") == []
+    assert codes("in n = 3 [1, 5]\nout array(cube(), count=n, offset=(n, 0, 0))\n") == []
+    # Without a range there is no slider step to speak of; a float is what was asked for.
+    assert codes("in x = 1\nout cube(size=x)\n") == [] and codes("in x = 1.0 [0, 2]\nout cube(size=x)\n") == []
+
+
+def test_the_int_slider_hint_spells_out_the_float_parameter():
+    (w,) = check("in x = 1 [0, 2]\nout cube(size=x)\n").warnings
+    assert w.help == "for a continuous slider write the default with a decimal point: in x = 1.0 [0, 2]"
+    assert w.span is not None and (w.span.line, w.span.col, w.span.end_col) == (1, 4, 5)
+    assert codes("in x = 1.0 [0, 2]\nout cube(size=x)\n") == []  # and the fix is quiet
+
+
+def hint(src: str) -> str | None:
+    from proc3d.diagnostics import PCGError
+
+    try:
+        check(src)
+    except PCGError as err:
+        return err.diagnostics[0].help
+    raise AssertionError("no error")
+
+
+def test_names_from_other_tools_get_pcgs_way_of_saying_it():
+    assert "T(g, x, y, z)" in str(hint("out translate(cube(), (1, 0, 0))\n"))
+    assert "transform(g, translation=" in str(hint("out cube() |> move(1, 0, 0)\n"))
+    assert "R(g, x, y, z)" in str(hint("out rotate(cube(), (0, 0, 90))\n"))
+    assert "S(g, s)" in str(hint("out scale(cube(), 2)\n"))  # scale is a node, of vectors
+    assert (
+        hint("out cylinder(height=2)\n")
+        == "cylinder calls it 'depth' (its length along Z, Blender's name): cylinder(depth=…)"
+    )
+    assert "'depth'" in str(hint("out cone(height=2)\n"))
+    assert "'vertices'" in str(hint("out cylinder(segments=8)\n"))  # not did-you-mean's side_segments
+    assert str(hint("out box(width=2)\n")).startswith("box calls it 'size'")  # an alias, by its name
+    # Everything else still gets did-you-mean.
+    assert hint("out cylnder()\n") == "did you mean 'cylinder'?"
+    assert hint("out cylinder(raduis=1)\n") == "did you mean 'radius'?"
+
+
+def test_the_mistakes_table_agrees_with_the_node_table():
+    from proc3d.ir import mistakes, table
+
+    def node(name: str):
+        return next(n for fs in table.FUNCTIONS.values() for n in fs if (n.overload or n.name) == name)
+
+    for (name, wrong), (right, _) in mistakes.ARGUMENTS.items():
+        nd = node(name)
+        real = {i.name for i in nd.inputs} | {o.name for o in nd.options}
+        assert wrong not in real and right in real, (name, wrong, right)
+    for name, text in mistakes.NODES.items():
+        # A hint never shadows a real node, except the math nodes people hand geometry to.
+        assert name not in table.FUNCTIONS or name in ("scale", "add", "subtract"), name
+        for called in re.findall(r"\b([A-Za-z_]\w*)\(", text):
+            assert called in table.FUNCTIONS or called in table.SUGARS, (name, called)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import TypeVar
 
 from proc3d.diagnostics import Diagnostics, Source, Span, did_you_mean, too_deep
-from proc3d.ir import table
+from proc3d.ir import mistakes, table
 from proc3d.ir.build import full_attrs, result_type
 from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, param, toposort
 from proc3d.ir.schema import In, NodeDef, Opt, Sugar
@@ -95,6 +95,7 @@ class Lowerer:
         out = outputs[0][0]
         assert out is not None
         self._warn_unused(out)
+        self._warn_int_sliders(out)
         return Program(
             name=program_name(self.module.filename),
             params=tuple(self.params),
@@ -151,6 +152,26 @@ class Lowerer:
                         stmt.name_span,
                         "add it to the output (join it in), or remove it",
                     )
+
+    def _warn_int_sliders(self, out: Op) -> None:
+        # `in x = 1 [0, 2]` is an int, so its slider moves in steps of 1. That is right for a count,
+        # and a surprise when every use takes a float anyway: warn then (PCG105), and only then.
+        users: dict[Op, list[tuple[Op, int]]] = {}
+        for op in toposort([out]):
+            for k, o in enumerate(op.operands):
+                users.setdefault(o, []).append((op, k))
+        for spec in self.params:
+            op = self.env.get(spec.name)
+            if spec.type != INT or spec.min is None or op is None or op not in users:
+                continue  # a float, a bool, no range, or unused (PCG100 says so)
+            if not _needs_int(op, users):
+                self.diags.warning(
+                    "PCG105",
+                    f"int parameter '{spec.name}' only feeds float inputs, so its slider moves in whole steps",
+                    self.defined_at[spec.name],
+                    f"for a continuous slider write the default with a decimal point: "
+                    f"in {spec.name} = {spec.default}.0 [{spec.min}, {spec.max}]",
+                )
 
     def output(self, stmt: ast.Output) -> Op | None:
         op = self.expr(stmt.value)
@@ -433,7 +454,11 @@ class Lowerer:
                 self.error("PCG012", f"'{e.func}' is a value, not a node", e.func_span, f"use it by name: {e.func}")
             else:
                 names = [*table.FUNCTIONS, *table.SUGARS]
-                hint = did_you_mean(e.func, names) or "see docs/nodes.md for the list of nodes"
+                hint = (
+                    mistakes.node_hint(e.func)
+                    or did_you_mean(e.func, names)
+                    or "see docs/nodes.md for the list of nodes"
+                )
                 self.error("PCG012", f"unknown node '{e.func}'", e.func_span, hint)
             for a in (*e.args, *(k.value for k in e.kwargs)):
                 self.expr(a)  # still report errors inside the arguments
@@ -482,7 +507,7 @@ class Lowerer:
         names = [i.name for i in sig.inputs] + [o.name for o in sig.options]
         for kw in e.kwargs:
             if kw.name not in names:
-                hint = did_you_mean(kw.name, names) or _signature_hint(e.func, sig.inputs, sig.options)
+                hint = _argument_hint(e.func, kw.name, sig.inputs, sig.options)
                 self.error("PCG013", f"{e.func} has no argument '{kw.name}'", kw.span, hint)
 
     def _pick(
@@ -578,8 +603,7 @@ class Lowerer:
                     continue
                 slots[name] = a
             else:
-                names = [i.name for i in inputs] + [o.name for o in options]
-                hint = did_you_mean(name, names) or _signature_hint(fname, inputs, options)
+                hint = _argument_hint(fname, name, inputs, options)
                 self.error("PCG013", f"{fname} has no argument '{name}'", kw.span, hint)
                 ok = False
         ops: list[Op] = []
@@ -723,7 +747,7 @@ class Lowerer:
             )
             return None
         elif not assignable(op.type, want):
-            hint = None
+            hint = mistakes.node_hint(_pcg_name(fname)) if isinstance(op.type, GeometryType) else None
             if want == FLOAT and op.type == VECTOR:
                 hint = "pick a component with .x, .y or .z"
                 if fname in _SUGAR_SLOT:
@@ -789,6 +813,23 @@ class Lowerer:
         return op
 
 
+def _needs_int(value: Op, users: dict[Op, list[tuple[Op, int]]]) -> bool:
+    """Whether an int value reaches an input declared int (a count), directly or through int
+    results (n + 1, switch(c, n, 2)); a float input or a comparison takes any number."""
+    stack, seen = [value], {value}
+    while stack:
+        v = stack.pop()
+        for user, k in users.get(v, ()):
+            nd = table.NODES[user.name]
+            declared = nd.inputs[0] if nd.variadic else nd.inputs[k]
+            if declared.type == INT:
+                return True
+            if user.type == INT and user not in seen:
+                seen.add(user)
+                stack.append(user)
+    return False
+
+
 def _is_option_literal(e: ast.Expr) -> bool:
     return isinstance(e, ast.String)
 
@@ -807,6 +848,22 @@ def _kind_hint(need: str, got: str) -> str:
     if need == "mesh" and "instances" in got:
         return "realize the instances first: realize(…)"
     return f"pass a {need}"
+
+
+def _pcg_name(fname: str) -> str:
+    """The PCG name of a called function: an alias (box, sphere) gives its node's name."""
+    nodes = table.FUNCTIONS.get(fname)
+    return (nodes[0].overload or nodes[0].name) if nodes else fname
+
+
+def _argument_hint(fname: str, name: str, inputs: tuple[In, ...], options: tuple[Opt, ...]) -> str:
+    """For an unknown keyword: a known mistake's fix, else the closest real name, else the signature."""
+    names = [i.name for i in inputs] + [o.name for o in options]
+    return (
+        mistakes.argument_hint(_pcg_name(fname), name, fname)
+        or did_you_mean(name, names)
+        or _signature_hint(fname, inputs, options)
+    )
 
 
 def _signature_hint(fname: str, inputs: tuple[In, ...], options: tuple[Opt, ...]) -> str:
