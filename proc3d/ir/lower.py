@@ -161,10 +161,10 @@ class Lowerer:
             for k, o in enumerate(op.operands):
                 users.setdefault(o, []).append((op, k))
         for spec in self.params:
-            op = self.env.get(spec.name)
-            if spec.type != INT or spec.min is None or op is None or op not in users:
+            value = self.env.get(spec.name)
+            if spec.type != INT or spec.min is None or value is None or value not in users:
                 continue  # a float, a bool, no range, or unused (PCG100 says so)
-            if not _needs_int(op, users):
+            if not _needs_int(value, users):
                 self.diags.warning(
                     "PCG105",
                     f"int parameter '{spec.name}' only feeds float inputs, so its slider moves in whole steps",
