@@ -5,7 +5,15 @@
     [p.name for p in program.params]
     proc3d.compile(text, "ir", params={"leg_height": 2.0})
 
-Errors are raised as `proc3d.PCGError`, which carries structured `Diagnostic`s.
+    model = proc3d.load("table.pcg")   # live edits (docs/evaluator.md)
+    model.params                       # `pcgc params --json` entries, each with its current "value"
+    model.values                       # {"leg_height": 0.72, ...}
+    model.set(leg_height=1.0)          # checked; a bad value raises PCGError and changes nothing
+    model.mesh()                       # the Mesh at the current values, recomputed incrementally
+    model.undo(); model.redo()         # True when there was a step to take
+
+Errors are raised as `proc3d.PCGError`, which carries structured `Diagnostic`s. Text given to
+the API reads as a file does (a byte-order mark is dropped).
 Attributes are imported lazily so that `pcgc --help` stays fast.
 """
 
@@ -55,7 +63,10 @@ def compile(
 
 
 def load(path: str, vertex_limit: int = 10_000_000) -> Model:
-    """Load a .pcg file for live editing: `.params`, `.set(**values)`, `.mesh()`, `.undo()`, `.redo()`.
+    """Load a .pcg file for live editing (docs/evaluator.md): `.params` (the `pcgc params --json`
+    entries with each current "value"), `.values` (name -> current value), `.set(**values)`
+    (checked as --set; a bad value raises PCGError and changes nothing), `.mesh()`, and `.undo()` /
+    `.redo()` (True when there was a step to take).
 
     A mesh that would exceed `vertex_limit` vertices is refused (PCG400) before it is allocated."""
     from proc3d.driver import check_source, read_source
