@@ -124,3 +124,18 @@ def test_the_api_reads_a_byte_order_mark_as_files_do(tmp_path):
     assert proc3d.check("\ufeffout cube()\n").output.name == "cube"
     assert proc3d.parse("\ufeffout cube()\n").statements
     assert format_source("\ufeffout  cube()\n") == "out cube()\n"
+
+
+def test_file_level_errors_that_have_a_place_name_it(tmp_path):
+    def read_error(data: bytes) -> tuple[int, int] | None:
+        path = tmp_path / "f.pcg"
+        path.write_bytes(data)
+        with pytest.raises(PCGError) as err:
+            check_source(read_source(str(path)))
+        (d,) = err.value.diagnostics
+        return (d.span.line, d.span.col) if d.span else None
+
+    assert read_error(b"in a = 1.0\nout cube()\x00\n") == (2, 11)  # PCG005: the first NUL
+    assert read_error(b"\xef\xbb\xbfout cube()  # caf\xe9\n") == (1, 18)  # after a BOM, as the lexer counts
+    assert read_error(b"leg = cube()\n") == (1, 13)  # PCG040: where the `out` would go
+    assert read_error(b"# nothing\n") == (1, 1)  # PCG007

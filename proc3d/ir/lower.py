@@ -68,7 +68,7 @@ class Lowerer:
 
     def run(self) -> Program:
         if not self.module.statements:
-            self.error("PCG007", "the program is empty", None, "a program needs at least `out <geometry>`")
+            self.error("PCG007", "the program is empty", Span.point(1, 1), "a program needs at least `out <geometry>`")
             self.diags.raise_if_errors()
         for stmt in self.module.statements:
             if isinstance(stmt, ast.Param | ast.Assign):
@@ -83,7 +83,9 @@ class Lowerer:
                 if value is not None:
                     self.names.setdefault(value, stmt.name)
         if not outputs:
-            self.error("PCG040", "the program has no `out` statement", None, "end it with `out <geometry>`")
+            lines = self.module_lines()
+            end = Span.point(len(lines), len(lines[-1]) + 1)  # where the `out` would go
+            self.error("PCG040", "the program has no `out` statement", end, "end it with `out <geometry>`")
         for _, extra in outputs[1:]:
             self.error(
                 "PCG041",
@@ -105,6 +107,10 @@ class Lowerer:
             spans=self.spans,
             source=self.diags.source,
         )
+
+    def module_lines(self) -> list[str]:
+        source = self.diags.source
+        return (source.lines if source is not None else []) or [""]
 
     def _nested(self, lower_stmt: Callable[[S], Op | None], stmt: S) -> Op | None:
         """Lower one statement; one nested deeper than Python's recursion is PCG008 at its span."""

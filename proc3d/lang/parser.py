@@ -483,6 +483,8 @@ def read_source(path: str) -> Source:
     except UnicodeDecodeError as err:
         line = data[: err.start].count(b"\n") + 1
         col = len(data[data.rfind(b"\n", 0, err.start) + 1 : err.start].decode("utf-8", "replace")) + 1
+        if line == 1 and data.startswith(b"\xef\xbb\xbf"):
+            col -= 1  # Source drops the byte-order mark, and columns count from after it
         diags = Diagnostics(Source(data.decode("utf-8", "replace"), path))  # to show the line
         diags.error(
             "PCG005",
@@ -491,15 +493,24 @@ def read_source(path: str) -> Source:
             "save the file as UTF-8",
         )
         diags.raise_if_errors()
-    if "\x00" in text:
-        diags.error("PCG005", "file contains NUL bytes; it is not a text file", None, "pass a .pcg file")
+    source = Source(text, path)
+    nul = source.text.find("\x00")
+    if nul >= 0:
+        line = source.text.count("\n", 0, nul) + 1
+        diags = Diagnostics(source)
+        diags.error(
+            "PCG005",
+            "file contains NUL bytes; it is not a text file",
+            Span.point(line, nul - source.text.rfind("\n", 0, nul)),
+            "pass a .pcg file",
+        )
         diags.raise_if_errors()
-    return Source(text, path)
+    return source
 
 
 def parse_source(source: Source) -> ast.Module:
     if not source.text.strip():
         diags = Diagnostics(source)
-        diags.error("PCG007", "the program is empty", None, "a program needs at least `out <geometry>`")
+        diags.error("PCG007", "the program is empty", Span.point(1, 1), "a program needs at least `out <geometry>`")
         diags.raise_if_errors()
     return parse(source.text, source.filename)
