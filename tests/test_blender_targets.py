@@ -105,7 +105,8 @@ HOSTILE = (
     'in import = 1.0 [0, 2] "\\"); open(\\"PWNED\\", \\"w\\") #"'
     ' "\\"\\"\\"\\nopen(\\"PWNED\\", \\"w\\")\\n" @__import__\n'
     "in exec = true \"'''); open('PWNED','w') #\"\n"
-    "__builtins__ = cube(size=import) |> T(0, 0, 1)\n"
+    "in Geometry = 1.0 [0.5, 2]\n"  # the name of the group's own geometry socket (infinigen renames it)
+    "__builtins__ = cube(size=import * Geometry) |> T(0, 0, 1)\n"
     "lambda = switch(exec, __builtins__)\n"
     "out lambda\n"
 )

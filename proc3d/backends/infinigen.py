@@ -16,7 +16,7 @@ from typing import Any
 from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.blender_graph import blender_graph
-from proc3d.backends.templating import Code, ident, py, render
+from proc3d.backends.templating import Code, ident, py, render, unique_names
 from proc3d.ir.core import Program
 
 # bl_idname -> the attribute of infinigen 1.15.5's `Nodes` that holds it (checked against the real
@@ -56,11 +56,16 @@ NODES_ENUM = {
 _SOCKET_NAMES = {"A_Float": "A", "B_Float": "B", "Factor_Float": "Factor", "A_Vector": "A", "B_Vector": "B"}
 
 
+# The group add_geomod makes already has a geometry input called "Geometry", and NodeWrangler
+# finds group inputs by name: a parameter of that name would get the geometry socket.
+_GROUP_SOCKETS = ("Geometry",)
+
+
 def _source(entry: dict[str, Any]) -> Code:
     return Code(f"_out({ident(entry['link'])}, {py(entry['output'])})")
 
 
-def _node(n: dict[str, Any]) -> dict[str, Any]:
+def _node(n: dict[str, Any], sockets: dict[str, str]) -> dict[str, Any]:
     inputs: list[dict[str, Any]] = []
     multi: dict[Any, list[Code]] = {}
     for i in n["inputs"]:
@@ -70,7 +75,7 @@ def _node(n: dict[str, Any]) -> dict[str, Any]:
         if "value" in i:
             inputs.append({"key": key, "value": py(i["value"])})
         elif "param" in i:
-            inputs.append({"key": key, "value": Code(f"group_input.outputs[{py(i['param'])}]")})
+            inputs.append({"key": key, "value": Code(f"group_input.outputs[{py(sockets[i['param']])}]")})
         elif i.get("multi"):
             if key not in multi:
                 multi[key] = []
@@ -91,11 +96,14 @@ def _node(n: dict[str, Any]) -> dict[str, Any]:
 def emit(program: Program) -> str:
     graph = blender_graph(program)
     source_name = program.source.filename if program.source else "<input>"
+    names = [p["name"] for p in graph["params"]]
+    sockets = dict(zip(names, unique_names(names, _GROUP_SOCKETS), strict=True))
+    params = [{**p, "socket": sockets[p["name"]]} for p in graph["params"]]
     out = graph["output"]
     if "link" in out:
         output = _source(out)
     elif "param" in out:
-        output = Code(f"group_input.outputs[{py(out['param'])}]")
+        output = Code(f"group_input.outputs[{py(sockets[out['param']])}]")
     else:
         output = Code("None")
     first = graph["params"][0] if graph["params"] else None
@@ -107,8 +115,8 @@ def emit(program: Program) -> str:
         module_name=program.name,
         example_kwarg=example,
         name=graph["name"],
-        params=graph["params"],
-        nodes=[_node(n) for n in graph["nodes"]],
+        params=params,
+        nodes=[_node(n, sockets) for n in graph["nodes"]],
         output=output,
     )
 

@@ -20,6 +20,7 @@ import functools
 import math
 import pathlib
 import re
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import jinja2
@@ -92,6 +93,25 @@ def comment(text: object) -> Code:
         else:
             out.append(ch)
     return Code("".join(out).replace("*/", "*\\/"))
+
+
+def unique_names(wanted: Sequence[str], reserved: Iterable[str] = ()) -> list[str]:
+    """Names unique by construction, one per wanted name, for targets that need them so (USD's
+    sibling prims, Infinigen's group sockets): the first to want a name has it, unless it is
+    reserved; any other gets the first `name_N` that nothing wants, reserves or was given."""
+    taken = set(wanted) | set(reserved)
+    given = set(reserved)
+    out = []
+    for name in wanted:
+        if name in given:
+            n = 1
+            while f"{name}_{n}" in taken:
+                n += 1
+            name = f"{name}_{n}"
+            taken.add(name)
+        given.add(name)
+        out.append(name)
+    return out
 
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

@@ -12,7 +12,7 @@ prim hierarchy follows the program's structure, evaluated at the parameter value
   `pcg:rings`);
 - any other geometry is a `Mesh`, from the reference evaluator.
 Prims are named after their PCG names (an unnamed part after its node and a counter); siblings that
-want the same name get `name_N` suffixes that no sibling wants (`sibling_names`), so names are unique
+want the same name get `name_N` suffixes that no sibling wants (`templating.unique_names`), so names are unique
 by construction. Parameters are custom attributes `userProperties:NAME` holding the value, with
 label, description, default, min and max in their customData; every string goes through
 `templating.usd_string`.
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import pathlib
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,7 +31,7 @@ import numpy as np
 
 from proc3d import __version__
 from proc3d.backends import Target
-from proc3d.backends.templating import Code, render, usd_string
+from proc3d.backends.templating import Code, render, unique_names, usd_string
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
 from proc3d.geometry.evaluate import Evaluator
 from proc3d.geometry.operations import realize
@@ -244,26 +243,9 @@ class _Builder:
         return Prim("PointInstancer", name, attrs, [Prim("Scope", "Prototypes", children=[proto])])
 
 
-def sibling_names(wanted: Sequence[str]) -> list[str]:
-    """Prim names for siblings, unique by construction (USD refuses a layer with two): the first to
-    want a name has it; a later one gets the first `name_N` that no sibling wants or was given."""
-    taken = set(wanted)
-    given: set[str] = set()
-    out = []
-    for name in wanted:
-        if name in given:
-            n = 1
-            while f"{name}_{n}" in taken:
-                n += 1
-            name = f"{name}_{n}"
-            taken.add(name)
-        given.add(name)
-        out.append(name)
-    return out
-
-
 def _unique(prims: list[Prim]) -> None:
-    for prim, name in zip(prims, sibling_names([p.name for p in prims]), strict=True):
+    # USD refuses a layer with two siblings of one name.
+    for prim, name in zip(prims, unique_names([p.name for p in prims]), strict=True):
         prim.name = name
 
 

@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'airplane'
 PARAMS = {
-    'length': {"type": 'NodeSocketFloat', "default": 4.0, "min": 2.0, "max": 8.0, "description": 'Length'},
-    'diameter': {"type": 'NodeSocketFloat', "default": 0.5, "min": 0.3, "max": 1.0, "description": 'Fuselage diameter'},
-    'span': {"type": 'NodeSocketFloat', "default": 4.2, "min": 2.0, "max": 8.0, "description": 'Wing span'},
-    'sweep': {"type": 'NodeSocketFloat', "default": 20.0, "min": 0.0, "max": 40.0, "description": 'Backward sweep of the wings in degrees'},
-    'engines_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Engines'},
+    'length': {"socket": 'length', "type": 'NodeSocketFloat', "default": 4.0, "min": 2.0, "max": 8.0, "description": 'Length'},
+    'diameter': {"socket": 'diameter', "type": 'NodeSocketFloat', "default": 0.5, "min": 0.3, "max": 1.0, "description": 'Fuselage diameter'},
+    'span': {"socket": 'span', "type": 'NodeSocketFloat', "default": 4.2, "min": 2.0, "max": 8.0, "description": 'Wing span'},
+    'sweep': {"socket": 'sweep', "type": 'NodeSocketFloat', "default": 20.0, "min": 0.0, "max": 40.0, "description": 'Backward sweep of the wings in degrees'},
+    'engines_on': {"socket": 'engines_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Engines'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -567,6 +568,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,14 +10,14 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'armchair'
 PARAMS = {
-    'width': {"type": 'NodeSocketFloat', "default": 0.85, "min": 0.6, "max": 1.2, "description": 'Width'},
-    'depth': {"type": 'NodeSocketFloat', "default": 0.8, "min": 0.6, "max": 1.0, "description": 'Depth'},
-    'seat_height': {"type": 'NodeSocketFloat', "default": 0.42, "min": 0.3, "max": 0.5, "description": 'Seat height'},
-    'arm_width': {"type": 'NodeSocketFloat', "default": 0.14, "min": 0.06, "max": 0.25, "description": 'Arm width'},
-    'arm_height': {"type": 'NodeSocketFloat', "default": 0.62, "min": 0.5, "max": 0.8, "description": 'Arm height'},
-    'arms_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Arms'},
-    'back_height': {"type": 'NodeSocketFloat', "default": 0.85, "min": 0.6, "max": 1.1, "description": 'Back height'},
-    'leg_height': {"type": 'NodeSocketFloat', "default": 0.1, "min": 0.03, "max": 0.2, "description": 'Leg height'},
+    'width': {"socket": 'width', "type": 'NodeSocketFloat', "default": 0.85, "min": 0.6, "max": 1.2, "description": 'Width'},
+    'depth': {"socket": 'depth', "type": 'NodeSocketFloat', "default": 0.8, "min": 0.6, "max": 1.0, "description": 'Depth'},
+    'seat_height': {"socket": 'seat_height', "type": 'NodeSocketFloat', "default": 0.42, "min": 0.3, "max": 0.5, "description": 'Seat height'},
+    'arm_width': {"socket": 'arm_width', "type": 'NodeSocketFloat', "default": 0.14, "min": 0.06, "max": 0.25, "description": 'Arm width'},
+    'arm_height': {"socket": 'arm_height', "type": 'NodeSocketFloat', "default": 0.62, "min": 0.5, "max": 0.8, "description": 'Arm height'},
+    'arms_on': {"socket": 'arms_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Arms'},
+    'back_height': {"socket": 'back_height', "type": 'NodeSocketFloat', "default": 0.85, "min": 0.6, "max": 1.1, "description": 'Back height'},
+    'leg_height': {"socket": 'leg_height', "type": 'NodeSocketFloat', "default": 0.1, "min": 0.03, "max": 0.2, "description": 'Leg height'},
 }
 
 
@@ -31,8 +31,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -503,6 +504,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,13 +10,13 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'bar_stool'
 PARAMS = {
-    'seat_height': {"type": 'NodeSocketFloat', "default": 0.75, "min": 0.55, "max": 0.85, "description": 'Seat height'},
-    'seat_radius': {"type": 'NodeSocketFloat', "default": 0.18, "min": 0.12, "max": 0.25, "description": 'Seat radius'},
-    'seat_thickness': {"type": 'NodeSocketFloat', "default": 0.04, "min": 0.02, "max": 0.08, "description": 'Seat thickness'},
-    'leg_radius': {"type": 'NodeSocketFloat', "default": 0.015, "min": 0.01, "max": 0.03, "description": 'Leg radius'},
-    'splay': {"type": 'NodeSocketFloat', "default": 8.0, "min": 0.0, "max": 15.0, "description": 'Outward lean of each leg in degrees'},
-    'footrest_height': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.15, "max": 0.45, "description": 'Footrest height'},
-    'back_on': {"type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'Low back'},
+    'seat_height': {"socket": 'seat_height', "type": 'NodeSocketFloat', "default": 0.75, "min": 0.55, "max": 0.85, "description": 'Seat height'},
+    'seat_radius': {"socket": 'seat_radius', "type": 'NodeSocketFloat', "default": 0.18, "min": 0.12, "max": 0.25, "description": 'Seat radius'},
+    'seat_thickness': {"socket": 'seat_thickness', "type": 'NodeSocketFloat', "default": 0.04, "min": 0.02, "max": 0.08, "description": 'Seat thickness'},
+    'leg_radius': {"socket": 'leg_radius', "type": 'NodeSocketFloat', "default": 0.015, "min": 0.01, "max": 0.03, "description": 'Leg radius'},
+    'splay': {"socket": 'splay', "type": 'NodeSocketFloat', "default": 8.0, "min": 0.0, "max": 15.0, "description": 'Outward lean of each leg in degrees'},
+    'footrest_height': {"socket": 'footrest_height', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.15, "max": 0.45, "description": 'Footrest height'},
+    'back_on': {"socket": 'back_on', "type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'Low back'},
 }
 
 
@@ -30,8 +30,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -436,6 +437,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

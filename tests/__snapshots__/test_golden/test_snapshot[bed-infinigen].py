@@ -10,17 +10,17 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'bed'
 PARAMS = {
-    'bed_width': {"type": 'NodeSocketFloat', "default": 1.4, "min": 0.9, "max": 2.0, "description": 'Mattress width; a bed wide enough for two pillows gets two'},
-    'bed_length': {"type": 'NodeSocketFloat', "default": 2.0, "min": 1.8, "max": 2.2, "description": 'Bed length'},
-    'frame_height': {"type": 'NodeSocketFloat', "default": 0.2, "min": 0.1, "max": 0.35, "description": 'Frame height'},
-    'storage_base': {"type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'A closed base down to the floor instead of legs'},
-    'leg_height': {"type": 'NodeSocketFloat', "default": 0.15, "min": 0.05, "max": 0.3, "description": 'Leg height'},
-    'leg_size': {"type": 'NodeSocketFloat', "default": 0.06, "min": 0.04, "max": 0.1, "description": 'Leg thickness'},
-    'mattress_height': {"type": 'NodeSocketFloat', "default": 0.22, "min": 0.1, "max": 0.35, "description": 'Mattress height'},
-    'pillow_size': {"type": 'NodeSocketVector', "default": [0.55, 0.35, 0.12], "min": None, "max": None, "description": 'Width, depth and height of a pillow'},
-    'headboard_height': {"type": 'NodeSocketFloat', "default": 0.8, "min": 0.5, "max": 1.2, "description": 'Height above the frame'},
-    'buttons_x': {"type": 'NodeSocketInt', "default": 6, "min": 2, "max": 12, "description": 'Buttons across'},
-    'buttons_z': {"type": 'NodeSocketInt', "default": 3, "min": 2, "max": 6, "description": 'Buttons up'},
+    'bed_width': {"socket": 'bed_width', "type": 'NodeSocketFloat', "default": 1.4, "min": 0.9, "max": 2.0, "description": 'Mattress width; a bed wide enough for two pillows gets two'},
+    'bed_length': {"socket": 'bed_length', "type": 'NodeSocketFloat', "default": 2.0, "min": 1.8, "max": 2.2, "description": 'Bed length'},
+    'frame_height': {"socket": 'frame_height', "type": 'NodeSocketFloat', "default": 0.2, "min": 0.1, "max": 0.35, "description": 'Frame height'},
+    'storage_base': {"socket": 'storage_base', "type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'A closed base down to the floor instead of legs'},
+    'leg_height': {"socket": 'leg_height', "type": 'NodeSocketFloat', "default": 0.15, "min": 0.05, "max": 0.3, "description": 'Leg height'},
+    'leg_size': {"socket": 'leg_size', "type": 'NodeSocketFloat', "default": 0.06, "min": 0.04, "max": 0.1, "description": 'Leg thickness'},
+    'mattress_height': {"socket": 'mattress_height', "type": 'NodeSocketFloat', "default": 0.22, "min": 0.1, "max": 0.35, "description": 'Mattress height'},
+    'pillow_size': {"socket": 'pillow_size', "type": 'NodeSocketVector', "default": [0.55, 0.35, 0.12], "min": None, "max": None, "description": 'Width, depth and height of a pillow'},
+    'headboard_height': {"socket": 'headboard_height', "type": 'NodeSocketFloat', "default": 0.8, "min": 0.5, "max": 1.2, "description": 'Height above the frame'},
+    'buttons_x': {"socket": 'buttons_x', "type": 'NodeSocketInt', "default": 6, "min": 2, "max": 12, "description": 'Buttons across'},
+    'buttons_z': {"socket": 'buttons_z', "type": 'NodeSocketInt', "default": 3, "min": 2, "max": 6, "description": 'Buttons up'},
 }
 
 
@@ -34,8 +34,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -734,6 +735,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,14 +10,14 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'bookshelf'
 PARAMS = {
-    'shelf_width': {"type": 'NodeSocketFloat', "default": 0.8, "min": 0.4, "max": 2.0, "description": 'Width'},
-    'shelf_depth': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.2, "max": 0.5, "description": 'Depth'},
-    'shelf_height': {"type": 'NodeSocketFloat', "default": 1.8, "min": 0.6, "max": 2.5, "description": 'Height'},
-    'board': {"type": 'NodeSocketFloat', "default": 0.018, "min": 0.012, "max": 0.04, "description": 'Board thickness'},
-    'target_spacing': {"type": 'NodeSocketFloat', "default": 0.35, "min": 0.2, "max": 0.6, "description": 'Wanted distance between shelves; rounded to fit the height'},
-    'back_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Shelves taller than 2 m always get a back panel for bracing'},
-    'books_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Books'},
-    'book_width': {"type": 'NodeSocketFloat', "default": 0.03, "min": 0.015, "max": 0.08, "description": 'Book thickness'},
+    'shelf_width': {"socket": 'shelf_width', "type": 'NodeSocketFloat', "default": 0.8, "min": 0.4, "max": 2.0, "description": 'Width'},
+    'shelf_depth': {"socket": 'shelf_depth', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.2, "max": 0.5, "description": 'Depth'},
+    'shelf_height': {"socket": 'shelf_height', "type": 'NodeSocketFloat', "default": 1.8, "min": 0.6, "max": 2.5, "description": 'Height'},
+    'board': {"socket": 'board', "type": 'NodeSocketFloat', "default": 0.018, "min": 0.012, "max": 0.04, "description": 'Board thickness'},
+    'target_spacing': {"socket": 'target_spacing', "type": 'NodeSocketFloat', "default": 0.35, "min": 0.2, "max": 0.6, "description": 'Wanted distance between shelves; rounded to fit the height'},
+    'back_on': {"socket": 'back_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Shelves taller than 2 m always get a back panel for bracing'},
+    'books_on': {"socket": 'books_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Books'},
+    'book_width': {"socket": 'book_width', "type": 'NodeSocketFloat', "default": 0.03, "min": 0.015, "max": 0.08, "description": 'Book thickness'},
 }
 
 
@@ -31,8 +31,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -628,6 +629,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,14 +10,14 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'bunk_bed'
 PARAMS = {
-    'bed_width': {"type": 'NodeSocketFloat', "default": 0.9, "min": 0.7, "max": 1.4, "description": 'Bed width'},
-    'bed_length': {"type": 'NodeSocketFloat', "default": 2.0, "min": 1.8, "max": 2.2, "description": 'Bed length'},
-    'lower_z': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.2, "max": 0.45, "description": 'Lower bunk height'},
-    'gap': {"type": 'NodeSocketFloat', "default": 0.9, "min": 0.75, "max": 1.1, "description": 'Gap between bunks'},
-    'post': {"type": 'NodeSocketFloat', "default": 0.07, "min": 0.05, "max": 0.1, "description": 'Post size'},
-    'rungs': {"type": 'NodeSocketInt', "default": 4, "min": 2, "max": 8, "description": 'Ladder rungs'},
-    'ladder_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Ladder'},
-    'rail_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Guard rail'},
+    'bed_width': {"socket": 'bed_width', "type": 'NodeSocketFloat', "default": 0.9, "min": 0.7, "max": 1.4, "description": 'Bed width'},
+    'bed_length': {"socket": 'bed_length', "type": 'NodeSocketFloat', "default": 2.0, "min": 1.8, "max": 2.2, "description": 'Bed length'},
+    'lower_z': {"socket": 'lower_z', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.2, "max": 0.45, "description": 'Lower bunk height'},
+    'gap': {"socket": 'gap', "type": 'NodeSocketFloat', "default": 0.9, "min": 0.75, "max": 1.1, "description": 'Gap between bunks'},
+    'post': {"socket": 'post', "type": 'NodeSocketFloat', "default": 0.07, "min": 0.05, "max": 0.1, "description": 'Post size'},
+    'rungs': {"socket": 'rungs', "type": 'NodeSocketInt', "default": 4, "min": 2, "max": 8, "description": 'Ladder rungs'},
+    'ladder_on': {"socket": 'ladder_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Ladder'},
+    'rail_on': {"socket": 'rail_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Guard rail'},
 }
 
 
@@ -31,8 +31,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -672,6 +673,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,14 +10,14 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'cabinet'
 PARAMS = {
-    'cabinet_width': {"type": 'NodeSocketFloat', "default": 0.8, "min": 0.4, "max": 1.6, "description": 'Cabinet width'},
-    'cabinet_depth': {"type": 'NodeSocketFloat', "default": 0.45, "min": 0.3, "max": 0.7, "description": 'Cabinet depth'},
-    'cabinet_height': {"type": 'NodeSocketFloat', "default": 1.0, "min": 0.5, "max": 2.0, "description": 'Cabinet height'},
-    'plinth_height': {"type": 'NodeSocketFloat', "default": 0.08, "min": 0.02, "max": 0.2, "description": 'Plinth height'},
-    'drawer_count': {"type": 'NodeSocketInt', "default": 4, "min": 1, "max": 10, "description": 'Drawers'},
-    'drawer_gap': {"type": 'NodeSocketFloat', "default": 0.006, "min": 0.002, "max": 0.02, "description": 'Gap between drawers'},
-    'handles_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Handles'},
-    'handle_radius': {"type": 'NodeSocketFloat', "default": 0.008, "min": 0.004, "max": 0.02, "description": 'Handle radius'},
+    'cabinet_width': {"socket": 'cabinet_width', "type": 'NodeSocketFloat', "default": 0.8, "min": 0.4, "max": 1.6, "description": 'Cabinet width'},
+    'cabinet_depth': {"socket": 'cabinet_depth', "type": 'NodeSocketFloat', "default": 0.45, "min": 0.3, "max": 0.7, "description": 'Cabinet depth'},
+    'cabinet_height': {"socket": 'cabinet_height', "type": 'NodeSocketFloat', "default": 1.0, "min": 0.5, "max": 2.0, "description": 'Cabinet height'},
+    'plinth_height': {"socket": 'plinth_height', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.02, "max": 0.2, "description": 'Plinth height'},
+    'drawer_count': {"socket": 'drawer_count', "type": 'NodeSocketInt', "default": 4, "min": 1, "max": 10, "description": 'Drawers'},
+    'drawer_gap': {"socket": 'drawer_gap', "type": 'NodeSocketFloat', "default": 0.006, "min": 0.002, "max": 0.02, "description": 'Gap between drawers'},
+    'handles_on': {"socket": 'handles_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Handles'},
+    'handle_radius': {"socket": 'handle_radius', "type": 'NodeSocketFloat', "default": 0.008, "min": 0.004, "max": 0.02, "description": 'Handle radius'},
 }
 
 
@@ -31,8 +31,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -509,6 +510,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,12 +10,12 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'coffee_table'
 PARAMS = {
-    'width': {"type": 'NodeSocketFloat', "default": 1.1, "min": 0.7, "max": 1.6, "description": 'Width'},
-    'depth': {"type": 'NodeSocketFloat', "default": 0.6, "min": 0.4, "max": 0.9, "description": 'Depth'},
-    'height': {"type": 'NodeSocketFloat', "default": 0.42, "min": 0.3, "max": 0.55, "description": 'Height'},
-    'corner': {"type": 'NodeSocketFloat', "default": 0.05, "min": 0.01, "max": 0.15, "description": 'Corner radius'},
-    'shelf_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Lower shelf'},
-    'leg': {"type": 'NodeSocketFloat', "default": 0.05, "min": 0.03, "max": 0.08, "description": 'Leg size'},
+    'width': {"socket": 'width', "type": 'NodeSocketFloat', "default": 1.1, "min": 0.7, "max": 1.6, "description": 'Width'},
+    'depth': {"socket": 'depth', "type": 'NodeSocketFloat', "default": 0.6, "min": 0.4, "max": 0.9, "description": 'Depth'},
+    'height': {"socket": 'height', "type": 'NodeSocketFloat', "default": 0.42, "min": 0.3, "max": 0.55, "description": 'Height'},
+    'corner': {"socket": 'corner', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.01, "max": 0.15, "description": 'Corner radius'},
+    'shelf_on': {"socket": 'shelf_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Lower shelf'},
+    'leg': {"socket": 'leg', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.03, "max": 0.08, "description": 'Leg size'},
 }
 
 
@@ -29,8 +29,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -255,6 +256,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

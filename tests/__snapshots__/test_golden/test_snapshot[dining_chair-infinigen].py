@@ -10,15 +10,15 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'dining_chair'
 PARAMS = {
-    'seat_width': {"type": 'NodeSocketFloat', "default": 0.45, "min": 0.35, "max": 0.6, "description": 'Seat width'},
-    'seat_depth': {"type": 'NodeSocketFloat', "default": 0.45, "min": 0.35, "max": 0.6, "description": 'Seat depth'},
-    'seat_height': {"type": 'NodeSocketFloat', "default": 0.46, "min": 0.35, "max": 0.6, "description": 'Height of the seat top above the floor'},
-    'seat_thickness': {"type": 'NodeSocketFloat', "default": 0.04, "min": 0.02, "max": 0.08, "description": 'Seat thickness'},
-    'leg_size': {"type": 'NodeSocketFloat', "default": 0.04, "min": 0.025, "max": 0.07, "description": 'Leg thickness'},
-    'back_height': {"type": 'NodeSocketFloat', "default": 0.45, "min": 0.2, "max": 0.7, "description": 'Back height'},
-    'slat_count': {"type": 'NodeSocketInt', "default": 3, "min": 1, "max": 8, "description": 'Back slats'},
-    'armrests_on': {"type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'Armrests'},
-    'arm_height': {"type": 'NodeSocketFloat', "default": 0.22, "min": 0.15, "max": 0.35, "description": 'Height of the armrests above the seat'},
+    'seat_width': {"socket": 'seat_width', "type": 'NodeSocketFloat', "default": 0.45, "min": 0.35, "max": 0.6, "description": 'Seat width'},
+    'seat_depth': {"socket": 'seat_depth', "type": 'NodeSocketFloat', "default": 0.45, "min": 0.35, "max": 0.6, "description": 'Seat depth'},
+    'seat_height': {"socket": 'seat_height', "type": 'NodeSocketFloat', "default": 0.46, "min": 0.35, "max": 0.6, "description": 'Height of the seat top above the floor'},
+    'seat_thickness': {"socket": 'seat_thickness', "type": 'NodeSocketFloat', "default": 0.04, "min": 0.02, "max": 0.08, "description": 'Seat thickness'},
+    'leg_size': {"socket": 'leg_size', "type": 'NodeSocketFloat', "default": 0.04, "min": 0.025, "max": 0.07, "description": 'Leg thickness'},
+    'back_height': {"socket": 'back_height', "type": 'NodeSocketFloat', "default": 0.45, "min": 0.2, "max": 0.7, "description": 'Back height'},
+    'slat_count': {"socket": 'slat_count', "type": 'NodeSocketInt', "default": 3, "min": 1, "max": 8, "description": 'Back slats'},
+    'armrests_on': {"socket": 'armrests_on', "type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'Armrests'},
+    'arm_height': {"socket": 'arm_height', "type": 'NodeSocketFloat', "default": 0.22, "min": 0.15, "max": 0.35, "description": 'Height of the armrests above the seat'},
 }
 
 
@@ -32,8 +32,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -724,6 +725,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

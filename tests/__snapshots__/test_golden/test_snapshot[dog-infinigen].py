@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'dog'
 PARAMS = {
-    'body_length': {"type": 'NodeSocketFloat', "default": 0.6, "min": 0.4, "max": 0.9, "description": 'Body length'},
-    'body_height': {"type": 'NodeSocketFloat', "default": 0.25, "min": 0.15, "max": 0.35, "description": 'Body height'},
-    'leg_length': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.15, "max": 0.45, "description": 'Leg length'},
-    'head_size': {"type": 'NodeSocketFloat', "default": 0.2, "min": 0.14, "max": 0.3, "description": 'Head size'},
-    'tail_angle': {"type": 'NodeSocketFloat', "default": 40.0, "min": 0.0, "max": 80.0, "description": 'Tail angle'},
+    'body_length': {"socket": 'body_length', "type": 'NodeSocketFloat', "default": 0.6, "min": 0.4, "max": 0.9, "description": 'Body length'},
+    'body_height': {"socket": 'body_height', "type": 'NodeSocketFloat', "default": 0.25, "min": 0.15, "max": 0.35, "description": 'Body height'},
+    'leg_length': {"socket": 'leg_length', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.15, "max": 0.45, "description": 'Leg length'},
+    'head_size': {"socket": 'head_size', "type": 'NodeSocketFloat', "default": 0.2, "min": 0.14, "max": 0.3, "description": 'Head size'},
+    'tail_angle': {"socket": 'tail_angle', "type": 'NodeSocketFloat', "default": 40.0, "min": 0.0, "max": 80.0, "description": 'Tail angle'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -550,6 +551,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,10 +10,10 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'every_node'
 PARAMS = {
-    'a': {"type": 'NodeSocketFloat', "default": 1.3, "min": 0.5, "max": 1.5, "description": 'Drives the numbers'},
-    'b': {"type": 'NodeSocketFloat', "default": -0.7, "min": -1.0, "max": -0.1, "description": 'Drives the numbers'},
-    'n': {"type": 'NodeSocketInt', "default": 3, "min": 2, "max": 5, "description": 'Count'},
-    'show': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Show the extras'},
+    'a': {"socket": 'a', "type": 'NodeSocketFloat', "default": 1.3, "min": 0.5, "max": 1.5, "description": 'Drives the numbers'},
+    'b': {"socket": 'b', "type": 'NodeSocketFloat', "default": -0.7, "min": -1.0, "max": -0.1, "description": 'Drives the numbers'},
+    'n': {"socket": 'n', "type": 'NodeSocketInt', "default": 3, "min": 2, "max": 5, "description": 'Count'},
+    'show': {"socket": 'show', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Show the extras'},
 }
 
 
@@ -27,8 +27,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -3182,6 +3183,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

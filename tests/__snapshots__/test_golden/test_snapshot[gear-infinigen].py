@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'gear'
 PARAMS = {
-    'pitch_radius': {"type": 'NodeSocketFloat', "default": 0.05, "min": 0.02, "max": 0.2, "description": 'Radius of the circle through the pin centres'},
-    'tooth_pitch': {"type": 'NodeSocketFloat', "default": 0.012, "min": 0.006, "max": 0.03, "description": 'Wanted spacing of the pins; rounded to a whole number of teeth'},
-    'thickness': {"type": 'NodeSocketFloat', "default": 0.01, "min": 0.004, "max": 0.03, "description": 'Thickness'},
-    'bore_radius': {"type": 'NodeSocketFloat', "default": 0.006, "min": 0.002, "max": 0.02, "description": 'Bore radius'},
-    'hub_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Hub'},
+    'pitch_radius': {"socket": 'pitch_radius', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.02, "max": 0.2, "description": 'Radius of the circle through the pin centres'},
+    'tooth_pitch': {"socket": 'tooth_pitch', "type": 'NodeSocketFloat', "default": 0.012, "min": 0.006, "max": 0.03, "description": 'Wanted spacing of the pins; rounded to a whole number of teeth'},
+    'thickness': {"socket": 'thickness', "type": 'NodeSocketFloat', "default": 0.01, "min": 0.004, "max": 0.03, "description": 'Thickness'},
+    'bore_radius': {"socket": 'bore_radius', "type": 'NodeSocketFloat', "default": 0.006, "min": 0.002, "max": 0.02, "description": 'Bore radius'},
+    'hub_on': {"socket": 'hub_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Hub'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -297,6 +298,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

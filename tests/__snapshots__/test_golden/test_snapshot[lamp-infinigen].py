@@ -10,17 +10,17 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'lamp'
 PARAMS = {
-    'base_radius': {"type": 'NodeSocketFloat', "default": 0.08, "min": 0.05, "max": 0.15, "description": "Radius for an upright arm; grows with the arm's reach"},
-    'post_height': {"type": 'NodeSocketFloat', "default": 0.25, "min": 0.1, "max": 0.5, "description": 'Post height'},
-    'rod_radius': {"type": 'NodeSocketFloat', "default": 0.008, "min": 0.004, "max": 0.02, "description": 'Radius of the post and the arm'},
-    'arm_length': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.1, "max": 0.5, "description": 'Arm length'},
-    'arm_angle': {"type": 'NodeSocketFloat', "default": 35.0, "min": -60.0, "max": 60.0, "description": 'Lean of the arm from vertical in degrees, forwards or backwards'},
-    'elbow_lift': {"type": 'NodeSocketFloat', "default": 0.05, "min": 0.0, "max": 0.15, "description": 'How far the elbow joint rises above the straight line from post to head'},
-    'aim_distance': {"type": 'NodeSocketFloat', "default": 0.35, "min": -0.5, "max": 0.6, "description": 'Where on the desk the shade points, measured forwards from the base'},
-    'shade_radius': {"type": 'NodeSocketFloat', "default": 0.08, "min": 0.04, "max": 0.15, "description": 'Shade radius'},
-    'shade_depth': {"type": 'NodeSocketFloat', "default": 0.12, "min": 0.05, "max": 0.25, "description": 'Shade depth'},
-    'shade_taper': {"type": 'NodeSocketFloat', "default": 0.7, "min": 0.0, "max": 1.0, "description": '0 is a straight cylinder, 1 closes the shade to the rod'},
-    'bulb_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Bulb'},
+    'base_radius': {"socket": 'base_radius', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.05, "max": 0.15, "description": "Radius for an upright arm; grows with the arm's reach"},
+    'post_height': {"socket": 'post_height', "type": 'NodeSocketFloat', "default": 0.25, "min": 0.1, "max": 0.5, "description": 'Post height'},
+    'rod_radius': {"socket": 'rod_radius', "type": 'NodeSocketFloat', "default": 0.008, "min": 0.004, "max": 0.02, "description": 'Radius of the post and the arm'},
+    'arm_length': {"socket": 'arm_length', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.1, "max": 0.5, "description": 'Arm length'},
+    'arm_angle': {"socket": 'arm_angle', "type": 'NodeSocketFloat', "default": 35.0, "min": -60.0, "max": 60.0, "description": 'Lean of the arm from vertical in degrees, forwards or backwards'},
+    'elbow_lift': {"socket": 'elbow_lift', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.0, "max": 0.15, "description": 'How far the elbow joint rises above the straight line from post to head'},
+    'aim_distance': {"socket": 'aim_distance', "type": 'NodeSocketFloat', "default": 0.35, "min": -0.5, "max": 0.6, "description": 'Where on the desk the shade points, measured forwards from the base'},
+    'shade_radius': {"socket": 'shade_radius', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.04, "max": 0.15, "description": 'Shade radius'},
+    'shade_depth': {"socket": 'shade_depth', "type": 'NodeSocketFloat', "default": 0.12, "min": 0.05, "max": 0.25, "description": 'Shade depth'},
+    'shade_taper': {"socket": 'shade_taper', "type": 'NodeSocketFloat', "default": 0.7, "min": 0.0, "max": 1.0, "description": '0 is a straight cylinder, 1 closes the shade to the rod'},
+    'bulb_on': {"socket": 'bulb_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Bulb'},
 }
 
 
@@ -34,8 +34,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -570,6 +571,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,8 +10,8 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'many_parts'
 PARAMS = {
-    'base': {"type": 'NodeSocketFloat', "default": 0.2, "min": 0.05, "max": 1.0, "description": 'Base height'},
-    'rise': {"type": 'NodeSocketFloat', "default": 0.02, "min": 0.0, "max": 0.1, "description": 'Extra height per block'},
+    'base': {"socket": 'base', "type": 'NodeSocketFloat', "default": 0.2, "min": 0.05, "max": 1.0, "description": 'Base height'},
+    'rise': {"socket": 'rise', "type": 'NodeSocketFloat', "default": 0.02, "min": 0.0, "max": 0.1, "description": 'Extra height per block'},
 }
 
 
@@ -25,8 +25,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -5276,6 +5277,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

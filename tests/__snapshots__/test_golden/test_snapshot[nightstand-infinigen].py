@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'nightstand'
 PARAMS = {
-    'width': {"type": 'NodeSocketFloat', "default": 0.45, "min": 0.35, "max": 0.6, "description": 'Width'},
-    'depth': {"type": 'NodeSocketFloat', "default": 0.4, "min": 0.3, "max": 0.5, "description": 'Depth'},
-    'body_height': {"type": 'NodeSocketFloat', "default": 0.4, "min": 0.3, "max": 0.5, "description": 'Body height'},
-    'leg_height': {"type": 'NodeSocketFloat', "default": 0.18, "min": 0.05, "max": 0.3, "description": 'Leg height'},
-    'drawer_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Drawer'},
+    'width': {"socket": 'width', "type": 'NodeSocketFloat', "default": 0.45, "min": 0.35, "max": 0.6, "description": 'Width'},
+    'depth': {"socket": 'depth', "type": 'NodeSocketFloat', "default": 0.4, "min": 0.3, "max": 0.5, "description": 'Depth'},
+    'body_height': {"socket": 'body_height', "type": 'NodeSocketFloat', "default": 0.4, "min": 0.3, "max": 0.5, "description": 'Body height'},
+    'leg_height': {"socket": 'leg_height', "type": 'NodeSocketFloat', "default": 0.18, "min": 0.05, "max": 0.3, "description": 'Leg height'},
+    'drawer_on': {"socket": 'drawer_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Drawer'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -381,6 +382,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

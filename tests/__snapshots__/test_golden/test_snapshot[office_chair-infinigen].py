@@ -10,17 +10,17 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'office_chair'
 PARAMS = {
-    'base_radius': {"type": 'NodeSocketFloat', "default": 0.33, "min": 0.2, "max": 0.45, "description": 'Reach of the star base from the centre to each caster'},
-    'spoke_width': {"type": 'NodeSocketFloat', "default": 0.05, "min": 0.02, "max": 0.1, "description": 'Spoke width'},
-    'wheel_radius': {"type": 'NodeSocketFloat', "default": 0.03, "min": 0.015, "max": 0.06, "description": 'Caster radius'},
-    'lift': {"type": 'NodeSocketFloat', "default": 0.5, "min": 0.0, "max": 1.0, "description": 'How far the gas lift is raised: 0 is lowest, 1 is highest'},
-    'lift_radius': {"type": 'NodeSocketFloat', "default": 0.025, "min": 0.015, "max": 0.05, "description": 'Gas lift radius'},
-    'seat_width': {"type": 'NodeSocketFloat', "default": 0.5, "min": 0.35, "max": 0.7, "description": 'Seat width'},
-    'seat_depth': {"type": 'NodeSocketFloat', "default": 0.48, "min": 0.35, "max": 0.6, "description": 'Seat depth'},
-    'seat_thickness': {"type": 'NodeSocketFloat', "default": 0.08, "min": 0.03, "max": 0.15, "description": 'Seat thickness'},
-    'back_height': {"type": 'NodeSocketFloat', "default": 0.55, "min": 0.3, "max": 0.9, "description": 'Back height'},
-    'back_tilt': {"type": 'NodeSocketFloat', "default": 12.0, "min": 0.0, "max": 35.0, "description": 'Recline of the backrest in degrees'},
-    'headrest_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'A headrest is fitted only to backs taller than 0.5 m'},
+    'base_radius': {"socket": 'base_radius', "type": 'NodeSocketFloat', "default": 0.33, "min": 0.2, "max": 0.45, "description": 'Reach of the star base from the centre to each caster'},
+    'spoke_width': {"socket": 'spoke_width', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.02, "max": 0.1, "description": 'Spoke width'},
+    'wheel_radius': {"socket": 'wheel_radius', "type": 'NodeSocketFloat', "default": 0.03, "min": 0.015, "max": 0.06, "description": 'Caster radius'},
+    'lift': {"socket": 'lift', "type": 'NodeSocketFloat', "default": 0.5, "min": 0.0, "max": 1.0, "description": 'How far the gas lift is raised: 0 is lowest, 1 is highest'},
+    'lift_radius': {"socket": 'lift_radius', "type": 'NodeSocketFloat', "default": 0.025, "min": 0.015, "max": 0.05, "description": 'Gas lift radius'},
+    'seat_width': {"socket": 'seat_width', "type": 'NodeSocketFloat', "default": 0.5, "min": 0.35, "max": 0.7, "description": 'Seat width'},
+    'seat_depth': {"socket": 'seat_depth', "type": 'NodeSocketFloat', "default": 0.48, "min": 0.35, "max": 0.6, "description": 'Seat depth'},
+    'seat_thickness': {"socket": 'seat_thickness', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.03, "max": 0.15, "description": 'Seat thickness'},
+    'back_height': {"socket": 'back_height', "type": 'NodeSocketFloat', "default": 0.55, "min": 0.3, "max": 0.9, "description": 'Back height'},
+    'back_tilt': {"socket": 'back_tilt', "type": 'NodeSocketFloat', "default": 12.0, "min": 0.0, "max": 35.0, "description": 'Recline of the backrest in degrees'},
+    'headrest_on': {"socket": 'headrest_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'A headrest is fitted only to backs taller than 0.5 m'},
 }
 
 
@@ -34,8 +34,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -612,6 +613,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,10 +10,10 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'olympic_rings'
 PARAMS = {
-    'ring_radius': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.1, "max": 1.0, "description": 'Ring radius'},
-    'tube_radius': {"type": 'NodeSocketFloat', "default": 0.03, "min": 0.005, "max": 0.1, "description": 'Thickness of each ring'},
-    'ring_gap': {"type": 'NodeSocketFloat', "default": 0.06, "min": 0.0, "max": 0.3, "description": 'Space between neighbouring rings in a row'},
-    'weave': {"type": 'NodeSocketFloat', "default": 8.0, "min": 0.0, "max": 20.0, "description": 'Tilt of the lower rings, so each passes in front of one ring and behind the next'},
+    'ring_radius': {"socket": 'ring_radius', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.1, "max": 1.0, "description": 'Ring radius'},
+    'tube_radius': {"socket": 'tube_radius', "type": 'NodeSocketFloat', "default": 0.03, "min": 0.005, "max": 0.1, "description": 'Thickness of each ring'},
+    'ring_gap': {"socket": 'ring_gap', "type": 'NodeSocketFloat', "default": 0.06, "min": 0.0, "max": 0.3, "description": 'Space between neighbouring rings in a row'},
+    'weave': {"socket": 'weave', "type": 'NodeSocketFloat', "default": 8.0, "min": 0.0, "max": 20.0, "description": 'Tilt of the lower rings, so each passes in front of one ring and behind the next'},
 }
 
 
@@ -27,8 +27,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -307,6 +308,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'pedal_bin'
 PARAMS = {
-    'radius': {"type": 'NodeSocketFloat', "default": 0.14, "min": 0.1, "max": 0.2, "description": 'Radius'},
-    'height': {"type": 'NodeSocketFloat', "default": 0.42, "min": 0.3, "max": 0.6, "description": 'Height'},
-    'wall': {"type": 'NodeSocketFloat', "default": 0.006, "min": 0.003, "max": 0.01, "description": 'Wall'},
-    'lid_open': {"type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 80.0, "description": 'Lid angle in degrees, raised by the pedal'},
-    'bucket_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Inner bucket'},
+    'radius': {"socket": 'radius', "type": 'NodeSocketFloat', "default": 0.14, "min": 0.1, "max": 0.2, "description": 'Radius'},
+    'height': {"socket": 'height', "type": 'NodeSocketFloat', "default": 0.42, "min": 0.3, "max": 0.6, "description": 'Height'},
+    'wall': {"socket": 'wall', "type": 'NodeSocketFloat', "default": 0.006, "min": 0.003, "max": 0.01, "description": 'Wall'},
+    'lid_open': {"socket": 'lid_open', "type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 80.0, "description": 'Lid angle in degrees, raised by the pedal'},
+    'bucket_on': {"socket": 'bucket_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Inner bucket'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -473,6 +474,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,13 +10,13 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'planter'
 PARAMS = {
-    'pot_radius': {"type": 'NodeSocketFloat', "default": 0.15, "min": 0.05, "max": 0.4, "description": 'Radius at the rim'},
-    'pot_height': {"type": 'NodeSocketFloat', "default": 0.25, "min": 0.1, "max": 0.6, "description": 'Pot height'},
-    'taper': {"type": 'NodeSocketFloat', "default": 0.75, "min": 0.5, "max": 1.0, "description": 'Bottom radius as a fraction of the rim radius'},
-    'wall': {"type": 'NodeSocketFloat', "default": 0.012, "min": 0.005, "max": 0.03, "description": 'Wall thickness'},
-    'soil_level': {"type": 'NodeSocketFloat', "default": 0.85, "min": 0.3, "max": 0.95, "description": 'Height of the soil as a fraction of the pot height'},
-    'shrub_radius': {"type": 'NodeSocketFloat', "default": 0.18, "min": 0.05, "max": 0.5, "description": 'Shrub radius'},
-    'shrub_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Shrub'},
+    'pot_radius': {"socket": 'pot_radius', "type": 'NodeSocketFloat', "default": 0.15, "min": 0.05, "max": 0.4, "description": 'Radius at the rim'},
+    'pot_height': {"socket": 'pot_height', "type": 'NodeSocketFloat', "default": 0.25, "min": 0.1, "max": 0.6, "description": 'Pot height'},
+    'taper': {"socket": 'taper', "type": 'NodeSocketFloat', "default": 0.75, "min": 0.5, "max": 1.0, "description": 'Bottom radius as a fraction of the rim radius'},
+    'wall': {"socket": 'wall', "type": 'NodeSocketFloat', "default": 0.012, "min": 0.005, "max": 0.03, "description": 'Wall thickness'},
+    'soil_level': {"socket": 'soil_level', "type": 'NodeSocketFloat', "default": 0.85, "min": 0.3, "max": 0.95, "description": 'Height of the soil as a fraction of the pot height'},
+    'shrub_radius': {"socket": 'shrub_radius', "type": 'NodeSocketFloat', "default": 0.18, "min": 0.05, "max": 0.5, "description": 'Shrub radius'},
+    'shrub_on': {"socket": 'shrub_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Shrub'},
 }
 
 
@@ -30,8 +30,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -342,6 +343,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

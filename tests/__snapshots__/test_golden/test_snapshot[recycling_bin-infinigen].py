@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'recycling_bin'
 PARAMS = {
-    'width': {"type": 'NodeSocketFloat', "default": 0.35, "min": 0.25, "max": 0.5, "description": 'Width'},
-    'height': {"type": 'NodeSocketFloat', "default": 0.55, "min": 0.4, "max": 0.8, "description": 'Height'},
-    'wall': {"type": 'NodeSocketFloat', "default": 0.01, "min": 0.005, "max": 0.02, "description": 'Wall'},
-    'slot_width': {"type": 'NodeSocketFloat', "default": 0.12, "min": 0.05, "max": 0.2, "description": 'Slot width'},
-    'handles_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Handles'},
+    'width': {"socket": 'width', "type": 'NodeSocketFloat', "default": 0.35, "min": 0.25, "max": 0.5, "description": 'Width'},
+    'height': {"socket": 'height', "type": 'NodeSocketFloat', "default": 0.55, "min": 0.4, "max": 0.8, "description": 'Height'},
+    'wall': {"socket": 'wall', "type": 'NodeSocketFloat', "default": 0.01, "min": 0.005, "max": 0.02, "description": 'Wall'},
+    'slot_width': {"socket": 'slot_width', "type": 'NodeSocketFloat', "default": 0.12, "min": 0.05, "max": 0.2, "description": 'Slot width'},
+    'handles_on': {"socket": 'handles_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Handles'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -326,6 +327,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

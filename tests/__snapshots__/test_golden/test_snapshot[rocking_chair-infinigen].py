@@ -10,12 +10,12 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'rocking_chair'
 PARAMS = {
-    'rocker_radius': {"type": 'NodeSocketFloat', "default": 1.2, "min": 0.8, "max": 2.0, "description": "Radius of the rockers' arc"},
-    'rocker_length': {"type": 'NodeSocketFloat', "default": 0.8, "min": 0.6, "max": 1.1, "description": 'Rocker length'},
-    'seat_width': {"type": 'NodeSocketFloat', "default": 0.5, "min": 0.4, "max": 0.65, "description": 'Seat width'},
-    'seat_height': {"type": 'NodeSocketFloat', "default": 0.42, "min": 0.35, "max": 0.5, "description": 'Seat height'},
-    'back_height': {"type": 'NodeSocketFloat', "default": 0.6, "min": 0.4, "max": 0.8, "description": 'Back height'},
-    'slat_count': {"type": 'NodeSocketInt', "default": 5, "min": 2, "max": 9, "description": 'Slats'},
+    'rocker_radius': {"socket": 'rocker_radius', "type": 'NodeSocketFloat', "default": 1.2, "min": 0.8, "max": 2.0, "description": "Radius of the rockers' arc"},
+    'rocker_length': {"socket": 'rocker_length', "type": 'NodeSocketFloat', "default": 0.8, "min": 0.6, "max": 1.1, "description": 'Rocker length'},
+    'seat_width': {"socket": 'seat_width', "type": 'NodeSocketFloat', "default": 0.5, "min": 0.4, "max": 0.65, "description": 'Seat width'},
+    'seat_height': {"socket": 'seat_height', "type": 'NodeSocketFloat', "default": 0.42, "min": 0.35, "max": 0.5, "description": 'Seat height'},
+    'back_height': {"socket": 'back_height', "type": 'NodeSocketFloat', "default": 0.6, "min": 0.4, "max": 0.8, "description": 'Back height'},
+    'slat_count': {"socket": 'slat_count', "type": 'NodeSocketInt', "default": 5, "min": 2, "max": 9, "description": 'Slats'},
 }
 
 
@@ -29,8 +29,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -647,6 +648,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

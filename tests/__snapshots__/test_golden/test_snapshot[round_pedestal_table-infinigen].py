@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'round_pedestal_table'
 PARAMS = {
-    'top_radius': {"type": 'NodeSocketFloat', "default": 0.5, "min": 0.3, "max": 0.8, "description": 'Top radius'},
-    'top_thickness': {"type": 'NodeSocketFloat', "default": 0.03, "min": 0.02, "max": 0.06, "description": 'Top thickness'},
-    'height': {"type": 'NodeSocketFloat', "default": 0.74, "min": 0.6, "max": 0.8, "description": 'Height'},
-    'column_radius': {"type": 'NodeSocketFloat', "default": 0.05, "min": 0.03, "max": 0.1, "description": 'Column radius'},
-    'foot_reach': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.2, "max": 0.45, "description": 'Foot reach'},
+    'top_radius': {"socket": 'top_radius', "type": 'NodeSocketFloat', "default": 0.5, "min": 0.3, "max": 0.8, "description": 'Top radius'},
+    'top_thickness': {"socket": 'top_thickness', "type": 'NodeSocketFloat', "default": 0.03, "min": 0.02, "max": 0.06, "description": 'Top thickness'},
+    'height': {"socket": 'height', "type": 'NodeSocketFloat', "default": 0.74, "min": 0.6, "max": 0.8, "description": 'Height'},
+    'column_radius': {"socket": 'column_radius', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.03, "max": 0.1, "description": 'Column radius'},
+    'foot_reach': {"socket": 'foot_reach', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.2, "max": 0.45, "description": 'Foot reach'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -340,6 +341,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

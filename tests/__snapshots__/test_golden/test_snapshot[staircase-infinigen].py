@@ -10,14 +10,14 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'staircase'
 PARAMS = {
-    'total_rise': {"type": 'NodeSocketFloat', "default": 2.7, "min": 0.5, "max": 4.0, "description": 'Floor-to-floor height the stairs climb'},
-    'max_riser': {"type": 'NodeSocketFloat', "default": 0.18, "min": 0.12, "max": 0.22, "description": 'Highest allowed step; the step count is rounded up to stay below it'},
-    'tread_depth': {"type": 'NodeSocketFloat', "default": 0.28, "min": 0.22, "max": 0.35, "description": 'Tread depth'},
-    'stair_width': {"type": 'NodeSocketFloat', "default": 0.9, "min": 0.6, "max": 2.0, "description": 'Stair width'},
-    'tread_thickness': {"type": 'NodeSocketFloat', "default": 0.04, "min": 0.02, "max": 0.08, "description": 'Tread thickness'},
-    'left_rail': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Left handrail'},
-    'right_rail': {"type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'Right handrail'},
-    'rail_height': {"type": 'NodeSocketFloat', "default": 0.9, "min": 0.8, "max": 1.1, "description": 'Handrail height'},
+    'total_rise': {"socket": 'total_rise', "type": 'NodeSocketFloat', "default": 2.7, "min": 0.5, "max": 4.0, "description": 'Floor-to-floor height the stairs climb'},
+    'max_riser': {"socket": 'max_riser', "type": 'NodeSocketFloat', "default": 0.18, "min": 0.12, "max": 0.22, "description": 'Highest allowed step; the step count is rounded up to stay below it'},
+    'tread_depth': {"socket": 'tread_depth', "type": 'NodeSocketFloat', "default": 0.28, "min": 0.22, "max": 0.35, "description": 'Tread depth'},
+    'stair_width': {"socket": 'stair_width', "type": 'NodeSocketFloat', "default": 0.9, "min": 0.6, "max": 2.0, "description": 'Stair width'},
+    'tread_thickness': {"socket": 'tread_thickness', "type": 'NodeSocketFloat', "default": 0.04, "min": 0.02, "max": 0.08, "description": 'Tread thickness'},
+    'left_rail': {"socket": 'left_rail', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Left handrail'},
+    'right_rail': {"socket": 'right_rail', "type": 'NodeSocketBool', "default": False, "min": None, "max": None, "description": 'Right handrail'},
+    'rail_height': {"socket": 'rail_height', "type": 'NodeSocketFloat', "default": 0.9, "min": 0.8, "max": 1.1, "description": 'Handrail height'},
 }
 
 
@@ -31,8 +31,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -569,6 +570,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

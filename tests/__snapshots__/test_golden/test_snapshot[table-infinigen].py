@@ -10,13 +10,13 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'table'
 PARAMS = {
-    'table_width': {"type": 'NodeSocketFloat', "default": 1.6, "min": 0.5, "max": 5.0, "description": 'Table width'},
-    'table_length': {"type": 'NodeSocketFloat', "default": 0.9, "min": 0.4, "max": 3.0, "description": 'Table length'},
-    'top_thickness': {"type": 'NodeSocketFloat', "default": 0.04, "min": 0.01, "max": 0.2, "description": 'Top thickness'},
-    'top_curve': {"type": 'NodeSocketFloat', "default": 0.1, "min": 0.01, "max": 0.4, "description": 'Fillet radius of the table top corners'},
-    'leg_radius': {"type": 'NodeSocketFloat', "default": 0.04, "min": 0.01, "max": 0.2, "description": 'Leg radius'},
-    'leg_height': {"type": 'NodeSocketFloat', "default": 0.72, "min": 0.2, "max": 1.5, "description": 'Leg height'},
-    'legs_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Show the legs'},
+    'table_width': {"socket": 'table_width', "type": 'NodeSocketFloat', "default": 1.6, "min": 0.5, "max": 5.0, "description": 'Table width'},
+    'table_length': {"socket": 'table_length', "type": 'NodeSocketFloat', "default": 0.9, "min": 0.4, "max": 3.0, "description": 'Table length'},
+    'top_thickness': {"socket": 'top_thickness', "type": 'NodeSocketFloat', "default": 0.04, "min": 0.01, "max": 0.2, "description": 'Top thickness'},
+    'top_curve': {"socket": 'top_curve', "type": 'NodeSocketFloat', "default": 0.1, "min": 0.01, "max": 0.4, "description": 'Fillet radius of the table top corners'},
+    'leg_radius': {"socket": 'leg_radius', "type": 'NodeSocketFloat', "default": 0.04, "min": 0.01, "max": 0.2, "description": 'Leg radius'},
+    'leg_height': {"socket": 'leg_height', "type": 'NodeSocketFloat', "default": 0.72, "min": 0.2, "max": 1.5, "description": 'Leg height'},
+    'legs_on': {"socket": 'legs_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Show the legs'},
 }
 
 
@@ -30,8 +30,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -218,6 +219,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

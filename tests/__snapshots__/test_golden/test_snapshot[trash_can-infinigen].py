@@ -10,12 +10,12 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'trash_can'
 PARAMS = {
-    'capacity': {"type": 'NodeSocketFloat', "default": 30.0, "min": 5.0, "max": 120.0, "description": 'Volume in litres; sets the radius for the given height'},
-    'can_height': {"type": 'NodeSocketFloat', "default": 0.6, "min": 0.3, "max": 1.0, "description": 'Height'},
-    'wall': {"type": 'NodeSocketFloat', "default": 0.006, "min": 0.002, "max": 0.02, "description": 'Wall thickness'},
-    'lid_thickness': {"type": 'NodeSocketFloat', "default": 0.025, "min": 0.01, "max": 0.05, "description": 'Lid thickness'},
-    'lid_angle': {"type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 110.0, "description": 'Opening angle of the lid in degrees'},
-    'pedal_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Pedal'},
+    'capacity': {"socket": 'capacity', "type": 'NodeSocketFloat', "default": 30.0, "min": 5.0, "max": 120.0, "description": 'Volume in litres; sets the radius for the given height'},
+    'can_height': {"socket": 'can_height', "type": 'NodeSocketFloat', "default": 0.6, "min": 0.3, "max": 1.0, "description": 'Height'},
+    'wall': {"socket": 'wall', "type": 'NodeSocketFloat', "default": 0.006, "min": 0.002, "max": 0.02, "description": 'Wall thickness'},
+    'lid_thickness': {"socket": 'lid_thickness', "type": 'NodeSocketFloat', "default": 0.025, "min": 0.01, "max": 0.05, "description": 'Lid thickness'},
+    'lid_angle': {"socket": 'lid_angle', "type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 110.0, "description": 'Opening angle of the lid in degrees'},
+    'pedal_on': {"socket": 'pedal_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Pedal'},
 }
 
 
@@ -29,8 +29,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -450,6 +451,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

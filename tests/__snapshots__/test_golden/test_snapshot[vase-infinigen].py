@@ -10,11 +10,11 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'vase'
 PARAMS = {
-    'height': {"type": 'NodeSocketFloat', "default": 0.3, "min": 0.15, "max": 0.5, "description": 'Height'},
-    'radius': {"type": 'NodeSocketFloat', "default": 0.08, "min": 0.05, "max": 0.15, "description": 'Radius'},
-    'flare': {"type": 'NodeSocketFloat', "default": 1.3, "min": 0.8, "max": 1.8, "description": 'Top radius as a multiple of the bottom radius'},
-    'wall': {"type": 'NodeSocketFloat', "default": 0.005, "min": 0.003, "max": 0.01, "description": 'Wall'},
-    'band_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Foot band'},
+    'height': {"socket": 'height', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.15, "max": 0.5, "description": 'Height'},
+    'radius': {"socket": 'radius', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.05, "max": 0.15, "description": 'Radius'},
+    'flare': {"socket": 'flare', "type": 'NodeSocketFloat', "default": 1.3, "min": 0.8, "max": 1.8, "description": 'Top radius as a multiple of the bottom radius'},
+    'wall': {"socket": 'wall', "type": 'NodeSocketFloat', "default": 0.005, "min": 0.003, "max": 0.01, "description": 'Wall'},
+    'band_on': {"socket": 'band_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Foot band'},
 }
 
 
@@ -28,8 +28,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -250,6 +251,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,13 +10,13 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'wardrobe'
 PARAMS = {
-    'width': {"type": 'NodeSocketFloat', "default": 1.0, "min": 0.6, "max": 1.6, "description": 'Width'},
-    'depth': {"type": 'NodeSocketFloat', "default": 0.58, "min": 0.45, "max": 0.65, "description": 'Depth'},
-    'height': {"type": 'NodeSocketFloat', "default": 2.0, "min": 1.6, "max": 2.4, "description": 'Height'},
-    'drawer_count': {"type": 'NodeSocketInt', "default": 2, "min": 0, "max": 4, "description": 'Drawers'},
-    'drawer_height': {"type": 'NodeSocketFloat', "default": 0.2, "min": 0.12, "max": 0.3, "description": 'Drawer height'},
-    'door_angle': {"type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 90.0, "description": 'How far the doors swing open, in degrees'},
-    'knobs_on': {"type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Knobs'},
+    'width': {"socket": 'width', "type": 'NodeSocketFloat', "default": 1.0, "min": 0.6, "max": 1.6, "description": 'Width'},
+    'depth': {"socket": 'depth', "type": 'NodeSocketFloat', "default": 0.58, "min": 0.45, "max": 0.65, "description": 'Depth'},
+    'height': {"socket": 'height', "type": 'NodeSocketFloat', "default": 2.0, "min": 1.6, "max": 2.4, "description": 'Height'},
+    'drawer_count': {"socket": 'drawer_count', "type": 'NodeSocketInt', "default": 2, "min": 0, "max": 4, "description": 'Drawers'},
+    'drawer_height': {"socket": 'drawer_height', "type": 'NodeSocketFloat', "default": 0.2, "min": 0.12, "max": 0.3, "description": 'Drawer height'},
+    'door_angle': {"socket": 'door_angle', "type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 90.0, "description": 'How far the doors swing open, in degrees'},
+    'knobs_on': {"socket": 'knobs_on', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": 'Knobs'},
 }
 
 
@@ -30,8 +30,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -534,6 +535,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod

@@ -10,9 +10,9 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'zero_size'
 PARAMS = {
-    'thickness': {"type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 0.2, "description": '0 makes the slab flat'},
-    'radius': {"type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 0.5, "description": 'Radius'},
-    'count': {"type": 'NodeSocketInt', "default": 0, "min": 0, "max": 5, "description": 'Copies'},
+    'thickness': {"socket": 'thickness', "type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 0.2, "description": '0 makes the slab flat'},
+    'radius': {"socket": 'radius', "type": 'NodeSocketFloat', "default": 0.0, "min": 0.0, "max": 0.5, "description": 'Radius'},
+    'count': {"socket": 'count', "type": 'NodeSocketInt', "default": 0, "min": 0, "max": 5, "description": 'Copies'},
 }
 
 
@@ -26,8 +26,9 @@ def _out(node, key):
 def _describe_inputs(nw):
     # NodeWrangler.expose_input sets no range or description, and a bool default given to it raises
     # a TypeError in infinigen 1.15.5: set them on the interface afterwards.
+    by_socket = {spec["socket"]: spec for spec in PARAMS.values()}
     for item in nw.node_group.interface.items_tree:
-        spec = PARAMS.get(item.name)
+        spec = by_socket.get(item.name)
         if spec is None or item.item_type != "SOCKET" or item.in_out != "INPUT":
             continue
         item.default_value = spec["default"]
@@ -181,6 +182,6 @@ def apply(obj, **params):
     mod = obj.modifiers[GROUP_NAME]
     ids = {i.name: i.identifier for i in mod.node_group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"}
     for name, spec in PARAMS.items():
-        mod[ids[name]] = params.get(name, spec["default"])
+        mod[ids[spec["socket"]]] = params.get(name, spec["default"])
     obj.update_tag()
     return mod
