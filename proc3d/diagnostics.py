@@ -128,16 +128,17 @@ class Diagnostic:
         return "\n".join(lines)
 
 
-_WINDOW = 100  # characters of a long source line shown around a diagnostic's column
+_WHOLE = 240  # a source line up to this long is quoted whole
+_WINDOW = 160  # characters of a longer one shown around the diagnostic's column
 
 
 def _window(text: str, col: int, end: int) -> tuple[str, int, int]:
     """The part of a source line to quote, and the span's columns in it. Tabs would misalign the
     caret, and a \r or \f would garble the terminal: every unprintable character shows as one
-    space, so the caret stays under its column. A line longer than the window is cut around the
+    space, so the caret stays under its column. A line longer than _WHOLE is cut around the
     column, with `…` where it was cut."""
     shown = "".join(c if c.isprintable() else " " for c in text)
-    if len(shown) <= _WINDOW:
+    if len(shown) <= _WHOLE:
         return shown, col, end
     start = max(0, min(col - 1 - _WINDOW // 5, len(shown) - _WINDOW))
     stop = start + _WINDOW

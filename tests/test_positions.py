@@ -80,7 +80,7 @@ def test_a_long_line_is_quoted_around_its_column():
     err = error("out cube(size=1" + " + 1" * 200 + " + b)\n")
     shown = err.render().splitlines()
     assert shown[1] == " --> x.pcg:1:819"  # 15 + 4 * 201
-    assert shown[3].startswith("1 | …") and len(shown[3]) < 120 and shown[3].endswith("+ b)")
+    assert shown[3].startswith("1 | …") and len(shown[3]) < 200 and shown[3].endswith("+ b)")
     assert shown[4].index("^") == shown[3].index("b)")
 
 
