@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
-from proc3d.diagnostics import Diagnostics, NameIndex, Source, Span, did_you_mean
+from proc3d.diagnostics import Diagnostics, NameIndex, Source, Span, did_you_mean, too_deep
+from proc3d.ir import mistakes, table
 from proc3d.ir import safe_math as sm
-from proc3d.ir import table
 from proc3d.ir.build import full_attrs, result_type
 from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, param, toposort
 from proc3d.ir.schema import In, NodeDef, Opt, Sugar
@@ -22,6 +23,7 @@ from proc3d.lang import ast
 
 _ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "mod", "**": "power"}
 _DEG = math.pi / 180.0
+S = TypeVar("S", bound=ast.Stmt)
 _SUGAR_SLOT = {"T": ("move", "translation"), "R": ("rotate", "rotation"), "S": ("scale", "scale")}
 _NODE_NAMES = NameIndex([*table.FUNCTIONS, *table.SUGARS])
 
@@ -75,7 +77,7 @@ class Lowerer:
 
     def run(self) -> Program:
         if not self.module.statements:
-            self.error("PCG007", "the program is empty", None, "a program needs at least `out <geometry>`")
+            self.error("PCG007", "the program is empty", Span.point(1, 1), "a program needs at least `out <geometry>`")
             self.diags.raise_if_errors()
         for stmt in self.module.statements:
             if isinstance(stmt, ast.Param | ast.Assign):
@@ -83,14 +85,16 @@ class Lowerer:
         outputs: list[tuple[Op | None, ast.Output]] = []
         for stmt in self.module.statements:
             if isinstance(stmt, ast.Output):
-                outputs.append((self.output(stmt), stmt))
+                outputs.append((self._nested(self.output, stmt), stmt))
             elif self._define(stmt):
-                value = self.param(stmt) if isinstance(stmt, ast.Param) else self.assign(stmt)
+                value = self._nested(self._definition, stmt)
                 self.env[stmt.name] = value
                 if value is not None:
                     self.names.setdefault(value, stmt.name)
         if not outputs:
-            self.error("PCG040", "the program has no `out` statement", None, "end it with `out <geometry>`")
+            lines = self.module_lines()
+            end = Span.point(len(lines), len(lines[-1]) + 1)  # where the `out` would go
+            self.error("PCG040", "the program has no `out` statement", end, "end it with `out <geometry>`")
         for _, extra in outputs[1:]:
             self.error(
                 "PCG041",
@@ -102,6 +106,7 @@ class Lowerer:
         out = outputs[0][0]
         assert out is not None
         self._warn_unused(out)
+        self._warn_int_sliders(out)
         return Program(
             name=program_name(self.module.filename),
             params=tuple(self.params),
@@ -111,6 +116,21 @@ class Lowerer:
             spans=self.spans,
             source=self.diags.source,
         )
+
+    def module_lines(self) -> list[str]:
+        source = self.diags.source
+        return (source.lines if source is not None else []) or [""]
+
+    def _nested(self, lower_stmt: Callable[[S], Op | None], stmt: S) -> Op | None:
+        """Lower one statement; one nested deeper than Python's recursion is PCG008 at its span."""
+        try:
+            return lower_stmt(stmt)
+        except RecursionError:
+            self.diags.add(too_deep(stmt.span))
+            return None
+
+    def _definition(self, stmt: ast.Param | ast.Assign) -> Op | None:
+        return self.param(stmt) if isinstance(stmt, ast.Param) else self.assign(stmt)
 
     def _define(self, stmt: ast.Param | ast.Assign) -> bool:
         first = self.defined_at.get(stmt.name)
@@ -147,6 +167,26 @@ class Lowerer:
                         stmt.name_span,
                         "add it to the output (join it in), or remove it",
                     )
+
+    def _warn_int_sliders(self, out: Op) -> None:
+        # `in x = 1 [0, 2]` is an int, so its slider moves in steps of 1. That is right for a count,
+        # and a surprise when every use takes a float anyway: warn then (PCG105), and only then.
+        users: dict[Op, list[tuple[Op, int]]] = {}
+        for op in toposort([out]):
+            for k, o in enumerate(op.operands):
+                users.setdefault(o, []).append((op, k))
+        for spec in self.params:
+            value = self.env.get(spec.name)
+            if spec.type != INT or spec.min is None or value is None or value not in users:
+                continue  # a float, a bool, no range, or unused (PCG100 says so)
+            if not _needs_int(value, users):
+                self.diags.warning(
+                    "PCG105",
+                    f"int parameter '{spec.name}' only feeds float inputs, so its slider moves in whole steps",
+                    self.defined_at[spec.name],
+                    f"for a continuous slider write the default with a decimal point: "
+                    f"in {spec.name} = {spec.default}.0 [{spec.min}, {spec.max}]",
+                )
 
     def output(self, stmt: ast.Output) -> Op | None:
         op = self.expr(stmt.value)
@@ -456,7 +496,11 @@ class Lowerer:
             if e.func in self.env or e.func in self.later:
                 self.error("PCG012", f"'{e.func}' is a value, not a node", e.func_span, f"use it by name: {e.func}")
             else:
-                hint = _NODE_NAMES.suggest(e.func) or "see docs/nodes.md for the list of nodes"
+                hint = (
+                    mistakes.node_hint(e.func)
+                    or _NODE_NAMES.suggest(e.func)
+                    or "see docs/nodes.md for the list of nodes"
+                )
                 self.error("PCG012", f"unknown node '{e.func}'", e.func_span, hint)
             for a in (*e.args, *(k.value for k in e.kwargs)):
                 self.expr(a)  # still report errors inside the arguments
@@ -505,7 +549,7 @@ class Lowerer:
         names = [i.name for i in sig.inputs] + [o.name for o in sig.options]
         for kw in e.kwargs:
             if kw.name not in names:
-                hint = did_you_mean(kw.name, names) or _signature_hint(e.func, sig.inputs, sig.options)
+                hint = _argument_hint(e.func, kw.name, sig.inputs, sig.options)
                 self.error("PCG013", f"{e.func} has no argument '{kw.name}'", kw.span, hint)
 
     def _pick(
@@ -601,8 +645,7 @@ class Lowerer:
                     continue
                 slots[name] = a
             else:
-                names = [i.name for i in inputs] + [o.name for o in options]
-                hint = did_you_mean(name, names) or _signature_hint(fname, inputs, options)
+                hint = _argument_hint(fname, name, inputs, options)
                 self.error("PCG013", f"{fname} has no argument '{name}'", kw.span, hint)
                 ok = False
         ops: list[Op] = []
@@ -746,7 +789,7 @@ class Lowerer:
             )
             return None
         elif not assignable(op.type, want):
-            hint = None
+            hint = mistakes.node_hint(_pcg_name(fname)) if isinstance(op.type, GeometryType) else None
             if want == FLOAT and op.type == VECTOR:
                 hint = "pick a component with .x, .y or .z"
                 if fname in _SUGAR_SLOT:
@@ -812,6 +855,23 @@ class Lowerer:
         return op
 
 
+def _needs_int(value: Op, users: dict[Op, list[tuple[Op, int]]]) -> bool:
+    """Whether an int value reaches an input declared int (a count), directly or through int
+    results (n + 1, switch(c, n, 2)); a float input or a comparison takes any number."""
+    stack, seen = [value], {value}
+    while stack:
+        v = stack.pop()
+        for user, k in users.get(v, ()):
+            nd = table.NODES[user.name]
+            declared = nd.inputs[0] if nd.variadic else nd.inputs[k]
+            if declared.type == INT:
+                return True
+            if user.type == INT and user not in seen:
+                seen.add(user)
+                stack.append(user)
+    return False
+
+
 def _is_option_literal(e: ast.Expr) -> bool:
     return isinstance(e, ast.String)
 
@@ -832,6 +892,22 @@ def _kind_hint(need: str, got: str) -> str:
     return f"pass a {need}"
 
 
+def _pcg_name(fname: str) -> str:
+    """The PCG name of a called function: an alias (box, sphere) gives its node's name."""
+    nodes = table.FUNCTIONS.get(fname)
+    return (nodes[0].overload or nodes[0].name) if nodes else fname
+
+
+def _argument_hint(fname: str, name: str, inputs: tuple[In, ...], options: tuple[Opt, ...]) -> str:
+    """For an unknown keyword: a known mistake's fix, else the closest real name, else the signature."""
+    names = [i.name for i in inputs] + [o.name for o in options]
+    return (
+        mistakes.argument_hint(_pcg_name(fname), name, fname)
+        or did_you_mean(name, names)
+        or _signature_hint(fname, inputs, options)
+    )
+
+
 def _signature_hint(fname: str, inputs: tuple[In, ...], options: tuple[Opt, ...]) -> str:
     parts = [i.name if i.required else f"{i.name}={_show_default(i)}" for i in inputs]
     parts += [f"{o.name}={_lit(o.default)}" for o in options]
@@ -850,13 +926,7 @@ def _show_default(i: In) -> str:
 def lower(module: ast.Module, source: Source) -> tuple[Program, Diagnostics]:
     """Lower a parsed module. Raises PCGError on errors; returns warnings with the program."""
     lw = Lowerer(module, source)
-    try:
-        prog = lw.run()
-    except RecursionError:
-        lw.error("PCG008", "expression nested too deeply", None, "split it into named steps, one per line")
-        lw.diags.raise_if_errors()
-        raise
-    return prog, lw.diags
+    return lw.run(), lw.diags
 
 
 __all__ = ["BOOL", "Lowerer", "Type", "lower", "program_name"]
