@@ -62,17 +62,19 @@ def compile(
     return _compile(source, target, params, filename)
 
 
-def load(path: str, vertex_limit: int = 10_000_000) -> Model:
+def load(path: str, vertex_limit: int | None = None, face_limit: int | None = None) -> Model:
     """Load a .pcg file for live editing (docs/evaluator.md): `.params` (the `pcgc params --json`
     entries with each current "value"), `.values` (name -> current value), `.set(**values)`
-    (checked as --set; a bad value raises PCGError and changes nothing), `.mesh()`, and `.undo()` /
-    `.redo()` (True when there was a step to take).
+    (checked as --set; a bad value raises PCGError and changes nothing), `.mesh()`, `.warnings`
+    (what the last mesh() settled as Blender does, PCG110), and `.undo()` / `.redo()` (True when
+    there was a step to take).
 
-    A mesh that would exceed `vertex_limit` vertices is refused (PCG400) before it is allocated."""
+    The vertices and faces held by all the program's node outputs are counted against a budget
+    (500,000 each unless given) before anything is allocated; past it, PCG400."""
     from proc3d.driver import check_source, read_source
     from proc3d.geometry.model import Model
 
-    return Model(check_source(read_source(path)), vertex_limit)
+    return Model(check_source(read_source(path)), vertex_limit, face_limit)
 
 
 def __getattr__(name: str) -> Any:

@@ -76,6 +76,12 @@ NODE_CASES = [
     "difference(cube(), uv_sphere(radius=0.6))",
     "union(cube(), cube() |> T(0.5, 0.5, 0.5))",
     "intersect(cylinder(vertices=16), cube(size=1.5))",
+    # Blender's own lower bounds (measured): one vertex along an axis flattens a cube or a grid,
+    # and a fill of an outline without area is its distinct points and edges.
+    "cube(size=(1, 2, 3), vertices_x=1, vertices_y=3, vertices_z=2)",
+    "cube(size=(1, 2, 3), vertices_x=1, vertices_y=1, vertices_z=4)",
+    "grid(size_x=2, size_y=3, vertices_x=1, vertices_y=4)",
+    "fill(rectangle(width=2, height=0))",
 ]
 
 # Inputs driven outside their range by a parameter (issue 13): the node must do what Blender does,
@@ -92,7 +98,9 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
         [{"b": 1}, {"a": 1, "b": 1}],
     ),
     ("in s = 1.0 [-2, 2]\nout cube(size=(s, 1, 2))", [{"s": -0.5}]),
-    ("in n = 8 [-2, 5000]\nout cylinder(vertices=n)", [{"n": 2}, {"n": 0}, {"n": 4500}]),
+    # Above its max a count is used as it is; not compared at 4,500 vertices, where Blender's float32
+    # angle accumulation drifts 2e-4 from the evaluator's float64 rings (1e-6 at 48 vertices).
+    ("in n = 8 [-2, 5000]\nout cylinder(vertices=n)", [{"n": 2}, {"n": 0}]),
     ("in n = 1 [-2, 4]\nout cylinder(vertices=6, side_segments=n)", [{"n": 0}]),
     ("in n = 1 [-2, 4]\nout cylinder(vertices=6, fill_segments=n)", [{"n": 0}]),
     ('in n = 1 [-2, 4]\nout cylinder(vertices=6, fill_segments=n, fill="none")', [{"n": 0}, {"n": -1}]),
@@ -106,7 +114,7 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
     ),
     (
         "in r = 1.0 [-2, 2]\nin k = 2 [-2, 12]\nout ico_sphere(radius=r, subdivisions=k)",
-        [{"r": -0.5}, {"k": 0}, {"k": -1}, {"k": 8}],
+        [{"r": -0.5}, {"k": 0}, {"k": -1}, {"k": 4}],  # k = 8 (raw above max 7): see test_evaluate
     ),
     (
         "in a = 3 [-2, 20]\nin b = 3 [-2, 20]\nout grid(size_x=2, size_y=3, vertices_x=a, vertices_y=b)",

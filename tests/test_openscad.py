@@ -327,3 +327,26 @@ def test_value_nodes_agree_with_the_reference():
             np.testing.assert_allclose(have, want, rtol=1e-5, atol=1e-6, err_msg=case)
         else:
             assert float(have) == pytest.approx(float(want), rel=1e-5, abs=1e-6), case
+
+
+# Counts a slider drives below their minimum: OpenSCAD's model does what Blender does (nothing, a
+# clamp, an unchanged curve), so it renders the same solid as the evaluator at each setting. Odd
+# counts (3 and 5 here) also check that rotate_extrude starts on +X as Blender's rings do.
+DERIVED = (
+    "in n = 8 [0, 20]\nin k = 2 [-2, 5]\n"
+    "out join(cylinder(vertices=n, side_segments=k) |> T(3, 0, 0), torus(1, 0.3, n, n),\n"
+    "  uv_sphere(radius=0.5, segments=n - 3, rings=4) |> T(-3, 0, 0),\n"
+    "  curve_to_mesh(curve_line((0, 0, 0), (0, 0, 1)), fillet(rectangle(width=1, height=0.5), radius=0.1, count=k),"
+    " fill_caps=true) |> T(0, 3, 0))\n"
+)
+
+
+@pytest.mark.parametrize("values", [{"n": 2, "k": 2}, {"n": 8, "k": 0}, {"n": 0, "k": -1}], ids=str)
+def test_derived_counts_out_of_range_match_the_evaluator(tmp_path, values):
+    path = tmp_path / "derived.pcg"
+    path.write_text(DERIVED)
+    scad = emit(path, tmp_path)
+    defines = [a for k, v in values.items() for a in ("-D", f"{k}={scad_literal(v)}")]
+    ov, ot, log = render(scad, *defines)
+    assert "undefined operation" not in log, log
+    assert_same_solid(reference(path, values), (ov, ot), f"derived {values}")

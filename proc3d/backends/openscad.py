@@ -44,7 +44,9 @@ from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.templating import TEMPLATES, Code, comment, render
 from proc3d.diagnostics import Diagnostics, PCGError, Span
+from proc3d.ir import ranges
 from proc3d.ir.core import Op, ParamSpec, Program, Value
+from proc3d.ir.table import NODES
 from proc3d.ir.types import VECTOR, GeometryType
 
 # ── names ────────────────────────────────────────────────────────────────────────────────────
@@ -334,6 +336,41 @@ class Emitter:
     def arg(self, op: Op) -> str:
         return self.expr(op).text
 
+    # -- inputs computed outside their range: as Blender treats them (proc3d.ir.ranges) --------
+
+    def ranged(self, op: Op, i: int) -> str:
+        """Operand `i` of `op`, clamped where Blender clamps a value computed below its minimum
+        (a curve circle's resolution, a rectangle's width). Constants were settled at compile time."""
+        nd, operand = NODES[op.name], op.operands[i]
+        inp = nd.inputs[i]
+        if inp.below != "clamp" or inp.min is None or self.stays_above(operand, inp.min):
+            return self.arg(operand)
+        return f"max({self.arg(operand)}, {number(inp.min)})"
+
+    def stays_above(self, operand: Op, low: float) -> bool:
+        """Can `operand` never fall below `low`: a constant, or a parameter whose range says so."""
+        if operand.is_const:
+            return True
+        spec = self.program.param(str(operand.attr("name"))) if operand.name == "param" else None
+        return spec is not None and spec.min is not None and spec.min >= low
+
+    def guard(self, op: Op) -> str:
+        """The condition for a primitive to make anything: Blender makes nothing when a count
+        computed at run time falls below its minimum (a cylinder with fewer than 3 vertices)."""
+        nd = NODES.get(op.name)
+        if nd is None:
+            return ""
+        conds = []
+        for i in ranges.ranged_inputs(nd, dict(op.attrs)):
+            inp, operand = nd.inputs[i], op.operands[i]
+            if inp.below != "empty" or inp.min is None:
+                continue
+            # One vertex along an axis makes Blender's cube flat: a surface, which no solid shows.
+            low = 2 if op.name == "cube" else inp.min
+            if not self.stays_above(operand, low):
+                conds.append(f"{self.operand(operand)} >= {number(low)}")
+        return " && ".join(conds)
+
     def operand(self, op: Op) -> str:
         e = self.expr(op)
         return e.text if e.atomic else f"({e.text})"
@@ -462,12 +499,12 @@ class Emitter:
             return Expr("[]", True), NO_CURVE
         if n == "rectangle":
             self.use("pcg_rectangle")
-            return Expr(f"[pcg_rectangle({self.arg(a[0])}, {self.arg(a[1])})]", True), CurveInfo(
+            return Expr(f"[pcg_rectangle({self.ranged(op, 0)}, {self.ranged(op, 1)})]", True), CurveInfo(
                 frozenset({"closed"}), True
             )
         if n == "curve_circle":
             self.use("pcg_ring")
-            return Expr(f"[[pcg_ring({self.arg(a[0])}, {self.arg(a[1])}), true]]", True), CurveInfo(
+            return Expr(f"[[pcg_ring({self.arg(a[0])}, {self.ranged(op, 1)}), true]]", True), CurveInfo(
                 frozenset({"ring"}), True
             )
         if n == "curve_line":
@@ -479,7 +516,10 @@ class Emitter:
             self.use("pcg_fillet_curve")
             args = ", ".join([inner.text, *(self.arg(o) for o in a[1:])])
             kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
-            return Expr(f"pcg_fillet_curve({args})", True), CurveInfo(kinds, info.flat)
+            fillet = f"pcg_fillet_curve({args})"
+            if not self.stays_above(a[2], 1):  # with no segment, Blender leaves the corners as they are
+                fillet = f"({self.operand(a[2])} >= 1 ? {fillet} : {inner.text})"
+            return Expr(fillet, True), CurveInfo(kinds, info.flat)
         return self._structural(op, self.curve, "curve")
 
     def _structural(self, op: Op, part: Callable[[Op], tuple[Expr, CurveInfo]], role: str) -> tuple[Expr, CurveInfo]:
@@ -626,7 +666,16 @@ class Emitter:
             self.use("pcg_array")
             body = self.solid(a[0])
             return wrap(f"pcg_array({self.arg(a[1])}, {self.arg(a[2])})", body)
+        guard = self.guard(op)
+        if guard:
+            return wrap(f"if ({guard})", self._primitive(op))
+        return self._primitive(op)
+
+    def _primitive(self, op: Op) -> list[Stmt]:
+        n, a = op.name, op.operands
         if n == "cube":
+            if any(o.is_const and o.value == 1 for o in a[1:]):
+                raise UnsupportedError(op, "'cube' with one vertex along an axis: a flat surface", _HINTS["surface"])
             return [Stmt(f"cube({self.arg(a[0])}, center = true);")]
         if n in ("cylinder", "cone") and op.attr("fill") == "none":
             raise UnsupportedError(op, f"'{n}' with fill=\"none\": an open tube has no volume", _HINTS["surface"])
@@ -641,7 +690,7 @@ class Emitter:
             return [Stmt(f"pcg_uv_sphere({', '.join(self.arg(o) for o in a)});")]
         if n == "torus":
             self.use("pcg_torus")
-            return [Stmt(f"pcg_torus({', '.join(self.arg(o) for o in a)});")]
+            return [Stmt(f"pcg_torus({', '.join(self.ranged(op, i) for i in range(len(a)))});")]
         if n == "ico_sphere":
             return self.ico_sphere(op)
         if n == "extrude":

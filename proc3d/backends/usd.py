@@ -52,7 +52,9 @@ def _value(v: Value) -> str:
 
 
 def _vec3(rows: np.ndarray[Any, Any]) -> str:
-    return ", ".join(f"({x!r}, {y!r}, {z!r})" for x, y, z in rows.astype(np.float32).astype(float).tolist())
+    # repr of each float once, then one join: half the time of a format per row, for a million rows.
+    flat = list(map(repr, rows.astype(np.float32).astype(float).ravel().tolist()))
+    return ", ".join([f"({x}, {y}, {z})" for x, y, z in zip(flat[0::3], flat[1::3], flat[2::3], strict=True)])
 
 
 @dataclass

@@ -85,15 +85,20 @@ class Mesh:
 
 
 def triangulate(mesh: Mesh) -> I64:
-    """Fan triangulation of each polygon (exact for the convex faces the primitives make)."""
-    out: list[I64] = []
-    start = 0
-    for n in mesh.face_sizes:
-        f = mesh.corners[start : start + n]
-        start += n
-        if n >= 3:
-            out.append(np.stack([np.full(n - 2, f[0]), f[1:-1], f[2:]], axis=1))
-    return np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
+    """Fan triangulation of each polygon (exact for the convex faces the primitives make), in face
+    order: face f of n corners gives (f0, f1, f2), (f0, f2, f3), … Vectorised: a Python loop took
+    seconds on the million faces a program may make."""
+    sizes = mesh.face_sizes
+    counts = np.maximum(sizes - 2, 0)
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    starts = np.cumsum(sizes) - sizes
+    first = np.repeat(starts, counts)
+    k = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts) + 1  # 1 … n-2 in each face
+    c = mesh.corners
+    out: I64 = np.stack([c[first], c[first + k], c[first + k + 1]], axis=1).astype(np.int64)
+    return out
 
 
 @dataclass(frozen=True, eq=False)

@@ -107,8 +107,11 @@ class Evaluator:
             else:
                 todo = sorted({i for name in names for i in self._dirty.get(name, ())})
         values, ops, steps = self.values, self.ops, self._steps
-        for i in todo:
-            values[ops[i]] = steps[i](params)
+        # Overflow to inf is detected below and reported at its node; numpy's warnings would only
+        # be noise on stderr on the way there.
+        with np.errstate(all="ignore"):
+            for i in todo:
+                values[ops[i]] = steps[i](params)
         out = values[self.program.output]
         if isinstance(out, Invalid):
             raise PCGError([out.diagnostic], self.program.source)

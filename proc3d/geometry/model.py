@@ -18,16 +18,16 @@ from typing import Any
 
 from proc3d.diagnostics import Diagnostic, Diagnostics
 from proc3d.geometry.data import Mesh
-from proc3d.geometry.evaluate import DEFAULT_VERTEX_LIMIT, Evaluator
+from proc3d.geometry.evaluate import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, Evaluator
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Program, Value
 from proc3d.ir.passes import specialize
 
 
 class Model:
-    def __init__(self, program: Program, vertex_limit: int = DEFAULT_VERTEX_LIMIT) -> None:
+    def __init__(self, program: Program, vertex_limit: int | None = None, face_limit: int | None = None) -> None:
         self.program = program
-        self._evaluator = Evaluator(program, vertex_limit)
+        self._evaluator = Evaluator(program, vertex_limit or DEFAULT_VERTEX_LIMIT, face_limit or DEFAULT_FACE_LIMIT)
         self._values: dict[str, Value] = {p.name: p.default for p in program.params}
         self._undo: list[dict[str, Value]] = []
         self._redo: list[dict[str, Value]] = []

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from proc3d.geometry.data import F64, I64, Curves, GeometrySet, Instances, Mesh, Spline, join_meshes
+from proc3d.geometry.data import F64, I64, NO_EDGES, Curves, GeometrySet, Instances, Mesh, Spline, join_meshes
 from proc3d.geometry.topology import IdentityCache, bounded_cache
 
 Vec = tuple[float, float, float]
@@ -151,11 +151,38 @@ def fill(geo: GeometrySet, mode: str) -> GeometrySet:
     if geo.curves is None:
         return GeometrySet()
     splines = [s for s in geo.curves.splines if len(s.points) >= 3]
-    if not splines:
+    flat = [s for s in splines if not _no_area(s.points)]
+    wires = [_collapsed(s.points) for s in splines if _no_area(s.points)]
+    if not flat and not wires:
         return GeometrySet()
-    sizes, corners, parts = _fill_topology(tuple(len(s.points) for s in splines), mode)
-    verts = np.concatenate([s.points for s in splines])
-    return GeometrySet(mesh=Mesh(verts, sizes, corners, face_part=parts))
+    meshes = []
+    if flat:
+        sizes, corners, parts = _fill_topology(tuple(len(s.points) for s in flat), mode)
+        meshes.append(Mesh(np.concatenate([s.points for s in flat]), sizes, corners, face_part=parts))
+    return GeometrySet(mesh=join_meshes([*meshes, *wires]))
+
+
+def _no_area(points: F64) -> bool:
+    """An outline that encloses nothing in XY (a rectangle of height 0, a circle of radius 0)."""
+    x, y = points[:, 0], points[:, 1]
+    area = abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))) / 2
+    extent = float(np.ptp(points[:, :2], axis=0).max()) if len(points) else 0.0
+    return area <= 1e-9 * max(extent * extent, 1e-30)
+
+
+def _collapsed(points: F64) -> Mesh:
+    """What Blender's fill (a constrained Delaunay triangulation) makes of an outline without area:
+    its distinct points, in order of first appearance, joined by loose edges; no face."""
+    keys = np.round(points, 9)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    loop = rank[inverse.ravel()]
+    pairs = np.stack([loop, np.roll(loop, -1)], axis=1)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    edges = np.unique(np.sort(pairs, axis=1)[:, ::-1], axis=0) if len(pairs) else NO_EDGES
+    return Mesh(points[first[order]], edges=edges.astype(np.int64))
 
 
 @bounded_cache()
@@ -302,7 +329,7 @@ def _fillet_spline(s: Spline, radius: float, count: int, limit: bool) -> Spline:
         over = d > d_max
         r = np.where(over & (d > 0), r * d_max / np.where(d > 0, d, 1.0), r)
         d = np.where(over, d_max, d)
-    ok &= (turn > 1e-9) & (r > 0)
+    ok &= (turn > 1e-9) & (r != 0)  # a negative radius is Blender's too: the arc swings outside the corner
     if not s.cyclic:
         ok[[0, -1]] = False
     bis = a + b
@@ -315,6 +342,10 @@ def _fillet_spline(s: Spline, radius: float, count: int, limit: bool) -> Spline:
     c, sn = np.cos(ang)[..., None], np.sin(ang)[..., None]
     kv = np.einsum("ij,ij->i", axis, v0)[:, None, None]
     arcs = center[:, None] + v0[:, None] * c + _cross(axis, v0)[:, None] * sn + axis[:, None] * kv * (1 - c)
+    if (r < 0).any():
+        # Blender places the arc's ends at the tangent points and rotates only the middle points; for
+        # a positive radius the rotation lands on the end anyway, for a negative one it does not.
+        arcs[:, -1] = p + b * d[:, None]
     arcs = np.where(ok[:, None, None], arcs, p[:, None, :])  # straight or degenerate corners repeat the point
     # An open spline's ends stay single points.
     pts = arcs.reshape(-1, 3) if s.cyclic else np.concatenate([p[:1], arcs[1:-1].reshape(-1, 3), p[-1:]])

@@ -54,42 +54,33 @@ def cube(size: Vec, nx: int, ny: int, nz: int) -> GeometrySet:
     xs = np.linspace(-size[0] / 2, size[0] / 2, nx)
     ys = np.linspace(-size[1] / 2, size[1] / 2, ny)
     zs = np.linspace(-size[2] / 2, size[2] / 2, nz)
-    index = -np.ones((nx, ny, nz), dtype=np.int64)
-    verts: list[tuple[float, float, float]] = []
-    for z in range(nz):
-        for y in range(ny):
-            for x in range(nx):
-                if x in (0, nx - 1) or y in (0, ny - 1) or z in (0, nz - 1):
-                    index[x, y, z] = len(verts)
-                    verts.append((xs[x], ys[y], zs[z]))
-    v = index
+    z, y, x = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
+    surface = (x == 0) | (x == nx - 1) | (y == 0) | (y == ny - 1) | (z == 0) | (z == nz - 1)
+    order = np.cumsum(surface.ravel()) - 1  # the running count of surface vertices, z-major
+    v = np.where(surface.ravel(), order, -1).reshape(nz, ny, nx).transpose(2, 1, 0)  # v[x, y, z]
+    verts = np.stack([xs[x[surface]], ys[y[surface]], zs[z[surface]]], axis=1)
     top, back, right = nz - 1, ny - 1, nx - 1
-    faces: list[list[int]] = []
-    faces += [
-        [v[x, y, 0], v[x, y + 1, 0], v[x + 1, y + 1, 0], v[x + 1, y, 0]] for y in range(ny - 1) for x in range(nx - 1)
-    ]
-    faces += [
-        [v[x, 0, z], v[x + 1, 0, z], v[x + 1, 0, z + 1], v[x, 0, z + 1]] for z in range(nz - 1) for x in range(nx - 1)
-    ]
-    faces += [
-        [v[x, y, top], v[x + 1, y, top], v[x + 1, y + 1, top], v[x, y + 1, top]]
-        for y in range(ny - 1)
-        for x in range(nx - 1)
-    ]
-    faces += [
-        [v[x, back, z], v[x, back, z + 1], v[x + 1, back, z + 1], v[x + 1, back, z]]
-        for z in range(nz - 1)
-        for x in range(nx - 1)
-    ]
-    faces += [
-        [v[0, y, z], v[0, y, z + 1], v[0, y + 1, z + 1], v[0, y + 1, z]] for z in range(nz - 1) for y in range(ny - 1)
-    ]
-    faces += [
-        [v[right, y, z], v[right, y + 1, z], v[right, y + 1, z + 1], v[right, y, z + 1]]
-        for z in range(nz - 1)
-        for y in range(ny - 1)
-    ]
-    return _mesh(np.array(verts, dtype=np.float64), [[int(i) for i in f] for f in faces])
+
+    def grid2(n_outer: int, n_inner: int) -> tuple[I64, I64]:
+        outer, inner = np.meshgrid(np.arange(n_outer), np.arange(n_inner), indexing="ij")
+        return outer.ravel(), inner.ravel()
+
+    faces = _Faces()
+    yy, xx = grid2(ny - 1, nx - 1)
+    faces.add(np.stack([v[xx, yy, 0], v[xx, yy + 1, 0], v[xx + 1, yy + 1, 0], v[xx + 1, yy, 0]], axis=1))
+    zz, xx = grid2(nz - 1, nx - 1)
+    faces.add(np.stack([v[xx, 0, zz], v[xx + 1, 0, zz], v[xx + 1, 0, zz + 1], v[xx, 0, zz + 1]], axis=1))
+    yy, xx = grid2(ny - 1, nx - 1)
+    faces.add(np.stack([v[xx, yy, top], v[xx + 1, yy, top], v[xx + 1, yy + 1, top], v[xx, yy + 1, top]], axis=1))
+    zz, xx = grid2(nz - 1, nx - 1)
+    faces.add(np.stack([v[xx, back, zz], v[xx, back, zz + 1], v[xx + 1, back, zz + 1], v[xx + 1, back, zz]], axis=1))
+    zz, yy = grid2(nz - 1, ny - 1)
+    faces.add(np.stack([v[0, yy, zz], v[0, yy, zz + 1], v[0, yy + 1, zz + 1], v[0, yy + 1, zz]], axis=1))
+    zz, yy = grid2(nz - 1, ny - 1)
+    faces.add(
+        np.stack([v[right, yy, zz], v[right, yy + 1, zz], v[right, yy + 1, zz + 1], v[right, yy, zz + 1]], axis=1)
+    )
+    return faces.mesh(verts)
 
 
 def cone(
@@ -139,42 +130,69 @@ def cone(
         last_side = len(rings) - 1
         apex_bottom = add(np.array([[0.0, 0.0, z_bottom]]))
 
-    def nxt(i: int) -> int:
-        return (i + 1) % n
-
-    faces: list[list[int]] = []
+    ring = np.arange(n)
+    nxt = (ring + 1) % n
+    faces = _Faces()
     # Top cap.
     if top_point:
-        r0 = rings[0]
-        faces += [[r0 + i, r0 + nxt(i), apex_top] for i in range(n)]
+        faces.add(np.stack([rings[0] + ring, rings[0] + nxt, np.full(n, apex_top)], axis=1))
     elif caps:
         inner = rings[0]
         if fill == "triangles":
-            faces += [[inner + i, inner + nxt(i), top_center] for i in range(n)]
+            faces.add(np.stack([inner + ring, inner + nxt, np.full(n, top_center)], axis=1))
         else:
-            faces.append([inner + i for i in range(n)])
-        for k in range(fs - 1):
-            a, b = rings[k], rings[k + 1]
-            faces += [[a + i, b + i, b + nxt(i), a + nxt(i)] for i in range(n)]
+            faces.add((inner + ring)[None, :])
+        faces.add(_ring_quads(rings[: fs - 1], rings[1:fs], n))
     # Sides.
-    start = 0 if top_point else first_side
-    for k in range(start, last_side):
-        a, b = rings[k], rings[k + 1]
-        faces += [[a + i, b + i, b + nxt(i), a + nxt(i)] for i in range(n)]
+    first = 0 if top_point else first_side
+    faces.add(_ring_quads(rings[first:last_side], rings[first + 1 : last_side + 1], n))
     # Bottom cap.
     if bottom_point:
         rl = rings[last_side]
-        faces += [[rl + i, apex_bottom, rl + nxt(i)] for i in range(n)]
+        faces.add(np.stack([rl + ring, np.full(n, apex_bottom), rl + nxt], axis=1))
     elif caps:
-        for k in range(last_side, len(rings) - 1):
-            a, b = rings[k], rings[k + 1]
-            faces += [[a + i, b + i, b + nxt(i), a + nxt(i)] for i in range(n)]
+        faces.add(_ring_quads(rings[last_side : len(rings) - 1], rings[last_side + 1 :], n))
         inner = rings[-1]
         if fill == "triangles":
-            faces += [[inner + i, bottom_center, inner + nxt(i)] for i in range(n)]
+            faces.add(np.stack([inner + ring, np.full(n, bottom_center), inner + nxt], axis=1))
         else:
-            faces.append([inner + i for i in range(n - 1, -1, -1)])
-    return _mesh(verts, faces)
+            faces.add((inner + ring[::-1])[None, :])
+    return faces.mesh(np.concatenate(verts))
+
+
+def _ring_quads(tops: list[int], bottoms: list[int], n: int) -> I64:
+    """The quads between consecutive rings of n vertices: [a+i, b+i, b+i+1, a+i+1], ring by ring."""
+    a = np.asarray(tops, dtype=np.int64)[:, None]
+    b = np.asarray(bottoms, dtype=np.int64)[:, None]
+    i = np.arange(n)[None, :]
+    j = (i + 1) % n
+    out: I64 = np.stack([a + i, b + i, b + j, a + j], axis=-1).reshape(-1, 4)
+    return out
+
+
+class _Faces:
+    """Faces collected as blocks of equal size (K×n arrays), in order: vectorised, a million
+    faces take milliseconds where lists of lists took seconds."""
+
+    def __init__(self) -> None:
+        self.blocks: list[I64] = []
+
+    def add(self, block: I64) -> None:
+        if block.size:
+            self.blocks.append(np.asarray(block, dtype=np.int64))
+
+    def mesh(self, verts: F64, edges: I64 | None = None) -> GeometrySet:
+        sizes = np.concatenate([np.full(len(b), b.shape[1], np.int64) for b in self.blocks]) if self.blocks else None
+        corners = np.concatenate([b.ravel() for b in self.blocks]) if self.blocks else None
+        n = 0 if sizes is None else len(sizes)
+        mesh = Mesh(
+            verts.astype(np.float64),
+            sizes if sizes is not None else np.zeros(0, np.int64),
+            corners if corners is not None else np.zeros(0, np.int64),
+            edges if edges is not None else NO_EDGES,
+            np.full(n, -1, np.int64),
+        )
+        return GeometrySet(mesh=mesh)
 
 
 def uv_sphere(radius: float, segments: int, rings: int) -> GeometrySet:
@@ -186,15 +204,14 @@ def uv_sphere(radius: float, segments: int, rings: int) -> GeometrySet:
         verts.append(np.stack([s * np.cos(theta), s * np.sin(theta), np.full(segments, math.cos(phi) * radius)], 1))
     verts.append(np.array([[0.0, 0.0, -radius]]))
     bottom = 1 + (rings - 1) * segments
-
-    def ring(r: int, s: int) -> int:
-        return 1 + r * segments + s % segments
-
-    faces: list[list[int]] = [[0, ring(0, s), ring(0, s + 1)] for s in range(segments)]
-    for r in range(rings - 2):
-        faces += [[ring(r, s), ring(r + 1, s), ring(r + 1, s + 1), ring(r, s + 1)] for s in range(segments)]
-    faces += [[bottom, ring(rings - 2, s + 1), ring(rings - 2, s)] for s in range(segments)]
-    return _mesh(verts, faces)
+    seg = np.arange(segments)
+    faces = _Faces()
+    faces.add(np.stack([np.zeros(segments, np.int64), 1 + seg, 1 + (seg + 1) % segments], axis=1))
+    starts = [1 + r * segments for r in range(rings - 1)]
+    faces.add(_ring_quads(starts[:-1], starts[1:], segments))
+    last = starts[-1]
+    faces.add(np.stack([np.full(segments, bottom), last + (seg + 1) % segments, last + seg], axis=1))
+    return faces.mesh(np.concatenate(verts))
 
 
 def grid(size_x: float, size_y: float, nx: int, ny: int) -> GeometrySet:
@@ -287,29 +304,44 @@ def ico_sphere(radius: float, subdivisions: int) -> GeometrySet:
     at once, every vertex pushed onto the sphere; subdivisions = 1 keeps bmesh's raw table.
 
     Same vertices and faces as Blender's (measured: within 3e-6), not in Blender's order: compared
-    as sets in the conformance tests."""
+    as sets in the conformance tests. Vectorised: a vertex is its weights on the 12 corners, the
+    faces' shared vertices are found with one np.unique, numbered in order of first appearance."""
     base = _ICO_VERTS / 200.0
     n = 2 ** (subdivisions - 1)
-    index: dict[tuple[tuple[int, int], ...], int] = {}
-    verts: list[F64] = []
-
-    def vertex(weights: dict[int, int]) -> int:
-        key = tuple(sorted((v, w) for v, w in weights.items() if w))
-        if key not in index:
-            p = sum(base[v] * w for v, w in key) / n
-            verts.append(p / np.linalg.norm(p) if n > 1 else p)
-            index[key] = len(verts) - 1
-        return index[key]
-
-    faces: list[list[int]] = []
-    for a, b, c in _ICO_FACES:
-        grid = {}
-        for i in range(n + 1):
-            for j in range(n + 1 - i):
-                grid[i, j] = vertex({a: n - i - j, b: i, c: j})
-        for i in range(n):
-            for j in range(n - i):
-                faces.append([grid[i, j], grid[i + 1, j], grid[i, j + 1]])
-                if i + j < n - 1:
-                    faces.append([grid[i + 1, j], grid[i + 1, j + 1], grid[i, j + 1]])
-    return _mesh(np.array(verts, dtype=np.float64) * radius, faces)
+    # The (i, j) points of one face's triangular grid, i outer and j inner, j ≤ n - i.
+    gi = np.concatenate([np.full(n + 1 - k, k) for k in range(n + 1)])
+    gj = np.concatenate([np.arange(n + 1 - k) for k in range(n + 1)])
+    per = len(gi)
+    corners = np.asarray(_ICO_FACES, dtype=np.int64)
+    weights = np.zeros((20 * per, 12), dtype=np.int64)
+    rows, ti, tj = np.arange(20 * per), np.tile(gi, 20), np.tile(gj, 20)
+    weights[rows, np.repeat(corners[:, 0], per)] += n - ti - tj
+    weights[rows, np.repeat(corners[:, 1], per)] += ti
+    weights[rows, np.repeat(corners[:, 2], per)] += tj
+    _, first, inverse = np.unique(weights, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    index = rank[inverse.ravel()]  # the vertex of each face's (i, j), faces in order
+    unique = weights[first[order]]
+    points = np.zeros((len(unique), 3))
+    for v in range(12):  # corner by corner, as the weighted sum was always added up
+        points = points + base[v] * unique[:, v : v + 1]
+    points = points / n
+    if n > 1:  # onto the sphere; np.dot per point keeps the norm bit for bit what it always was
+        points = points / np.sqrt(np.array([np.dot(q, q) for q in points]))[:, None]
+    at = np.full((n + 1, n + 1), -1, dtype=np.int64)
+    at[gi, gj] = np.arange(per)
+    i = np.concatenate([np.full(n - k, k) for k in range(n)])
+    j = np.concatenate([np.arange(n - k) for k in range(n)])
+    up = i + j < n - 1  # each (i, j) gives a triangle, and then a second one where it fits
+    tris = []
+    for f in range(20):
+        g = index[f * per : (f + 1) * per]
+        down_tri = np.stack([g[at[i, j]], g[at[i + 1, j]], g[at[i, j + 1]]], axis=1)
+        up_tri = np.stack([g[at[i + 1, j]], g[at[i + 1, j + 1]], g[at[i, j + 1]]], axis=1)
+        pairs = np.stack([down_tri, up_tri], axis=1).reshape(-1, 3)
+        tris.append(pairs[np.stack([np.ones_like(up), up], axis=1).ravel()])
+    faces = _Faces()
+    faces.add(np.concatenate(tris))
+    return faces.mesh(points * radius)

@@ -75,9 +75,11 @@ def _outside(v: object, inp: In) -> tuple[bool, bool]:
 
 def _clamp(v: object, inp: In) -> object:
     def one(x: float) -> float:
-        lo = inp.min if inp.min is not None else x
-        hi = inp.max if inp.max is not None else x
-        return type(x)(min(max(x, lo), hi))
+        if inp.min is not None and x < inp.min:
+            return type(x)(inp.min)
+        if inp.max is not None and x > inp.max:
+            return type(x)(inp.max)
+        return x
 
     return tuple(one(x) for x in v) if isinstance(v, tuple) else one(v)  # type: ignore[arg-type]
 

@@ -58,7 +58,7 @@ def run_pipeline(program: Program, opts: PipelineOptions | None = None) -> Progr
         r.step(legalize.NAME, lambda p: legalize.run(p, native))
         r.step(fold.NAME + "#2", fold.run)
         r.step(dce.NAME + "#2", dce.run)
-    if opts.values is not None or opts.after == specialize.NAME:
+    if opts.values is not None or opts.after in (specialize.NAME, ranges.NAME):
         values = opts.values or {}
         r.step(specialize.NAME, lambda p: specialize.run(p, values, opts.bake))
         r.step(fold.NAME + "#3", fold.run)

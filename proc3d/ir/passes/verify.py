@@ -99,11 +99,12 @@ def _check_op(
                 if low or high:
                     bound = spec.min if low else spec.max
                     limit = inp.min if low else inp.max
+                    effect = _EFFECT[inp.below if low else inp.above]
                     raw.warning(
                         "PCG103",
                         f"parameter '{spec.name}' can be {format_value(bound)}, "
                         f"but {nd.overload or nd.name}.{inp.name} "
-                        f"needs {'at least' if low else 'at most'} {_b(limit)}",
+                        f"is {'at least' if low else 'at most'} {_b(limit)} ({effect})",
                         spec.span,
                         f"narrow the range of '{spec.name}' to fit [{_b(inp.min)}, {_b(inp.max)}]",
                     )
@@ -123,6 +124,15 @@ def _check_op(
         diags.error("PCG061", f"{op.name}: {want}", span, None)
     elif want != op.type:
         diags.error("PCG061", f"{op.name} gives {want}, but the IR says {op.type}", span, None)
+
+
+# What the node does past the bound (its policy, proc3d.ir.ranges), for PCG103's message.
+_EFFECT = {
+    "empty": "past it the node makes nothing, as in Blender",
+    "clamp": "past it Blender uses the bound",
+    "unchanged": "past it the node leaves its input unchanged, as in Blender",
+    "raw": "past it Blender computes with the value as it is",
+}
 
 
 def _outside(v: object, lo: float | None, hi: float | None) -> float | None:

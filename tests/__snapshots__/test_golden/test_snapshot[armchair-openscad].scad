@@ -75,7 +75,7 @@ module arm() {
 
 module legs() {
     translate([0, 0, leg_height / 2])
-        pcg_instance(pcg_points([pcg_rectangle(width - 0.1, depth - 0.1)]), [0, 0, 0], [1, 1, 1])
+        pcg_instance(pcg_points([pcg_rectangle(max(width - 0.1, 0), max(depth - 0.1, 0))]), [0, 0, 0], [1, 1, 1])
             cube([0.05, 0.05, leg_height], center = true);
 }
 

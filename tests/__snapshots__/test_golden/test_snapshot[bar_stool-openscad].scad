@@ -83,5 +83,5 @@ module back() {
 
 // A circle of radius minor swept around one of radius major (Blender builds it so).
 module pcg_torus(major, minor, major_segments, minor_segments) {
-    rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
+    rotate(180) rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
 }

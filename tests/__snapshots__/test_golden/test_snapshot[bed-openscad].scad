@@ -73,7 +73,7 @@ module frame() {
 
 module legs() {
     translate([0, 0, leg_height / 2])
-        pcg_instance(pcg_points([pcg_rectangle(frame_w - leg_size, frame_l - leg_size)]), [0, 0, 0], [1, 1, 1])
+        pcg_instance(pcg_points([pcg_rectangle(max(frame_w - leg_size, 0), max(frame_l - leg_size, 0))]), [0, 0, 0], [1, 1, 1])
             cube([leg_size, leg_size, leg_height], center = true);
 }
 
@@ -146,6 +146,7 @@ function pcg_round_even(y) = let(f = floor(y), d = y - f) d > 0.5 || (d == 0.5 &
 function pcg_transform_points(pts, t, r, s) = [for (p = pts) t + pcg_rotate(r, [p[0] * s[0], p[1] * s[1], p[2] * s[2]])];
 
 // Blender's UV sphere: a pole on +Z and -Z, rings - 1 rings of segments points, the first on +X.
+// (A full-turn rotate_extrude starts at 180° in OpenSCAD, hence the turn back: odd counts differ.)
 module pcg_uv_sphere(r, segments, rings) {
-    rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
+    rotate(180) rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
 }

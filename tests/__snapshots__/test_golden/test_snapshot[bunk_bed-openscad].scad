@@ -54,7 +54,7 @@ module bunk_bed() {
 
 module posts() {
     translate([0, 0, height / 2])
-        pcg_instance(pcg_points([pcg_rectangle(bed_width + post, bed_length + post)]), [0, 0, 0], [1, 1, 1])
+        pcg_instance(pcg_points([pcg_rectangle(max(bed_width + post, 0), max(bed_length + post, 0))]), [0, 0, 0], [1, 1, 1])
             cube([post, post, height], center = true);
 }
 

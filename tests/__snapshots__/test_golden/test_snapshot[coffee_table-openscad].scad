@@ -49,7 +49,7 @@ module top() {
 
 module legs() {
     translate([0, 0, v13 / 2])
-        pcg_instance(pcg_points([pcg_rectangle(v21, v22)]), [0, 0, 0], [1, 1, 1])
+        pcg_instance(pcg_points([pcg_rectangle(max(v21, 0), max(v22, 0))]), [0, 0, 0], [1, 1, 1])
             cube([leg, leg, v13], center = true);
 }
 

@@ -51,7 +51,7 @@ module body() {
 }
 
 module legs() {
-    pcg_instance(pcg_points([pcg_rectangle(body_length - 0.1, v3 - 0.08)]), [0, 0, 0], [1, 1, 1])
+    pcg_instance(pcg_points([pcg_rectangle(max(body_length - 0.1, 0), max(v3 - 0.08, 0))]), [0, 0, 0], [1, 1, 1])
         leg();
 }
 

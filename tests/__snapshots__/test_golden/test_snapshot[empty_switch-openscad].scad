@@ -36,6 +36,7 @@ module b() {
 // ── pcgc helpers: Blender's node semantics in OpenSCAD ──
 
 // Blender's UV sphere: a pole on +Z and -Z, rings - 1 rings of segments points, the first on +X.
+// (A full-turn rotate_extrude starts at 180° in OpenSCAD, hence the turn back: odd counts differ.)
 module pcg_uv_sphere(r, segments, rings) {
-    rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
+    rotate(180) rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
 }

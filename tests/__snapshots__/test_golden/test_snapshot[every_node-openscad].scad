@@ -123,7 +123,7 @@ module slabs() {
 }
 
 module plates() {
-    pcg_extrude(pcg_fillet_curve([pcg_rectangle(k * 2, k)], 0.05, 3, true), 0.04);
+    pcg_extrude(pcg_fillet_curve([pcg_rectangle(max(k * 2, 0), max(k, 0))], 0.05, 3, true), 0.04);
     translate([0, 0.6, 0])
         pcg_extrude(pcg_fillet_curve([[pcg_ring(v286, 10), true]], 0.02, 2, false), 0.06);
 }
@@ -318,21 +318,22 @@ module pcg_sweep(path, profile) {
             for (q = profile) if (len(q[0]) >= 3)
                 translate([0, 0, q[0][0][2]]) linear_extrude(norm(sp[0][1] - sp[0][0])) polygon(pcg_xy(q[0]));
     } else if (sp[1]) {
-        rotate_extrude($fn = len(sp[0]))
+        rotate(180) rotate_extrude($fn = len(sp[0]))  // a full turn starts at 180° in OpenSCAD: back to +X
             for (q = profile) if (len(q[0]) >= 3) polygon([for (p = q[0]) [norm(sp[0][0]) + p[0], -p[1]]]);
     }
 }
 
 // A circle of radius minor swept around one of radius major (Blender builds it so).
 module pcg_torus(major, minor, major_segments, minor_segments) {
-    rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
+    rotate(180) rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
 }
 
 function pcg_trunc(a) = a < 0 ? ceil(a) : floor(a);
 
 // Blender's UV sphere: a pole on +Z and -Z, rings - 1 rings of segments points, the first on +X.
+// (A full-turn rotate_extrude starts at 180° in OpenSCAD, hence the turn back: odd counts differ.)
 module pcg_uv_sphere(r, segments, rings) {
-    rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
+    rotate(180) rotate_extrude($fn = segments) polygon([for (k = [0 : rings]) [r * sin(180 * k / rings), r * cos(180 * k / rings)]]);
 }
 
 function pcg_vdiv(a, b) = [for (i = [0 : 2]) pcg_div(a[i], b[i])];

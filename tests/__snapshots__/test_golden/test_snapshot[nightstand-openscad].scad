@@ -48,7 +48,7 @@ module body() {
 }
 
 module legs() {
-    pcg_instance(pcg_points([pcg_rectangle(width - 0.06, depth - 0.06)]), [0, 0, 0], [1, 1, 1])
+    pcg_instance(pcg_points([pcg_rectangle(max(width - 0.06, 0), max(depth - 0.06, 0))]), [0, 0, 0], [1, 1, 1])
         leg();
 }
 

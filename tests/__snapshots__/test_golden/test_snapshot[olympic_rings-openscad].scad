@@ -43,7 +43,7 @@ module top_row() {
 
 module ring() {
     rotate([90, 0, 0])
-        pcg_torus(pcg_f32(ring_radius), tube_radius, segments, 12);
+        pcg_torus(pcg_f32(ring_radius), tube_radius, max(segments, 3), 12);
 }
 
 module bottom_row() {
@@ -73,7 +73,7 @@ function pcg_round_even(y) = let(f = floor(y), d = y - f) d > 0.5 || (d == 0.5 &
 
 // A circle of radius minor swept around one of radius major (Blender builds it so).
 module pcg_torus(major, minor, major_segments, minor_segments) {
-    rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
+    rotate(180) rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
 }
 
 function pcg_trunc(a) = a < 0 ? ceil(a) : floor(a);

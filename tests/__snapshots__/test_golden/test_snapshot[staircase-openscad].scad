@@ -148,7 +148,7 @@ module pcg_sweep(path, profile) {
             for (q = profile) if (len(q[0]) >= 3)
                 translate([0, 0, q[0][0][2]]) linear_extrude(norm(sp[0][1] - sp[0][0])) polygon(pcg_xy(q[0]));
     } else if (sp[1]) {
-        rotate_extrude($fn = len(sp[0]))
+        rotate(180) rotate_extrude($fn = len(sp[0]))  // a full turn starts at 180° in OpenSCAD: back to +X
             for (q = profile) if (len(q[0]) >= 3) polygon([for (p = q[0]) [norm(sp[0][0]) + p[0], -p[1]]]);
     }
 }

@@ -30,7 +30,7 @@ legs_on = true;
 /* [Hidden] */
 
 v4 = 4 * leg_radius;
-corners = [pcg_rectangle(table_width - v4, table_length - v4)];
+corners = [pcg_rectangle(max(table_width - v4, 0), max(table_length - v4, 0))];
 top_outline = pcg_fillet_curve([pcg_rectangle(table_width, table_length)], top_curve, 20, true);
 
 table();

@@ -96,5 +96,5 @@ function pcg_sqrt(a) = a > 0 ? sqrt(a) : 0;
 
 // A circle of radius minor swept around one of radius major (Blender builds it so).
 module pcg_torus(major, minor, major_segments, minor_segments) {
-    rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
+    rotate(180) rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
 }
