@@ -67,6 +67,13 @@ def _parse_sets(items: Sequence[str], parser: argparse.ArgumentParser) -> dict[s
     return out
 
 
+def _lines_kept(text: str) -> list[str]:
+    # Lines as the lexer counts them (only "\n" ends one), each with its newline: str.splitlines
+    # would also split a comment at a form feed or "\u2028" and show a diff of lines that are not.
+    *whole, last = text.split("\n")
+    return [line + "\n" for line in whole] + ([last] if last else [])
+
+
 def _print_error(err: PCGError) -> None:
     print(err.render(), file=sys.stderr)
     n = len([d for d in err.diagnostics if d.severity == "error"])
@@ -290,7 +297,7 @@ def cmd_fmt(argv: Sequence[str]) -> int:
             elif args.diff:
                 sys.stdout.writelines(
                     difflib.unified_diff(
-                        source.text.splitlines(True), formatted.splitlines(True), path, path + " (formatted)"
+                        _lines_kept(source.text), _lines_kept(formatted), path, path + " (formatted)"
                     )
                 )
             else:

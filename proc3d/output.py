@@ -92,7 +92,7 @@ def output_file(path: str, suffix: str = "") -> Iterator[str]:
         return
     # Standard output or a special file: the tool writes a scratch file, copied over when whole.
     folder = tempfile.gettempdir()
-    with _terminating(), contextlib.ExitStack() as stack:
+    with terminating(), contextlib.ExitStack() as stack:
         with _mapped(os.path.join(folder, ".pcgc-*.tmp")):
             tmp = stack.enter_context(scratch_file(folder, suffix))
         yield tmp
@@ -178,7 +178,7 @@ def _target(path: str) -> _Target:
 def _replacing(target: _Target, suffix: str) -> Iterator[str]:
     """A temporary file beside the target; renamed over it (with the target's mode) on success.
     Only this module's own steps are mapped to path diagnostics, not whatever the caller runs."""
-    with _terminating(), contextlib.ExitStack() as stack:
+    with terminating(), contextlib.ExitStack() as stack:
         with _mapped(target.shown):
             tmp = stack.enter_context(scratch_file(os.path.dirname(target.real), suffix))
             fresh = stat.S_IMODE(os.stat(tmp).st_mode)  # 0666 & ~umask, as the kernel made it
@@ -272,7 +272,7 @@ def _raise_terminated(signum: int, frame: object) -> None:
 
 
 @contextlib.contextmanager
-def _terminating() -> Iterator[None]:
+def terminating() -> Iterator[None]:
     """While a write is in progress, SIGTERM and SIGHUP unwind instead of killing outright (only
     where they have their default action, and only in the main thread, where handlers run)."""
     global _depth

@@ -10,9 +10,11 @@ library does, on SIGSEGV. What is under test is pcgc's handling of that, not lla
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 from conftest import ROOT
@@ -46,9 +48,13 @@ FAKE_SERVER = textwrap.dedent(
             self.wfile.write(body.encode())
 
         def do_POST(self):
+            if os.environ.get("FAKE_HANG"):  # a completion that never ends
+                signal.pause()
             print("ggml_cpu: AMX_INT8 = 1 | REPACK = 1", file=sys.stderr, flush=True)
             os.kill(os.getpid(), signal.SIGSEGV)
 
+    if os.environ.get("FAKE_PID_FILE"):
+        open(os.environ["FAKE_PID_FILE"], "w").write(str(os.getpid()))
     print("llama server: listening", file=sys.stderr, flush=True)
     http.server.HTTPServer(("127.0.0.1", port), Handler).serve_forever()
     """
@@ -101,3 +107,41 @@ def test_pcgc_generate_reports_the_crash_not_an_unreachable_server(fake_llama, t
     assert "error[PCG607]" in run.stderr and "SIGSEGV" in run.stderr
     assert "PCG600" not in run.stderr and "Traceback" not in run.stderr
     assert not out.exists()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as fh:  # a zombie has exited: it only waits to be reaped
+        return fh.read().split(") ")[-1][0] != "Z"
+
+
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_a_killed_pcgc_leaves_no_model_server_behind(fake_llama, tmp_path, how):
+    # SIGTERM unwinds through local_server's clean-up; SIGKILL cannot be caught, so the server was
+    # started to die with its parent (PR_SET_PDEATHSIG).
+    pid_file = tmp_path / "server.pid"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PCGC_LLM_")}
+    env |= {"FAKE_HANG": "1", "FAKE_PID_FILE": str(pid_file)}
+    pcgc = subprocess.Popen(
+        [sys.executable, "-m", "proc3d.cli", "generate", "a table", "-o", str(tmp_path / "t.pcg"), "--examples", "1"],
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    server = int(pid_file.read_text())
+    time.sleep(1.0)  # the completion request is in flight, hanging
+    pcgc.send_signal(how)
+    pcgc.wait(30)
+    assert pcgc.returncode == -how
+    deadline = time.monotonic() + 15
+    while _alive(server) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(server), "the model server outlived pcgc"
+    assert b"Traceback" not in (pcgc.stderr.read() if pcgc.stderr else b"")

@@ -93,8 +93,28 @@ class Evaluator:
 
     @property
     def warnings(self) -> list[Diagnostic]:
-        """What the last evaluation settled as Blender does (inputs outside their ranges, PCG110)."""
-        return [w for op in self.ops for w in self._warnings.get(op, ())]
+        """What the last evaluation settled as Blender does (inputs outside their ranges, PCG110),
+        for the ops that reached the output: a switch branch not taken does not count, as the
+        baked targets fold it away before they look."""
+        if not self._warnings:
+            return []
+        reached = self._reached()
+        return [w for op in self.ops if op in reached for w in self._warnings.get(op, ())]
+
+    def _reached(self) -> set[Op]:
+        seen: set[Op] = set()
+        stack = [self.program.output]
+        while stack:
+            op = stack.pop()
+            if op in seen:
+                continue
+            seen.add(op)
+            if op.name == "switch" and not isinstance(self.values.get(op.operands[0]), Invalid):
+                cond, on_true, on_false = op.operands
+                stack += [cond, on_true if self.values.get(cond) else on_false]
+            else:
+                stack += op.operands
+        return seen
 
     def run(self, params: Mapping[str, Value], changed: Iterable[str] | None = None) -> GeometrySet:
         """Evaluate with `params`; with `changed`, only what depends on those parameters."""

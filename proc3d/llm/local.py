@@ -25,6 +25,7 @@ from typing import IO
 
 from proc3d.diagnostics import Diagnostic, PCGError
 from proc3d.llm.client import Endpoint, llm_error
+from proc3d.output import terminating
 
 MODEL_ALIAS = "smollm2-135m-instruct"
 CONTEXT = 8192  # SmolLM2's trained context; the server's default of 2048 cannot hold the examples
@@ -99,8 +100,13 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
     ]  # fmt: skip
     # The server's own output goes to a log file, kept until it stops: when it crashes (a native
     # library can die on a signal), its last lines say why.
-    with tempfile.TemporaryFile(mode="w+b", prefix="pcgc-llama-") as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    # SIGTERM or SIGHUP to pcgc unwinds through the `finally` below (terminating()), and the server
+    # is told to die with its parent (PR_SET_PDEATHSIG) in case pcgc itself is killed outright:
+    # either way no model server is left running on its own.
+    with tempfile.TemporaryFile(mode="w+b", prefix="pcgc-llama-") as log, terminating():
+        proc = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent
+        )
         base = f"http://127.0.0.1:{port}/v1"
         try:
             _wait_ready(proc, log, base, startup_timeout)
@@ -119,6 +125,16 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def _die_with_parent() -> None:
+    """In the server's process, before it starts (Linux): SIGTERM it when its parent dies."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: the terminating() handler still covers SIGTERM
+        pass
 
 
 def _wait_ready(proc: subprocess.Popen[bytes], log: IO[bytes], base: str, limit: float) -> None:

@@ -1,7 +1,7 @@
 """The IR passes, one file each, and the pipeline that runs them in order.
 
     verify → fold → verify → dce → legalize → fold → dce
-           → specialize → fold → ranges → fold → dce → verify
+           → specialize → fold → dce → ranges → fold → dce → verify
 
 `legalize` runs when a target is known; `specialize` when parameters are bound (baked targets,
 `--set`), with `ranges` after it: what a bound value puts outside a node's range is handled as
@@ -62,6 +62,7 @@ def run_pipeline(program: Program, opts: PipelineOptions | None = None) -> Progr
         values = opts.values or {}
         r.step(specialize.NAME, lambda p: specialize.run(p, values, opts.bake))
         r.step(fold.NAME + "#3", fold.run)
+        r.step(dce.NAME + "#ranges", dce.run)  # a branch folded away is not looked at
         r.step(ranges.NAME, ranges.run)  # bound values may put an input out of its range
         r.step(fold.NAME + "#4", fold.run)
         r.step(dce.NAME + "#3", dce.run)

@@ -44,9 +44,9 @@ def run(program: Program) -> Program:
             return op.replace(operands)
         return None  # raw: Blender computes with the value; only the warning remains
 
+    # The pipeline runs dce first, so every op met here reaches the output.
     out = graph_rewrite(program, (Rule("derived-range", Pat(name="op"), settle),))
-    live = set(out.live()) | set(program.live())
-    notes = [w for op, nd, s in found if op in live for w in ranges.warnings(nd, s, out.spans.get(op))]
+    notes = [w for op, nd, s in found for w in ranges.warnings(nd, s, out.spans.get(op))]
     return out.with_(warnings=merged(out.warnings, notes)) if notes else out
 
 
