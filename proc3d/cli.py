@@ -296,9 +296,7 @@ def cmd_fmt(argv: Sequence[str]) -> int:
                 print(f"would reformat {path}", file=sys.stderr)
             elif args.diff:
                 sys.stdout.writelines(
-                    difflib.unified_diff(
-                        _lines_kept(source.text), _lines_kept(formatted), path, path + " (formatted)"
-                    )
+                    difflib.unified_diff(_lines_kept(source.text), _lines_kept(formatted), path, path + " (formatted)")
                 )
             else:
                 try:
