@@ -391,7 +391,12 @@ class Lowerer:
         for p, c in zip(parts, (e.x, e.y, e.z), strict=True):
             assert p is not None
             if p.type not in (FLOAT, INT):
-                self.error("PCG020", f"a vector component must be a number, got {p.type}", c.span, None)
+                self.error(
+                    "PCG020",
+                    f"a vector component must be a number, got {p.type}",
+                    c.span,
+                    "write three numbers (x, y, z); take one from a vector with .x, .y or .z",
+                )
                 return None
         ops = [self._convert(p, FLOAT) for p in parts if p is not None]
         if all(p.is_const for p in ops):
@@ -441,7 +446,11 @@ class Lowerer:
     def _need_bool(self, word: str, x: Op, sub: ast.Expr) -> bool:
         if x.type == BOOL:
             return True
-        hint = "compare first, e.g. n > 0" if x.type in (FLOAT, INT) else None
+        hint = (
+            "compare first, e.g. n > 0"
+            if x.type in (FLOAT, INT)
+            else f"'{word}' takes bools: true, false, a comparison"
+        )
         self.error("PCG020", f"'{word}' needs a bool, got {x.type}", sub.span, hint)
         return False
 
@@ -460,7 +469,9 @@ class Lowerer:
                         "PCG020",
                         f"'{e.op}' compares numbers, got {x.type}",
                         sub.span,
-                        "compare one component at a time, e.g. v.x < 1" if x.type == VECTOR else None,
+                        "compare one component at a time, e.g. v.x < 1"
+                        if x.type == VECTOR
+                        else "comparisons take two numbers; a bool is already true or false",
                     )
                     return None
             return self._node(table.NODES["compare"], [a, b], {"operation": e.op}, e.span)
@@ -471,7 +482,9 @@ class Lowerer:
                     "PCG020",
                     f"'{e.op}' works on numbers and vectors, got {x.type}",
                     sub.span,
-                    "combine geometry with join(a, b) or boolean(a, b)" if isinstance(x.type, GeometryType) else None,
+                    "combine geometry with join(a, b) or boolean(a, b)"
+                    if isinstance(x.type, GeometryType)
+                    else "choose between numbers with switch(condition, a, b)",
                 )
                 return None
         if VECTOR in (a.type, b.type):
@@ -479,7 +492,9 @@ class Lowerer:
                 v, s = (a, b) if a.type == VECTOR else (b, a)
                 return self._node(table.NODES["vector.scale"], [v, self._convert(s, FLOAT)], {}, e.span)
             if f"vector.{fn}" not in table.NODES:
-                self.error("PCG020", f"'{e.op}' is not defined on vectors", e.span, None)
+                self.error(
+                    "PCG020", f"'{e.op}' is not defined on vectors", e.span, "apply it to each component: v.x, v.y, v.z"
+                )
                 return None
             ops = [self._convert(x, VECTOR, e.span) for x in (a, b)]
             return self._node(table.NODES[f"vector.{fn}"], ops, {}, e.span)
@@ -767,7 +782,12 @@ class Lowerer:
         want = inp.type
         if isinstance(want, GeometryType):
             if not isinstance(op.type, GeometryType):
-                self.error("PCG020", f"argument '{inp.name}' of {fname} expects geometry, got {op.type}", span, None)
+                self.error(
+                    "PCG020",
+                    f"argument '{inp.name}' of {fname} expects geometry, got {op.type}",
+                    span,
+                    "pass a shape here, e.g. cube() or a named part",
+                )
                 return None
             if not assignable(op.type, want):
                 need = str(want)
@@ -795,6 +815,12 @@ class Lowerer:
                 if fname in _SUGAR_SLOT:
                     verb, slot = _SUGAR_SLOT[fname]
                     hint += f"; to {verb} by a vector use transform(g, {slot}=v)"
+            elif op.type == BOOL and want in (FLOAT, INT, VECTOR):
+                hint = f"a bool is not a number: for '{inp.name}' choose a value with switch(condition, a, b)"
+            elif want == BOOL and op.type in (FLOAT, INT):
+                hint = "compare to get a bool, e.g. n > 0"
+            elif hint is None:
+                hint = f"'{inp.name}' takes {'a ' if not isinstance(want, GeometryType) else ''}{want}"
             self.error("PCG020", f"argument '{inp.name}' of {fname} expects {want}, got {op.type}", span, hint)
             return None
         if inp.angle:
@@ -845,7 +871,7 @@ class Lowerer:
         all_attrs = full_attrs(node, attrs)
         t = result_type(node, [o.type for o in ops], all_attrs)
         if isinstance(t, str):
-            self.error("PCG020", t, span, None)
+            self.error("PCG020", t, span, _type_hint(node))
             return None
         if t == FLOAT and any(i.type == ANY for i in node.inputs):
             # An input of any type takes the result's: switch(c, 1, 2.5) is a float switch of 1.0 and 2.5.
@@ -870,6 +896,14 @@ def _needs_int(value: Op, users: dict[Op, list[tuple[Op, int]]]) -> bool:
                 seen.add(user)
                 stack.append(user)
     return False
+
+
+def _type_hint(node: NodeDef) -> str:
+    if node.name == "switch":
+        return "give both branches the same type: two shapes, or two numbers"
+    if node.name == "join":
+        return "join takes shapes only"
+    return f"docs/nodes.md lists what {node.overload or node.name} takes"
 
 
 def _is_option_literal(e: ast.Expr) -> bool:
