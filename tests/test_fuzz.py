@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from conftest import EXAMPLES
+import random
+import sys
+from collections.abc import Iterator, Sequence
+
+import pytest
+from conftest import EXAMPLES, ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -12,6 +17,11 @@ from proc3d.driver import check_source, compile_program
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.text import parse_program, print_program
 from proc3d.lang.formatter import format_source
+
+sys.path.insert(0, str(ROOT / "tools"))
+
+import fuzz
+import pcg_mutate
 
 TOKENS = [
     "in ", "out ", "x", "y", "legs", " = ", "=", "(", ")", "[", "]", ",", "|>", "+", "-", "*", "/", "%", "**",
@@ -84,3 +94,105 @@ def test_ir_text_parser_on_garbage(blob: bytes):
         parse_program(text)
     except PCGError as err:
         assert err.codes
+
+
+# ── grammar-aware mutation (tools/pcg_mutate.py), every phase, in isolated workers ────────────
+#
+# The same mutator and oracles as tools/fuzz.py, bounded: a fixed set of cases and a few hypothesis-
+# chosen mutation sequences. Each case runs in a worker process (tools/fuzz.py's Pool) under a 3 GB
+# address-space cap, so a blow-up is a MemoryError finding rather than an OOM of the CI machine, and a
+# hang is killed. The hang guard (HANG_GUARD seconds, 15x the 2 s budget) is not a timing assertion:
+# cases that are merely slow are not reported here; tools/fuzz.py measures time (docs/benchmarks.md).
+# The expensive mutations (vertex blow-ups, 400 KB lines, 20,000-line programs) are left to
+# tools/fuzz.py and tests/test_hostile_inputs.py, to keep this under a minute on two busy cores.
+
+SEED = 13
+CASES = 200
+HANG_GUARD = 30.0  # seconds: the pool kills a phase at twice this
+# Everything but "slow" (a clock reading): crashes, memory, dead or hung workers, bad diagnostics,
+# non-finite or unparseable output, injected code, NaN through the API, Model/STL disagreement.
+REPORTED = frozenset(
+    {
+        "crash",
+        "memory",
+        "died",
+        "timeout",
+        "bad-diagnostic",
+        "nonfinite-output",
+        "unparseable-output",
+        "injection",
+        "numpy-warning",
+        "api-accepts-nonfinite",
+        "disagree",
+    }
+)
+# The seeds are the corpus's programs up to 8 KB: the 500-part many_parts.pcg costs seconds per case
+# (check, four targets and the Model), which tools/fuzz.py can afford and this test cannot.
+VALID, ERROR_SEEDS = ([t for t in seeds if len(t) <= 8000] for seeds in pcg_mutate.load_corpus(ROOT))
+LIGHT = {name: 0.0 for name in pcg_mutate.EXPENSIVE}
+TARGETS = [p for p in fuzz.phases() if p.startswith("emit:")]
+
+
+@pytest.fixture(scope="module")
+def pool(tmp_path_factory: pytest.TempPathFactory) -> Iterator[fuzz.Pool]:
+    workers = fuzz.Pool(1, HANG_GUARD, fuzz.DEFAULT_MEM_LIMIT, tmp_path_factory.mktemp("fuzz-stacks"))
+    yield workers
+    workers.close()
+
+
+def _phases(i: int) -> list[str]:
+    # check, the IR, two targets in rotation (every target is covered every few cases) and the Model
+    # (at the defaults, NaN through the API, and the first parameter at its min and max).
+    return ["check", "emit:ir", TARGETS[i % len(TARGETS)], TARGETS[(i * 7 + 3) % len(TARGETS)], "model"]
+
+
+def _report(done: fuzz.Done, ops: Sequence[str]) -> list[str]:
+    found = [f for o in done.outcomes for f in o.findings] + fuzz.cross_checks(done.outcomes)
+    text = done.job.text if len(done.job.text) < 1500 else done.job.text[:1500] + "…"
+    return [
+        f"{f.kind} in {f.phase}: {f.message} [{f.frame}]\n  mutations {list(ops)}, file name {done.job.name!r}:\n{text}"
+        for f in found
+        if f.kind in REPORTED
+    ]
+
+
+def test_mutated_corpus_through_every_phase(pool: fuzz.Pool):
+    mutator = pcg_mutate.Mutator(VALID, ERROR_SEEDS, weights=LIGHT)
+    cases = {i: mutator.case(SEED, i) for i in range(CASES)}
+    assert len({c.text for c in cases.values()}) > CASES * 0.9, "the mutator should rarely repeat itself"
+    jobs = [fuzz.Job(i, c.text, c.name, _phases(i), sweep=1) for i, c in cases.items()]
+    problems: list[str] = []
+    statuses: dict[str, int] = {}
+    for done in pool.map(jobs):
+        problems += _report(done, cases[done.job.key].ops)
+        for o in done.outcomes:
+            statuses[o.status] = statuses.get(o.status, 0) + 1
+    # The run reached the emitters and the Model, not only the parser.
+    assert statuses.get("ok", 0) > CASES, statuses
+    assert not problems, f"{len(problems)} findings; the first ones:\n\n" + "\n\n".join(problems[:5])
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.integers(0, len(VALID) - 1),
+    st.lists(st.sampled_from([m for m in pcg_mutate.MUTATIONS if m not in LIGHT]), min_size=1, max_size=4),
+    st.randoms(use_true_random=False),
+    st.sampled_from(TARGETS),
+)
+def test_hypothesis_chosen_mutations(pool: fuzz.Pool, seed: int, ops: list[str], rng: random.Random, target: str):
+    cx = pcg_mutate.Context(VALID + ERROR_SEEDS, rng)
+    text, done_ops = pcg_mutate.apply(VALID[seed], ops, cx)
+    (done,) = pool.map([fuzz.Job(0, text, "fuzz.pcg", ["check", target, "model"], sweep=1)])
+    problems = _report(done, done_ops)
+    assert not problems, "\n\n".join(problems)
+
+
+def test_mutator_is_deterministic_and_lossless():
+    # Case i of a seed never depends on the other cases (so runs shard and findings reproduce) and
+    # the tokenizer gives the text back exactly (so token-level mutation changes only what it means to).
+    a = pcg_mutate.Mutator(VALID, ERROR_SEEDS)
+    b = pcg_mutate.Mutator(VALID, ERROR_SEEDS)
+    assert [a.case(5, i) for i in (3, 1, 2)] == [b.case(5, i) for i in (3, 1, 2)]
+    assert a.case(5, 1) != a.case(6, 1)
+    for text in VALID + ERROR_SEEDS + ["\ufeffx\u2028= 1\r\n\f#c\x85\nout\tcube( )\n", "\"unterminated\n$'"]:
+        assert pcg_mutate.untokenize(pcg_mutate.tokenize(text)) == text

@@ -181,8 +181,9 @@ class _WarningLog:
 class CaseRun:
     """Runs the phases of one case in order, keeping what later phases need (the checked program)."""
 
-    def __init__(self, text: str, name: str) -> None:
+    def __init__(self, text: str, name: str, sweep: int | None = None) -> None:
         self.source = Source(text, name)
+        self.sweep = sweep  # how many parameters the model phase moves to their min and max (None: all)
         self.program: Program | None = None
         self.lowers = True
 
@@ -249,7 +250,7 @@ class CaseRun:
         out = Outcome("model", "ok")
         model = Model(self.program)
         out.info["default"] = self._mesh(model, out)
-        for p in self.program.params:
+        for p in self.program.params[: self.sweep]:
             for value in (p.min, p.max):
                 if value is None:
                     continue
@@ -290,6 +291,7 @@ class Job:
     text: str
     name: str
     phases: list[str]
+    sweep: int | None = None  # see CaseRun
 
 
 @dataclass
@@ -348,7 +350,7 @@ def _worker_main(conn: multiprocessing.connection.Connection, mem_limit: int, du
             dump.seek(0)
             dump.truncate()
             _reset_peak()
-            run = CaseRun(job.text, job.name)
+            run = CaseRun(job.text, job.name, job.sweep)
             outcomes = []
             for phase in job.phases:
                 conn.send(("phase", phase))
@@ -686,16 +688,26 @@ def run(args: argparse.Namespace) -> int:
     out = pathlib.Path(args.out)
     (out / "findings").mkdir(parents=True, exist_ok=True)
     results = out / "results.jsonl"
+    # Case i of a seed is the same only for the same mutator and corpus: a resumed run must match.
+    identity = {"seed": args.seed, "mutator": _mutator_version()}
+    stamp = out / "run.json"
+    if stamp.exists() and json.loads(stamp.read_text()) != identity:
+        print(f"{out} holds a run of another seed or mutator version ({stamp}); use a new --out", file=sys.stderr)
+        return 2
+    stamp.write_text(json.dumps(identity) + "\n")
     valid, errors = load_corpus(ROOT)
     mutator = Mutator(valid, errors)
     tally, done_before = Tally(), set()
     if results.exists():
         for line in results.read_text().splitlines():
-            row = json.loads(line)
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue  # the last line of a run that was killed mid-write
             if args.start <= row["i"] < args.start + args.count and row["i"] not in done_before:
                 done_before.add(row["i"])
                 tally.add(row)
-    todo = [i for i in range(args.start, args.start + args.count) if i not in done_before]
+    todo = [] if args.summary_only else [i for i in range(args.start, args.start + args.count) if i not in done_before]
     all_phases = phases() if not args.phases else args.phases.split(",")
     signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))  # so the workers are stopped
     pool = Pool(args.jobs, args.time_limit, args.mem_limit, out / "stacks")
@@ -720,7 +732,7 @@ def run(args: argparse.Namespace) -> int:
         elapsed = time.monotonic() - started
         if sys.stderr.isatty():
             print(file=sys.stderr)
-        shrunk = {} if args.no_shrink else _shrink_findings(pool, mutator, args, tally, out)
+        shrunk = _shrink_findings(pool, mutator, args, tally, out, shrink=not (args.no_shrink or args.summary_only))
     finally:
         pool.close()
     summary = _summary(args, tally, elapsed, len(todo), shrunk)
@@ -730,13 +742,22 @@ def run(args: argparse.Namespace) -> int:
     return 1 if summary["distinct_findings"] else 0
 
 
+def _mutator_version() -> str:
+    """A hash of the mutator and the corpus it draws from: what makes case i of a seed what it is."""
+    h = hashlib.sha1((ROOT / "tools" / "pcg_mutate.py").read_bytes())
+    for seeds in load_corpus(ROOT):
+        for text in seeds:
+            h.update(text.encode())
+    return h.hexdigest()[:12]
+
+
 def _slug(key: str) -> str:
     kind = key.split(":", 1)[0]
     return f"{kind}-{hashlib.sha1(key.encode()).hexdigest()[:10]}"
 
 
 def _shrink_findings(
-    pool: Pool, mutator: Mutator, args: argparse.Namespace, tally: Tally, out: pathlib.Path
+    pool: Pool, mutator: Mutator, args: argparse.Namespace, tally: Tally, out: pathlib.Path, shrink: bool
 ) -> dict[str, Any]:
     shrunk: dict[str, Any] = {}
     todo = []
@@ -744,6 +765,8 @@ def _shrink_findings(
         meta = out / "findings" / f"{_slug(key)}.json"
         if meta.exists() and json.loads(meta.read_text()).get("index") == d["index"]:
             shrunk[key] = json.loads(meta.read_text())  # shrunk by an earlier (resumed) run
+            continue
+        if not shrink:
             continue
         case = mutator.case(args.seed, d["index"])
         todo.append((key, case.text, case.name, d["phase"]))
@@ -813,7 +836,7 @@ def _markdown(s: dict[str, Any]) -> str:
         f"# Fuzz run: seed {s['seed']}, cases {s['start']}–{s['start'] + s['count'] - 1}",
         "",
         f"- cases: {s['cases']:,}; phase runs: {s['phase_runs']:,} ({s['jobs']} workers, "
-        f"{s['cases_per_s_this_run']} cases/s in this run)",
+        f"{s['cases_per_s_this_run'] or '–'} cases/s in this run)",
         f"- phase statuses: {', '.join(f'{k} {v:,}' for k, v in sorted(s['statuses'].items()))}",
         f"- cases over the {s['time_limit_s']} s limit in some phase: {s['over_time_cases']}",
         f"- peak memory of one case: {rss.get('rss_kb', 0) / 1024:.0f} MB (case {rss.get('index')}, {rss.get('ops')})",
@@ -873,6 +896,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", default="fuzz-out", help="folder for results.jsonl, summaries and findings")
     ap.add_argument("--phases", default="", help="comma-separated phases (default: check, every emit:TARGET, model)")
     ap.add_argument("--no-shrink", action="store_true", help="do not shrink the findings at the end")
+    ap.add_argument("--summary-only", action="store_true", help="run nothing: summarize what --out holds")
     ap.add_argument("--shrink-seconds", type=float, default=30.0, help="time to shrink each distinct finding")
     ap.add_argument("--replay", metavar="FILE", help="run one .pcg file through every phase here, and stop")
     ap.add_argument("--name", help="with --replay: the file name to compile it under")

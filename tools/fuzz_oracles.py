@@ -117,9 +117,12 @@ def _strip(text: str, comment: str, strings: Iterable[str]) -> str:
     return re.sub(comment, "", text, flags=re.DOTALL)
 
 
+_MARKER_WORD = re.compile(rf"(?<!\w){MARKER}(?!\w)")  # not inside a sanitized name like x_pcg_fuzz_injected_
+
+
 def _code_checks(target: str, code: str) -> list[Problem]:
     found: list[Problem] = []
-    if MARKER in code:
+    if _MARKER_WORD.search(code):
         found.append(("injection", f"a string from the input became {target} code"))
     if _NONFINITE_WORD.search(code):
         found.append(("nonfinite-output", f"nan or inf in the {target} output"))

@@ -140,6 +140,7 @@ HOSTILE_STRINGS = (
 # File names the case is compiled under: they reach headers, group names and prim names.
 HOSTILE_FILENAMES = (
     "a\n" + MARKER + "()\n.pcg",
+    "a\n" + MARKER + "()\n#.pcg",
     'x"; ' + MARKER + '(); ".pcg',
     "x'; " + MARKER + "(); '.pcg",
     "*/" + MARKER + "();/*.pcg",
