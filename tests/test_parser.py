@@ -102,3 +102,28 @@ def test_unclosed_bracket_points_at_the_opening():
     (d,) = err.value.diagnostics
     assert d.code == "PCG001" and d.span is not None and (d.span.line, d.span.col) == (1, 9)
     assert "never closed" in d.message
+
+
+def test_error_recovery_reparses_within_a_budget(monkeypatch):
+    # Each recovered syntax error costs a whole parse: a large file gets few of them (linear time),
+    # a small one reports many.
+    from proc3d.lang import parser as pcg_parser
+
+    calls = []
+    real = pcg_parser._lark
+
+    class Counting:
+        def parse(self, text: str, on_error: object = None) -> object:
+            calls.append(len(text))
+            return real().parse(text, on_error=on_error)
+
+    monkeypatch.setattr(pcg_parser, "_lark", lambda: Counting())
+    bad_line = "x = cube($)\n"
+    big = (bad_line + "# " + "y" * 10_000 + "\n") * 12 + "out cube()\n"
+    with pytest.raises(PCGError):
+        pcg_parser.parse(big)
+    assert sum(calls) <= pcg_parser.REPARSE_BUDGET + len(big)
+    calls.clear()
+    with pytest.raises(PCGError) as err:
+        pcg_parser.parse(bad_line * 12 + "out cube()\n")
+    assert len(err.value.diagnostics) == 12 and len(calls) == 13

@@ -20,6 +20,7 @@ from proc3d.lang import ast
 # "Budgets"); beyond it the input is refused unread, from a file, a pipe or the API alike.
 MAX_SOURCE_BYTES = 128 * 1024
 MAX_SYNTAX_ERRORS = 20
+REPARSE_BUDGET = 256 * 1024  # characters parsed in all, over the re-parses of error recovery
 _BRACKETS = {"LPAR": 1, "LSQB": 1, "RPAR": -1, "RSQB": -1}
 KEYWORDS = {k: k.upper() for k in ("in", "out", "true", "false", "and", "or", "not")}
 
@@ -385,7 +386,11 @@ def parse(text: str, filename: str = "<input>") -> ast.Module:
     diags = Diagnostics(source)
     comments: list[ast.Comment] = []
     work = text
-    for _ in range(MAX_SYNTAX_ERRORS):
+    # Each error is recovered from by parsing again with its line blanked. That costs a whole parse
+    # per error, so the re-parses share a budget of characters: a small file reports up to
+    # MAX_SYNTAX_ERRORS errors, one at the size limit its first two, and checking stays linear.
+    attempts = max(2, min(MAX_SYNTAX_ERRORS, REPARSE_BUDGET // max(len(text), 1)))
+    for _ in range(attempts):
         comments.clear()
         try:
             tree = _lark().parse(work, on_error=None)
@@ -511,7 +516,7 @@ def _too_large(diags: Diagnostics, size: str) -> None:
     diags.error(
         "PCG006",
         f"the program is too large ({size}; the limit is {MAX_SOURCE_BYTES} bytes)",
-        None,
+        Span.point(1, 1),  # the whole file: where it starts
         "a PCG program is a few kilobytes; is this the right file? Split a generated one into parts",
     )
     diags.raise_if_errors()
