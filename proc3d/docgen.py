@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from proc3d.ir.core import format_value
+from proc3d.ir.ranges import EFFECT
 from proc3d.ir.schema import In, NodeDef, Opt
 from proc3d.ir.table import ALL, FUNCTIONS, SUGAR
 
@@ -36,23 +37,15 @@ def _range(i: In) -> str:
     return f"[{lo}, {hi}]" if hi else f"≥ {lo}"
 
 
-_POLICY = {
-    "empty": "the node makes nothing",
-    "clamp": "clamped",
-    "unchanged": "geometry unchanged",
-    "raw": "used as is",
-}
-
-
 def _outside(i: In) -> str:
     """What a value computed outside the range does (PCG110), as Blender does it."""
     if i.min is None and i.max is None:
         return ""
     parts = []
     if i.min is not None:
-        parts.append(f"below: {_POLICY[i.below]}")
+        parts.append(f"below: {EFFECT[i.below]}")
     if i.max is not None:
-        parts.append(f"above: {_POLICY[i.above]}")
+        parts.append(f"above: {EFFECT[i.above]}")
     return "computed outside the range (PCG110): " + ", ".join(parts)
 
 

@@ -32,6 +32,14 @@ class Settled:
 
 _STRENGTH = {"raw": 0, "clamp": 1, "unchanged": 2, "empty": 3}
 
+# What a node does past a bound, in a few words (docs/nodes.md, PCG103).
+EFFECT: dict[str, str] = {
+    "empty": "the node makes nothing",
+    "clamp": "Blender uses the bound",
+    "unchanged": "the node leaves its geometry unchanged",
+    "raw": "Blender uses the value as it is",
+}
+
 
 def ranged_inputs(node: NodeDef, attrs: Mapping[str, object]) -> tuple[int, ...]:
     """The positions of the node's number inputs that have a range (the only ones `settle` looks

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from proc3d.diagnostics import Diagnostics, Source, Span, merged
 from proc3d.ir.build import result_type
 from proc3d.ir.core import Op, ParamSpec, Program, format_value
+from proc3d.ir.ranges import EFFECT
 from proc3d.ir.table import NODES
 from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType, assignable
 
@@ -99,7 +100,7 @@ def _check_op(
                 if low or high:
                     bound = spec.min if low else spec.max
                     limit = inp.min if low else inp.max
-                    effect = _EFFECT[inp.below if low else inp.above]
+                    effect = "past it " + EFFECT[inp.below if low else inp.above]
                     raw.warning(
                         "PCG103",
                         f"parameter '{spec.name}' can be {format_value(bound)}, "
@@ -124,15 +125,6 @@ def _check_op(
         diags.error("PCG061", f"{op.name}: {want}", span, None)
     elif want != op.type:
         diags.error("PCG061", f"{op.name} gives {want}, but the IR says {op.type}", span, None)
-
-
-# What the node does past the bound (its policy, proc3d.ir.ranges), for PCG103's message.
-_EFFECT = {
-    "empty": "past it the node makes nothing, as in Blender",
-    "clamp": "past it Blender uses the bound",
-    "unchanged": "past it the node leaves its input unchanged, as in Blender",
-    "raw": "past it Blender computes with the value as it is",
-}
 
 
 def _outside(v: object, lo: float | None, hi: float | None) -> float | None:
