@@ -67,6 +67,11 @@ def _parse_sets(items: Sequence[str], parser: argparse.ArgumentParser) -> dict[s
     return out
 
 
+def _clear_line() -> str:
+    # Clears the progress line stderr_progress drew; only a terminal has one (and understands it).
+    return "\r\x1b[K" if sys.stderr.isatty() else ""
+
+
 def _lines_kept(text: str) -> list[str]:
     # Lines as the lexer counts them (only "\n" ends one), each with its newline: str.splitlines
     # would also split a comment at a form feed or "\u2028" and show a diff of lines that are not.
@@ -503,7 +508,8 @@ def _log_rounds(result: Result, log: str | None) -> None:
         kinds[r.kind] = kinds.get(r.kind, 0) + 1
     listing = ", ".join(f"{n} {k}" for k, n in kinds.items())
     print(
-        f"\r\x1b[K{len(rounds)} requests ({listing}), {result.tokens} tokens, {result.seconds:.1f} s", file=sys.stderr
+        f"{_clear_line()}{len(rounds)} requests ({listing}), {result.tokens} tokens, {result.seconds:.1f} s",
+        file=sys.stderr,
     )
     if log:
         write_output(log, json.dumps(dataclasses.asdict(result), indent=1) + "\n")
@@ -566,7 +572,7 @@ def cmd_edit(argv: Sequence[str]) -> int:
         if result.generation is not None:
             _log_rounds(result.generation, args.log)
         out = args.output or args.file
-        print(f"\r\x1b[K{result.kind} edit", file=sys.stderr)
+        print(f"{_clear_line()}{result.kind} edit", file=sys.stderr)
         for c in result.changes:
             print(f"  {c.name}: {c.old} -> {c.new}{f'  ({c.note})' if c.note else ''}", file=sys.stderr)
         print(result.diff(args.file) or "(no change to the text)", end="")
