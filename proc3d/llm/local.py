@@ -56,7 +56,11 @@ def llama_python() -> str:
         raise _unavailable("tools/llama_env.sh is not there (pcgc runs from an installed copy)")
     out = subprocess.run([str(script)], capture_output=True, text=True)
     if out.returncode != 0:
-        raise _unavailable((out.stderr.strip().splitlines() or ["tools/llama_env.sh failed"])[-1])
+        lines = out.stderr.strip().splitlines() or ["tools/llama_env.sh failed"]
+        # The set-up's smoke run says why in one line ("... FAILED: the completion was killed by
+        # signal SIGSEGV ..."); otherwise the last line is pip's or cmake's reason.
+        reason = next((line for line in lines if "smoke run FAILED" in line), lines[-1])
+        raise _unavailable(reason)
     return out.stdout.strip().splitlines()[-1]
 
 
