@@ -145,3 +145,38 @@ def test_a_killed_pcgc_leaves_no_model_server_behind(fake_llama, tmp_path, how):
         time.sleep(0.1)
     assert not _alive(server), "the model server outlived pcgc"
     assert b"Traceback" not in (pcgc.stderr.read() if pcgc.stderr else b"")
+
+
+def test_the_set_up_smoke_run_reports_a_crash_with_its_signal_and_log(monkeypatch, capsys):
+    # tools/llama_env.sh ends with tools/llama_smoke.py: a real completion in a child process. A
+    # build that dies on its first token (a native crash) fails it, with the signal and the log.
+    sys.path.insert(0, str(ROOT / "tools"))
+    import llama_smoke
+
+    crash = "import os, signal; print('ggml_cpu: AMX_INT8 = 1', flush=True); os.kill(os.getpid(), signal.SIGSEGV)"
+    monkeypatch.setattr(llama_smoke, "CHILD", crash)
+    monkeypatch.setattr(llama_smoke, "model_file", lambda: "unused.gguf")
+    assert llama_smoke.main() == 1
+    err = capsys.readouterr().err
+    assert "FAILED: the completion was killed by signal SIGSEGV" in err and "AMX_INT8 = 1" in err
+
+
+def test_a_failed_set_up_is_not_marked_ready(tmp_path):
+    # cache_lib's `cached`: a build that fails leaves no .ready, so the next run builds again.
+    script = f"""
+        set -euo pipefail
+        export PROC3D_CACHE={tmp_path}
+        source {ROOT / "tools" / "cache_lib.sh"}
+        build() {{ mkdir -p "$1"; echo "half-built" > "$1/x"; false; }}
+        cached env-under-test build
+    """
+    run = subprocess.run(["bash", "-c", script], capture_output=True, text=True)
+    assert run.returncode != 0
+    assert not (tmp_path / "env-under-test" / ".ready").exists()
+
+
+def test_the_real_environment_completes(llama_python):
+    # The environment make test set up answers a real completion (the smoke run, run again).
+    run = subprocess.run([llama_python, str(ROOT / "tools" / "llama_smoke.py")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "completed 'out cube(size=" in run.stderr
