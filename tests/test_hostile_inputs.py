@@ -25,7 +25,8 @@ instance, realize], which pass. How the others fail on main:
   test_derived_input_out_of_range_behaves_…       ValueError: negative dimensions (USD, Model.mesh)
   test_model_and_baked_target_agree               Model.set(w=0.5) meshes, STL says PCG032
   test_usd_names_are_unique                       two prims named a_1
-  test_diagnostics_are_linear                     ×2 input → ×4.0 calls (misspelt), ×3.0 (unused)
+  test_diagnostics_are_linear                     ×2 input → ×4.0 calls (misspelt), ×3.0 (unused),
+                                                  ×3.2 (undefined), ×2.85 (defined twice), ×3.2 (outputs)
   test_vertex_budget_counts_every_node[join…]     join and mirror pass the vertex limit
   test_joined_grids_stay_in_budget                MemoryError under the cap (7.8 GB uncapped)
   test_grid_at_the_limit_stays_in_memory          MemoryError under the cap (6.6 GB uncapped)
@@ -338,7 +339,24 @@ def _unused(n: int) -> str:
     return "".join(f"unused_{i} = {i}\n" for i in range(n)) + "out cube()\n"
 
 
-@pytest.mark.parametrize(("make", "n"), [(_misspelt, 100), (_unused, 1000)], ids=["misspelt-names", "unused-lines"])
+def _undefined(n: int) -> str:
+    # Found by tools/fuzz.py: n unknown names, each looked up against the n names defined so far.
+    return "".join(f"q_{i} = undefined_{i} + 1\n" for i in range(n)) + "out cube()\n"
+
+
+def _defined_twice(n: int) -> str:
+    return "x = 1\n" * n + "out cube()\n"  # found by tools/fuzz.py (PCG014 n times)
+
+
+def _outputs(n: int) -> str:
+    return "out cube()\n" * n  # found by tools/fuzz.py: 20,000 of these took 4 minutes to check
+
+
+@pytest.mark.parametrize(
+    ("make", "n"),
+    [(_misspelt, 100), (_unused, 1000), (_undefined, 250), (_defined_twice, 250), (_outputs, 1000)],
+    ids=["misspelt-names", "unused-lines", "undefined-names", "defined-twice", "many-outputs"],
+)
 def test_diagnostics_are_linear(make, n):
     # 3,000 misspelt names took over 120 s and 20,000 unused lines 60 s: quadratic. Doubling the
     # input must about double the work (a linear pass gives 2.0, a quadratic one 4.0).
@@ -454,9 +472,14 @@ FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name): th
     ("V3-trunc-inf", "out cube() |> T(trunc(1e308 * 10))\n", "f.pcg"),
     ("V3-fract-1e308", "out cube() |> T(fract(1e308))\n", "f.pcg"),
     ("V3-int-inf-openscad", "out cube() |> T(int(1e308 * 10))\n", "f.pcg"),
+    ("V3-negative-base-pow-inf", "out cube() |> T((-8) ** (1e308 * 10 / 3))\n", "f.pcg"),
     ("V4-zero-pow-minus-one", "out cylinder(radius=0.0 ** -1)\n", "f.pcg"),
     ("V4-radius-inf", "out cylinder(radius=1e308 * 10)\n", "f.pcg"),
+    ("V4-size-1e308", "out cube(size=1e308)\n", "f.pcg"),
+    ("V4-rotation-beyond-float32", "out cube() |> R(3.4028236e38)\n", "f.pcg"),
     ("V5-inf-range-bound", "in r = 0.08 [0.04, 1e999]\nout cube(size=r)\n", "f.pcg"),
+    ("V5-negated-inf-literal", "out cube() |> T(-1e309)\n", "f.pcg"),
+    ("V5-denormal-range-openscad", "in radius = 0.0 [0, 5e-324]\nout cube(size=radius)\n", "f.pcg"),
     ("V6-400-digit-literal", f"x = {N400}\nout cube(size=x)\n", "f.pcg"),
     ("V6-400-digit-range", f"in p = 0.0 [0, {N400}]\nout cube(size=p)\n", "f.pcg"),
     ("V7-range-to-1e308", "in h = 0.08 [0.02, 1e308]\nout cube(size=(1, 1, h)) |> T(0, 0, h)\n", "f.pcg"),
@@ -464,6 +487,7 @@ FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name): th
     ("V7-rotate-by-inf", "in n = 2 [1, 9]\nout cube() |> R(n * 1e308)\n", "f.pcg"),
     ("V7-tower-power", "in c = 0 [0, 5]\nout cube(size=c ** c ** c)\n", "f.pcg"),
     ("V9-int-of-derived-vertices", "in d = 0.4 [0.3, 0.5]\nout cone(vertices=int(d))\n", "f.pcg"),
+    ("O3-parameter-named-self", "in self = 0.01 [0, 1]\nout cube(size=self)\n", "f.pcg"),
     ("E1-name-becomes-python", "out cube()\n", "a\npcg_fuzz_injected()\n#.pcg"),
     ("E1-name-breaks-python", "out cube()\n", "a\npcg_fuzz_injected()\n.pcg"),
     ("E1-name-triple-quotes", "out cube()\n", '"""\npcg_fuzz_injected()\n""".pcg'),

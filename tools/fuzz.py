@@ -110,7 +110,7 @@ def _family(phase: str) -> str:
 def _norm(message: str) -> str:
     """A message without its numbers and quoted values, so one bug is one key."""
     message = re.sub(r"'[^']*'|\"[^\"]*\"", "…", message)
-    return re.sub(r"\d+(\.\d+)?(e[-+]?\d+)?", "N", message)[:80]
+    return re.sub(r"(?<!\w)\d+(\.\d+)?(e[-+]?\d+)?", "N", message)[:80]  # not inside a word: PCG020 stays
 
 
 def deepest_proc3d_frame(tb: traceback.StackSummary | Sequence[tuple[str, int, str]]) -> str:
@@ -365,6 +365,15 @@ def _worker_main(conn: multiprocessing.connection.Connection, mem_limit: int, du
                 return
 
 
+def _peak_of(pid: int | None) -> int:
+    """Another process's VmHWM in kB (0 once it is gone)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return next((int(ln.split()[1]) for ln in f if ln.startswith("VmHWM:")), 0)
+    except (OSError, ValueError):
+        return 0
+
+
 def _stack_from_dump(path: pathlib.Path, offset: int = 0) -> tuple[str, str]:
     """(deepest proc3d frame, the stack text) from faulthandler's output written after `offset`."""
     try:
@@ -528,6 +537,7 @@ class Pool:
         """The worker was killed (timeout) or died: record the phase it was in, start a new worker."""
         assert w.job is not None
         job, outcomes, phase = w.job, list(w.outcomes), w.phase or w.job.phases[0]
+        rss = _peak_of(w.proc.pid)  # a case killed while growing is still the worst case by memory
         if why == "timeout":
             frame, stack = w.slow_stack
             finding = _overtime("timeout", phase, 2 * self.time_limit * 1000, frame, stack)
@@ -543,7 +553,7 @@ class Pool:
         outcomes.append(Outcome(phase, "finding", findings=[finding]))
         done_phases = {o.phase for o in outcomes}
         outcomes += [Outcome(p, "skipped") for p in job.phases if p not in done_phases]
-        return Done(job, outcomes, 0)
+        return Done(job, outcomes, rss)
 
 
 def _overtime(kind: str, phase: str, ms: float, frame: str, stack: str) -> Finding:
@@ -584,9 +594,14 @@ def _reproduces(done: Done, key: str) -> bool:
 
 
 def shrink_all(
-    pool: Pool, todo: Sequence[tuple[str, str, str, str]], seconds: Callable[[str], float]
+    pool: Pool,
+    todo: Sequence[tuple[str, str, str, str]],
+    seconds: Callable[[str], float],
+    on_done: Callable[[str, tuple[str, str, int]], None] = lambda key, result: None,
 ) -> dict[str, tuple[str, str, int]]:
-    """Shrink each (key, text, name, phase) to a minimal case, one finding per worker at a time."""
+    """Shrink each (key, text, name, phase) to a minimal case, one finding per worker at a time.
+
+    `on_done(key, (text, name, tests))` is called as each one finishes (so an interrupted run keeps them)."""
     results: dict[str, tuple[str, str, int]] = {}
     waiting = list(reversed(todo))
     running: dict[int, tuple[str, list[str], Steps]] = {}  # job key -> (finding key, phases, steps)
@@ -597,6 +612,7 @@ def shrink_all(
             text, name = next(steps) if verdict is None else steps.send(verdict)
         except StopIteration as stop:
             results[key] = stop.value
+            on_done(key, stop.value)
             return
         job = Job(next(ids), text, name, needed)
         running[job.key] = (key, needed, steps)
@@ -775,13 +791,16 @@ def _shrink_findings(
         slow = key.startswith(("slow:", "timeout:"))
         return float(args.shrink_seconds * (2 if slow else 1))
 
-    for key, (text, name, tests) in shrink_all(pool, todo, seconds).items():
+    def save(key: str, result: tuple[str, str, int]) -> None:
+        text, name, tests = result
         slug = _slug(key)
         (out / "findings" / f"{slug}.pcg").write_text(text, encoding="utf-8")
         index = tally.distinct[key]["index"]
         info = {"key": key, "index": index, "name": name, "text": text, "tests": tests, "file": f"{slug}.pcg"}
         (out / "findings" / f"{slug}.json").write_text(json.dumps(info, indent=2) + "\n")
         shrunk[key] = info
+
+    shrink_all(pool, todo, seconds, save)
     return shrunk
 
 

@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 from proc3d.ir.schema import In, NodeDef, Opt
 from proc3d.ir.table import FUNCTIONS, SUGARS
 
-MARKER = "pcg_fuzz_injected"  # a name that must never appear as code in any target's output
+# A name that must never appear as code in any target's output. Strings and file names carry it;
+# no mutation uses it as a PCG name (a definition called that would rightly appear as code).
+MARKER = "pcg_fuzz_injected"
 MAX_CHARS = 2_000_000  # mutations that would grow a program past this are skipped
 
 # ── tokens ─────────────────────────────────────────────────────────────────────────────────────
@@ -110,7 +112,7 @@ HOSTILE_NAMES = (
     "x", "x_1", "x_2", "a_1", "cube_1", "join_1", "def", "class", "import", "lambda", "None", "True", "self",
     "bpy", "nw", "np", "math", "os", "sys", "__import__", "exec", "eval", "print", "module", "function",
     "let", "each", "for", "if", "else", "PI", "over", "prim", "Xform", "Mesh", "group", "node", "_", "__",
-    "_0", "in_", "out_", "cube", "join", "T", "S", "R", "switch", "true_", "n1", MARKER,
+    "_0", "in_", "out_", "cube", "join", "T", "S", "R", "switch", "true_", "n1", "pcg_fuzz",
     "a" * 300, "B" * 70, "é", "in", "out", "true", "false", "and", "or", "not",
 )  # fmt: skip
 
@@ -493,7 +495,7 @@ def m_param(text: str, cx: Context) -> str | None:
     lines = text.split("\n")
     rows = [i for i, ln in enumerate(lines) if re.match(r"\s*in\s", ln)]
     if not rows:
-        name = cx.rng.choice(("p", "n", MARKER))
+        name = cx.rng.choice(("p", "n", "self"))
         return f"in {name} = {cx.rng.choice(EDGE_NUMBERS)} {cx.rng.choice(RANGES)}\n" + text
     i = cx.rng.choice(rows)
     m = re.match(r"(\s*in\s+[A-Za-z_]\w*\s*=\s*)([^\[\"@#]*?)(\s*\[[^\]]*\])?(.*)$", lines[i])
@@ -665,7 +667,7 @@ def m_attr(text: str, cx: Context) -> str | None:
     if not names:
         return None
     i = cx.rng.choice(names)
-    return _replace_tok(toks, i, toks[i].text + cx.rng.choice((".x", ".y", ".w", ".x.x", ".size", "." + MARKER)))
+    return _replace_tok(toks, i, toks[i].text + cx.rng.choice((".x", ".y", ".w", ".x.x", ".size", ".self")))
 
 
 MUTATIONS: dict[str, Mutation] = {
