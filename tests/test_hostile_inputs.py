@@ -35,7 +35,7 @@ instance, realize], which pass. How the others fail on main:
   test_api_strips_a_bom                           PCG002 on the BOM
   test_diagnostics_quote_the_line_the_lexer_…     the caret line quotes the text after the separator
   test_every_error_has_a_span_and_a_hint          PCG008, PCG007, PCG040 have no line:col; PCG020 no hint
-  test_found_by_fuzzing                           see /work/coord/fuzz-findings.md
+  test_found_by_fuzzing                           each id names the bug: V values, E escaping, O other
 """
 
 from __future__ import annotations
@@ -461,10 +461,10 @@ def test_every_error_has_a_span_and_a_hint(text):
     check_diagnosed(text)
 
 
-# ── found by tools/fuzz.py (the minimal inputs of /work/coord/fuzz-findings.md) ────────────────
+# ── found by tools/fuzz.py: the minimal input of each distinct finding of the seed-1 run ──────────
 
 N400 = "1" + "0" * 400  # over float's range, under Python's 4,300-digit limit
-FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name): the entries of fuzz-findings.md
+FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name)
     ("V1-pow-1024", "out cube() |> T(2 ** 1024)\n", "f.pcg"),
     ("V3-floor-inf", "out cube() |> T(floor(1e308 * 10))\n", "f.pcg"),
     ("V3-ceil-inf", "out cube() |> T(ceil(1e308 * 10))\n", "f.pcg"),
