@@ -22,7 +22,8 @@ instance, realize], which pass. How the others fail on main:
                                                   an int range beyond int32 and of the name clash
   test_api_refuses_nonfinite_values[nan]          NaN passes the range check
   test_set_refuses_malformed_text                 full-width digits, 1e309 with no range, "(1, 2, 3"
-  test_derived_input_out_of_range_behaves_…       ValueError: negative dimensions (USD, Model.mesh)
+  test_derived_input_out_of_range_behaves_…       ValueError, ZeroDivisionError (USD, Model.mesh); USD and
+                                                  Model take an array count over its max, STL says PCG032
   test_model_and_baked_target_agree               Model.set(w=0.5) meshes, STL says PCG032
   test_usd_names_are_unique                       two prims named a_1
   test_diagnostics_are_linear                     ×2 input → ×4.0 calls (misspelt), ×3.0 (unused),
@@ -258,12 +259,22 @@ def test_set_refuses_malformed_text(decl, value):
     assert info.value.codes == ["PCG051"], info.value.render()
 
 
-def test_derived_input_out_of_range_behaves_the_same_everywhere():
+@pytest.mark.parametrize(
+    "text",
+    [
+        pytest.param("in n = 5 [3, 10]\nout cylinder(vertices=n - 10)\n", id="cylinder-vertices"),
+        # Found by tools/fuzz.py: the same for uv_sphere, for int() of a parameter, and above a max
+        # (USD wrote all 100,010 copies; with + 1000000 it took 1.6 GB and over 4 s).
+        pytest.param("in n = 5 [3, 10]\nout uv_sphere(segments=n - 10)\n", id="uv-sphere-segments"),
+        pytest.param("in d = 0.4 [0.3, 0.5]\nout cone(vertices=int(d))\n", id="int-of-parameter"),
+        pytest.param("in n = 10 [1, 20]\nout array(cube(), n + 100000, (1, 0, 0))\n", id="array-over-max"),
+    ],
+)
+def test_derived_input_out_of_range_behaves_the_same_everywhere(text):
     # `vertices=n - 10` is -5 at the default: USD and Model.mesh() raised ValueError, the mesh
     # targets said PCG032. The issue asks for one behaviour (Blender's: empty geometry with a node
     # warning) in the evaluator, the Model and every baked target. Until the code is settled this
     # asserts the part that does not depend on it: nothing raises, and all of them agree.
-    text = "in n = 5 [3, 10]\nout cylinder(vertices=n - 10)\n"
     verdicts = {}
     for target in backends.available():
         try:
@@ -486,7 +497,6 @@ FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name)
     ("V7-rotate-by-3.5e38", "in w = 8.0 [0, 3.5e38]\nout torus() |> R(w)\n", "f.pcg"),
     ("V7-rotate-by-inf", "in n = 2 [1, 9]\nout cube() |> R(n * 1e308)\n", "f.pcg"),
     ("V7-tower-power", "in c = 0 [0, 5]\nout cube(size=c ** c ** c)\n", "f.pcg"),
-    ("V9-int-of-derived-vertices", "in d = 0.4 [0.3, 0.5]\nout cone(vertices=int(d))\n", "f.pcg"),
     ("O3-parameter-named-self", "in self = 0.01 [0, 1]\nout cube(size=self)\n", "f.pcg"),
     ("E1-name-becomes-python", "out cube()\n", "a\npcg_fuzz_injected()\n#.pcg"),
     ("E1-name-breaks-python", "out cube()\n", "a\npcg_fuzz_injected()\n.pcg"),
