@@ -22,10 +22,12 @@ instance, realize], which pass. How the others fail on main:
                                                   an int range beyond int32 and of the name clash
   test_api_refuses_nonfinite_values[nan]          NaN passes the range check
   test_set_refuses_malformed_text                 full-width digits, 1e309 with no range, "(1, 2, 3"
-  test_derived_input_out_of_range_behaves_…       ValueError: negative dimensions (USD, Model.mesh)
+  test_derived_input_out_of_range_behaves_…       ValueError, ZeroDivisionError (USD, Model.mesh); USD and
+                                                  Model take an array count over its max, STL says PCG032
   test_model_and_baked_target_agree               Model.set(w=0.5) meshes, STL says PCG032
   test_usd_names_are_unique                       two prims named a_1
-  test_diagnostics_are_linear                     ×2 input → ×4.0 calls (misspelt), ×3.0 (unused)
+  test_diagnostics_are_linear                     ×2 input → ×4.0 calls (misspelt), ×3.0 (unused),
+                                                  ×3.2 (undefined), ×2.85 (defined twice), ×3.2 (outputs)
   test_vertex_budget_counts_every_node[join…]     join and mirror pass the vertex limit
   test_joined_grids_stay_in_budget                MemoryError under the cap (7.8 GB uncapped)
   test_grid_at_the_limit_stays_in_memory          MemoryError under the cap (6.6 GB uncapped)
@@ -34,7 +36,7 @@ instance, realize], which pass. How the others fail on main:
   test_api_strips_a_bom                           PCG002 on the BOM
   test_diagnostics_quote_the_line_the_lexer_…     the caret line quotes the text after the separator
   test_every_error_has_a_span_and_a_hint          PCG008, PCG007, PCG040 have no line:col; PCG020 no hint
-  test_found_by_fuzzing                           see /work/coord/fuzz-findings.md
+  test_found_by_fuzzing                           each id names the bug: V values, E escaping, O other
 """
 
 from __future__ import annotations
@@ -257,12 +259,22 @@ def test_set_refuses_malformed_text(decl, value):
     assert info.value.codes == ["PCG051"], info.value.render()
 
 
-def test_derived_input_out_of_range_behaves_the_same_everywhere():
+@pytest.mark.parametrize(
+    "text",
+    [
+        pytest.param("in n = 5 [3, 10]\nout cylinder(vertices=n - 10)\n", id="cylinder-vertices"),
+        # Found by tools/fuzz.py: the same for uv_sphere, for int() of a parameter, and above a max
+        # (USD wrote all 100,010 copies; with + 1000000 it took 1.6 GB and over 4 s).
+        pytest.param("in n = 5 [3, 10]\nout uv_sphere(segments=n - 10)\n", id="uv-sphere-segments"),
+        pytest.param("in d = 0.4 [0.3, 0.5]\nout cone(vertices=int(d))\n", id="int-of-parameter"),
+        pytest.param("in n = 10 [1, 20]\nout array(cube(), n + 100000, (1, 0, 0))\n", id="array-over-max"),
+    ],
+)
+def test_derived_input_out_of_range_behaves_the_same_everywhere(text):
     # `vertices=n - 10` is -5 at the default: USD and Model.mesh() raised ValueError, the mesh
     # targets said PCG032. The issue asks for one behaviour (Blender's: empty geometry with a node
     # warning) in the evaluator, the Model and every baked target. Until the code is settled this
     # asserts the part that does not depend on it: nothing raises, and all of them agree.
-    text = "in n = 5 [3, 10]\nout cylinder(vertices=n - 10)\n"
     verdicts = {}
     for target in backends.available():
         try:
@@ -338,7 +350,24 @@ def _unused(n: int) -> str:
     return "".join(f"unused_{i} = {i}\n" for i in range(n)) + "out cube()\n"
 
 
-@pytest.mark.parametrize(("make", "n"), [(_misspelt, 100), (_unused, 1000)], ids=["misspelt-names", "unused-lines"])
+def _undefined(n: int) -> str:
+    # Found by tools/fuzz.py: n unknown names, each looked up against the n names defined so far.
+    return "".join(f"q_{i} = undefined_{i} + 1\n" for i in range(n)) + "out cube()\n"
+
+
+def _defined_twice(n: int) -> str:
+    return "x = 1\n" * n + "out cube()\n"  # found by tools/fuzz.py (PCG014 n times)
+
+
+def _outputs(n: int) -> str:
+    return "out cube()\n" * n  # found by tools/fuzz.py: 20,000 of these took 4 minutes to check
+
+
+@pytest.mark.parametrize(
+    ("make", "n"),
+    [(_misspelt, 100), (_unused, 1000), (_undefined, 250), (_defined_twice, 250), (_outputs, 1000)],
+    ids=["misspelt-names", "unused-lines", "undefined-names", "defined-twice", "many-outputs"],
+)
 def test_diagnostics_are_linear(make, n):
     # 3,000 misspelt names took over 120 s and 20,000 unused lines 60 s: quadratic. Doubling the
     # input must about double the work (a linear pass gives 2.0, a quadratic one 4.0).
@@ -443,10 +472,10 @@ def test_every_error_has_a_span_and_a_hint(text):
     check_diagnosed(text)
 
 
-# ── found by tools/fuzz.py (the minimal inputs of /work/coord/fuzz-findings.md) ────────────────
+# ── found by tools/fuzz.py: the minimal input of each distinct finding of the seed-1 run ──────────
 
 N400 = "1" + "0" * 400  # over float's range, under Python's 4,300-digit limit
-FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name): the entries of fuzz-findings.md
+FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name)
     ("V1-pow-1024", "out cube() |> T(2 ** 1024)\n", "f.pcg"),
     ("V3-floor-inf", "out cube() |> T(floor(1e308 * 10))\n", "f.pcg"),
     ("V3-ceil-inf", "out cube() |> T(ceil(1e308 * 10))\n", "f.pcg"),
@@ -454,16 +483,21 @@ FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name): th
     ("V3-trunc-inf", "out cube() |> T(trunc(1e308 * 10))\n", "f.pcg"),
     ("V3-fract-1e308", "out cube() |> T(fract(1e308))\n", "f.pcg"),
     ("V3-int-inf-openscad", "out cube() |> T(int(1e308 * 10))\n", "f.pcg"),
+    ("V3-negative-base-pow-inf", "out cube() |> T((-8) ** (1e308 * 10 / 3))\n", "f.pcg"),
     ("V4-zero-pow-minus-one", "out cylinder(radius=0.0 ** -1)\n", "f.pcg"),
     ("V4-radius-inf", "out cylinder(radius=1e308 * 10)\n", "f.pcg"),
+    ("V4-size-1e308", "out cube(size=1e308)\n", "f.pcg"),
+    ("V4-rotation-beyond-float32", "out cube() |> R(3.4028236e38)\n", "f.pcg"),
     ("V5-inf-range-bound", "in r = 0.08 [0.04, 1e999]\nout cube(size=r)\n", "f.pcg"),
+    ("V5-negated-inf-literal", "out cube() |> T(-1e309)\n", "f.pcg"),
+    ("V5-denormal-range-openscad", "in radius = 0.0 [0, 5e-324]\nout cube(size=radius)\n", "f.pcg"),
     ("V6-400-digit-literal", f"x = {N400}\nout cube(size=x)\n", "f.pcg"),
     ("V6-400-digit-range", f"in p = 0.0 [0, {N400}]\nout cube(size=p)\n", "f.pcg"),
     ("V7-range-to-1e308", "in h = 0.08 [0.02, 1e308]\nout cube(size=(1, 1, h)) |> T(0, 0, h)\n", "f.pcg"),
     ("V7-rotate-by-3.5e38", "in w = 8.0 [0, 3.5e38]\nout torus() |> R(w)\n", "f.pcg"),
     ("V7-rotate-by-inf", "in n = 2 [1, 9]\nout cube() |> R(n * 1e308)\n", "f.pcg"),
     ("V7-tower-power", "in c = 0 [0, 5]\nout cube(size=c ** c ** c)\n", "f.pcg"),
-    ("V9-int-of-derived-vertices", "in d = 0.4 [0.3, 0.5]\nout cone(vertices=int(d))\n", "f.pcg"),
+    ("O3-parameter-named-self", "in self = 0.01 [0, 1]\nout cube(size=self)\n", "f.pcg"),
     ("E1-name-becomes-python", "out cube()\n", "a\npcg_fuzz_injected()\n#.pcg"),
     ("E1-name-breaks-python", "out cube()\n", "a\npcg_fuzz_injected()\n.pcg"),
     ("E1-name-triple-quotes", "out cube()\n", '"""\npcg_fuzz_injected()\n""".pcg'),
