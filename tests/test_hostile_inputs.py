@@ -289,7 +289,13 @@ def test_derived_input_out_of_range_behaves_the_same_everywhere(text):
     except PCGError as err:
         assert_diagnosed(err, text)
         verdicts["Model.mesh"] = "refused"
-    baked = {k: v for k, v in verdicts.items() if k == "Model.mesh" or backends.get(k).baked}  # type: ignore[union-attr]
+    # The evaluating ones: `ir` is baked but only prints the IR, so the evaluator's vertex budget
+    # (which an array past its max can exceed) does not apply to it, as to blender or openscad.
+    baked = {
+        k: v
+        for k, v in verdicts.items()
+        if k == "Model.mesh" or (k != "ir" and backends.get(k).baked)  # type: ignore[union-attr]
+    }
     assert len(set(baked.values())) == 1, baked
 
 

@@ -801,7 +801,8 @@ def step(spec: ParamSpec) -> str:
         return "1"
     assert spec.min is not None and spec.max is not None
     span = float(spec.max) - float(spec.min)
-    s = 10.0 ** math.floor(math.log10(span / 100)) if span > 0 else 0.01
+    # A span so small that a hundredth of it underflows (a bound of 5e-324) has no useful step.
+    s = 10.0 ** math.floor(math.log10(span / 100)) if span / 100 > 1e-300 else 0.01
     values = [float(spec.min), float(spec.max)]
     values += list(spec.default) if isinstance(spec.default, tuple) else [float(spec.default)]
     while s > 1e-6 and any(abs(v / s - round(v / s)) > 1e-6 for v in values):

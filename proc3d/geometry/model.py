@@ -43,7 +43,7 @@ class Model:
     def values(self) -> dict[str, Value]:
         return dict(self._values)
 
-    def set(self, **values: Any) -> None:
+    def set(self, /, **values: Any) -> None:  # positional-only: a parameter may be named `self`
         d = Diagnostics(self.program.source)
         checked = specialize.check_values(self.program, values, d)
         d.raise_if_errors()  # nothing has changed yet
