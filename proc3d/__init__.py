@@ -70,7 +70,7 @@ def load(path: str, vertex_limit: int | None = None, face_limit: int | None = No
     there was a step to take).
 
     The vertices and faces held by all the program's node outputs are counted against a budget
-    (500,000 each unless given) before anything is allocated; past it, PCG400."""
+    (250,000 each unless given) before anything is allocated; past it, PCG400."""
     from proc3d.driver import check_source, read_source
     from proc3d.geometry.model import Model
 

@@ -11,7 +11,8 @@ from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source, Span, 
 from proc3d.ir import compute, ranges
 from proc3d.ir.core import Program
 from proc3d.ir.lower import lower
-from proc3d.ir.passes import PipelineOptions, run_pipeline, specialize
+from proc3d.ir.passes import PipelineOptions, dce, fold, run_pipeline, specialize
+from proc3d.ir.passes import ranges as ranges_pass
 from proc3d.lang import ast
 from proc3d.lang.parser import parse_source, read_source
 
@@ -116,8 +117,9 @@ def _ineffective_params(lowered: Program, final: Program) -> list[Diagnostic]:
 def _default_range_warnings(program: Program) -> list[Diagnostic]:
     # Bake the defaults: what a node does with them outside its range (PCG110), or a result no
     # socket holds (PCG034, which every baked target would refuse), is worth saying at check time.
+    # The program is already verified and folded: only the passes that binding adds are run.
     try:
-        baked = run_pipeline(program, PipelineOptions(values={}, bake=True))
+        baked = dce.run(fold.run(ranges_pass.run(dce.run(fold.run(specialize.run(program, {}, bake=True))))))
     except PCGError as err:
         found = [d for d in err.diagnostics if d.code == compute.CODE]
     else:

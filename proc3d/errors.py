@@ -408,7 +408,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG400",
         "not computable by the reference evaluator",
-        "The reference evaluator (live edits, mesh output) refuses the program: a node would bring the vertices (or faces) held by all the program's node outputs over the budget, 500,000 each unless set (proc3d.load(path, vertex_limit=N, face_limit=M)). Every node's output counts, join, mirror, realize, instance and array included, and each is checked before anything is allocated, which keeps the evaluator and every mesh target under 2 GB of memory. Here a grid of 10,000 × 5,000 vertices is evaluated (as --target stl or proc3d.load would).",
+        "The reference evaluator (live edits, mesh output) refuses the program: a node would bring the vertices (or faces) held by all the program's node outputs over the budget, 250,000 each unless set (proc3d.load(path, vertex_limit=N, face_limit=M)). Every node's output counts, join, mirror, realize, instance and array included, and each is checked before anything is allocated, which keeps every target under 2 GB of memory and 2 seconds. Here a grid of 10,000 × 5,000 vertices is evaluated (as --target stl or proc3d.load would).",
         "out grid(vertices_x=10000, vertices_y=5000)\n",
         kind="evaluate",
     ),

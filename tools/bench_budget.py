@@ -2,7 +2,7 @@
 
     python tools/bench_budget.py [--targets stl,gltf,...] [--only NAME] [--markdown]
 
-Each program is at the edge of the evaluator's budget (proc3d.geometry.budget: 500,000 vertices
+Each program is at the edge of the evaluator's budget (proc3d.geometry.budget: 250,000 vertices
 and faces held by all node outputs) or of the source limit (128 KiB), built the way a hostile or
 careless program would reach it: one huge primitive, many parts joined, instancing, booleans,
 sweeps, a long file. Each (program, target) runs in a fresh process, so the peak resident memory
@@ -27,32 +27,33 @@ TARGETS = ("check", "model", "ir", "blender", "infinigen", "openscad", "usd", "g
 
 
 def programs() -> dict[str, str]:
-    """Programs at the budget's edge (admitted, each within a few % of 500,000 vertices or faces in
+    """Programs at the budget's edge (admitted, each within a few % of 250,000 vertices or faces in
     all its node outputs) and just over it (refused), then the longest admitted source."""
 
     def join_of(copies: int, part: str) -> str:
         return f"g = {part}\nout join(" + ", ".join(f"g |> T({i}, 0, 0)" for i in range(copies)) + ")\n"
 
     out = {
-        "grid_490k": "out grid(size_x=2, size_y=2, vertices_x=700, vertices_y=700)\n",
-        "cylinder_482k": "out cylinder(vertices=2000, side_segments=238)\n",
-        "uv_sphere_489k": "out uv_sphere(segments=700, rings=700)\n",
-        "ico_sphere_8": "in k = 6 [1, 8]\nout ico_sphere(subdivisions=k + 2)\n",
-        "joined_grids_12x20k": join_of(12, "grid(vertices_x=140, vertices_y=140)"),
-        "array_900_cubes": "out array(cube(vertices_x=10, vertices_y=10, vertices_z=10), 900, (1, 0, 0))\n",
-        "sweep_476k": "out curve_to_mesh(curve_circle(resolution=690), curve_circle(radius=0.1, resolution=690))\n",
+        "grid_245k": "out grid(size_x=2, size_y=2, vertices_x=490, vertices_y=500)\n",
+        "cylinder_241k": "out cylinder(vertices=1000, side_segments=238)\n",
+        "uv_sphere_245k": "out uv_sphere(segments=500, rings=490)\n",
+        "ico_sphere_7": "in k = 5 [1, 8]\nout ico_sphere(subdivisions=k + 2)\n",  # 40,962 vertices, 81,920 faces
+        "joined_grids_12x10k": join_of(12, "grid(vertices_x=100, vertices_y=100)"),
+        "array_450_cubes": "out array(cube(vertices_x=10, vertices_y=10, vertices_z=10), 450, (1, 0, 0))\n",
+        "sweep_240k": "out curve_to_mesh(curve_circle(resolution=490), curve_circle(radius=0.1, resolution=490))\n",
         "boolean_40k": "out difference(uv_sphere(segments=200, rings=200), cube(size=1.2) |> T(0.8, 0, 0))\n",
         "extrude_grid_40k": "out grid(vertices_x=200, vertices_y=200) |> extrude(0.1)\n",
-        "mirror_chain_460k": "g = grid(vertices_x=100, vertices_y=200) |> T(1, 0, 0)\n"
+        "mirror_chain_230k": "g = grid(vertices_x=100, vertices_y=100) |> T(1, 0, 0)\n"
         'a = mirror(g, axis="x")\nb = mirror(a, axis="y")\nout mirror(b, axis="z")\n',
         "refused_grid_25M": "out grid(vertices_x=5000, vertices_y=5000)\n",
-        "refused_joins_12x90k": join_of(12, "grid(vertices_x=300, vertices_y=300)"),
+        "refused_ico_sphere_8": "in k = 6 [1, 8]\nout ico_sphere(subdivisions=k + 2)\n",  # 327,680 faces
+        "refused_joins_12x40k": join_of(12, "grid(vertices_x=200, vertices_y=200)"),
     }
     parts: list[str] = []
-    while sum(len(part) for part in parts) < 125 * 1024:
+    while sum(len(part) for part in parts) < 112 * 1024:  # with its join line, just under 128 KiB
         n = len(parts)
         parts.append(f"p{n} = cube(size=({n % 7} * 0.1 + 0.1, 0.2, 0.3)) |> T({n % 11}, {n % 13}, {n % 5})\n")
-    out["file_125KiB_parts"] = "".join(parts) + "out join(" + ", ".join(f"p{i}" for i in range(len(parts))) + ")\n"
+    out["file_127KiB_parts"] = "".join(parts) + "out join(" + ", ".join(f"p{i}" for i in range(len(parts))) + ")\n"
     return out
 
 

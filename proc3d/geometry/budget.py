@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 from proc3d.geometry.data import GeometrySet
 
-DEFAULT_VERTEX_LIMIT = 500_000
-DEFAULT_FACE_LIMIT = 500_000
+DEFAULT_VERTEX_LIMIT = 250_000
+DEFAULT_FACE_LIMIT = 250_000
 
 
 @dataclass(frozen=True)
