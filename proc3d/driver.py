@@ -86,7 +86,11 @@ def _inside(a: Span, b: Span) -> bool:
 
 def check_source(source: Source, after: str | None = None) -> Program:
     """Lower and run the passes; also look at the program with its default values (warnings only)."""
-    lowered = lower_source(source)
+    return check_lowered(lower_source(source), after)
+
+
+def check_lowered(lowered: Program, after: str | None = None) -> Program:
+    """check_source from a program lower_source made (the fuzzer lowers once for every phase)."""
     with gc_paused(), nesting_guard(lowered):
         program = run_pipeline(lowered, PipelineOptions(after=after))
         if after is not None:
@@ -149,11 +153,20 @@ def unknown_target(name: str, source: Source | None) -> PCGError:
 def compile_program(
     source: Source, target: str, params: Mapping[str, object] | None = None, after: str | None = None
 ) -> tuple[Program, str | bytes]:
+    if backends.get(target) is None:
+        raise unknown_target(target, source)
+    return compile_lowered(lower_source(source), target, params, after)
+
+
+def compile_lowered(
+    program: Program, target: str, params: Mapping[str, object] | None = None, after: str | None = None
+) -> tuple[Program, str | bytes]:
+    """compile_program from a program lower_source made: Programs are immutable, so one lowering
+    serves every target."""
     tgt = backends.get(target)
     if tgt is None:
-        raise unknown_target(target, source)
-    program = lower_source(source)
-    d = Diagnostics(source)
+        raise unknown_target(target, program.source)
+    d = Diagnostics(program.source)
     values = specialize.check_values(program, params or {}, d)
     d.raise_if_errors()
     opts = PipelineOptions(
@@ -188,8 +201,10 @@ def compile(
 
 
 __all__ = [
+    "check_lowered",
     "check_source",
     "compile",
+    "compile_lowered",
     "compile_program",
     "lower_source",
     "parse",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pathlib
 import random
 import sys
 from collections.abc import Iterator, Sequence
@@ -196,3 +197,16 @@ def test_mutator_is_deterministic_and_lossless():
     assert a.case(5, 1) != a.case(6, 1)
     for text in VALID + ERROR_SEEDS + ["\ufeffx\u2028= 1\r\n\f#c\x85\nout\tcube( )\n", "\"unterminated\n$'"]:
         assert pcg_mutate.untokenize(pcg_mutate.tokenize(text)) == text
+
+
+@pytest.mark.parametrize("path", EXAMPLES[:4], ids=lambda p: p.stem)
+def test_one_lowering_serves_every_target(path: pathlib.Path) -> None:
+    # The fuzzer lowers a case once and compiles every target from it: that must be what
+    # compile_program gives for each target alone (a pass that changed its input would differ).
+    from proc3d import backends
+    from proc3d.driver import compile_lowered, lower_source
+
+    source = Source(path.read_text(), str(path))
+    lowered = lower_source(source)
+    for target in backends.available():
+        assert compile_lowered(lowered, target)[1] == compile_program(source, target)[1], target

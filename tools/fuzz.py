@@ -63,7 +63,7 @@ from pcg_mutate import Case, Mutator, load_corpus  # noqa: E402
 
 from proc3d import backends  # noqa: E402
 from proc3d.diagnostics import PCGError, Source  # noqa: E402
-from proc3d.driver import check_source, compile_program, lower_source  # noqa: E402
+from proc3d.driver import check_lowered, compile_lowered, lower_source  # noqa: E402
 from proc3d.geometry.model import Model  # noqa: E402
 from proc3d.ir.core import Program  # noqa: E402
 
@@ -185,6 +185,10 @@ class CaseRun:
         self.source = Source(text, name)
         self.sweep = sweep  # how many parameters the model phase moves to their min and max (None: all)
         self.program: Program | None = None
+        # The check phase lowers once for all the phases (Programs are immutable); each emit phase
+        # counts that lowering's time, so its time is a whole compile's.
+        self.lowered: Program | None = None
+        self.lower_ms = 0.0
         self.lowers = True
 
     def run(self, phase: str) -> Outcome:
@@ -202,6 +206,8 @@ class CaseRun:
                 out = Outcome(phase, "finding", findings=[_crash(phase, err)])
         out.findings += log.findings(phase)
         out.ms = (time.perf_counter() - start) * 1000
+        if phase.startswith("emit:") and out.status != "skipped":
+            out.ms += self.lower_ms
         if out.findings and out.status != "skipped":
             out.status = "finding" if out.status == "ok" else out.status
         return out
@@ -223,14 +229,15 @@ class CaseRun:
         raise ValueError(f"unknown phase {phase}")
 
     def _check(self) -> Outcome:
+        start = time.perf_counter()
         try:
-            self.program = check_source(self.source)
+            self.lowered = lower_source(self.source)
         except PCGError:
-            try:
-                lower_source(self.source)
-            except PCGError:
-                self.lowers = False  # every target lowers first: they would all say the same
+            self.lowers = False  # every target lowers first: they would all say the same
             raise
+        finally:
+            self.lower_ms = (time.perf_counter() - start) * 1000
+        self.program = check_lowered(self.lowered)
         out = Outcome("check", "ok")
         out.findings += _problems("check", diagnostic_problems(self.program.warnings, self.source, errors=False))
         return out
@@ -238,7 +245,11 @@ class CaseRun:
     def _emit(self, phase: str, target: str) -> Outcome:
         if not self.lowers:
             return Outcome(phase, "skipped")
-        program, result = compile_program(self.source, target)
+        if self.lowered is None:  # a phase list without check (--phases)
+            start = time.perf_counter()
+            self.lowered = lower_source(self.source)
+            self.lower_ms = (time.perf_counter() - start) * 1000
+        program, result = compile_lowered(self.lowered, target)
         out = Outcome(phase, "ok", info={"bytes": len(result)})
         out.findings += _problems(phase, output_problems(target, result))
         out.findings += _problems(phase, diagnostic_problems(program.warnings, self.source, errors=False))
