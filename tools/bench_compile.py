@@ -25,7 +25,7 @@ from proc3d.diagnostics import Source  # noqa: E402
 from proc3d.driver import gc_paused  # noqa: E402
 from proc3d.ir.lower import lower  # noqa: E402
 from proc3d.ir.passes import run_pipeline  # noqa: E402
-from proc3d.lang.parser import parse_source  # noqa: E402
+from proc3d.lang.parser import parse  # noqa: E402
 
 
 def generate(n: int) -> str:
@@ -69,7 +69,9 @@ def measure(text: str, repeat: int) -> dict[str, float]:
         src = Source(text, "bench.pcg")
         with gc_paused():  # as the driver does (proc3d/driver.py says why)
             t0 = time.perf_counter()
-            module = parse_source(src)
+            # parse, not parse_source: 10,000 nodes is over the 64 KiB source limit, and this
+            # measures how the front end grows, not what it admits.
+            module = parse(src.text, src.filename)
             t1 = time.perf_counter()
             program, _ = lower(module, src)
             t2 = time.perf_counter()
@@ -87,7 +89,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 10000])
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
-    parse_source(Source("out cube()\n", "warm.pcg"))  # build (or load) the parser tables once
+    parse("out cube()\n", "warm.pcg")  # build (or load) the parser tables once
     print(f"{'nodes':>7} {'parse ms':>10} {'lower ms':>10} {'passes ms':>10} {'total ms':>10} {'ratio':>7}")
     prev: float | None = None
     for n in args.sizes:
