@@ -509,6 +509,13 @@ FOUND_BY_FUZZING: list[tuple[str, str, str]] = [  # (id, program, file name)
     ("E1-name-triple-quotes", "out cube()\n", '"""\npcg_fuzz_injected()\n""".pcg'),
     ("E1-name-braces", "out cube()\n", "}\ndef Xform pcg_fuzz_injected {\n.pcg"),
     ("E1-name-nul", "out cube()\n", "nul\x00byte.pcg"),
+    # The ≥ 100,000-case run on the fixed code (seed 1, case 25,620): a USD variant set writes the
+    # branch the defaults do not take, whose power overflowed; the writer unpacked the poison value.
+    (
+        "U1-usd-variant-overflows",
+        "in s = 8.0 [0, 15]\nin on = false\nout join(cube(), switch(on, cube(size=(1, 1, s ** s ** s))))\n",
+        "f.pcg",
+    ),
 ]
 
 

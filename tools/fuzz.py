@@ -14,8 +14,9 @@ Every phase ends in one of: ok; a diagnostic (PCGError: expected, but checked fo
 a span on the line the lexer counted and a hint); or a finding. Findings are any other exception
 (`crash`, `memory` under the worker's RLIMIT_AS cap), a worker that `died` (a signal), a phase
 over --time-limit (`slow`, or `timeout` when killed at twice the limit: the stack at the limit is
-kept), output that fails its format's own reader or carries NaN, inf, a float32 overflow or the
-input's injection marker (tools/fuzz_oracles.py), a numpy RuntimeWarning (a NaN computed on the
+kept; the time is the compile's, without the oracles, and the model's slowest setting), output
+that fails its format's own reader or carries NaN, inf, a float32 overflow or the input's
+injection marker (tools/fuzz_oracles.py), a numpy RuntimeWarning (a NaN computed on the
 way), the API accepting a non-finite value, and the Model disagreeing with the STL target.
 
 Each finding is deduplicated by its kind and the deepest proc3d frame (or the oracle's words), and
@@ -181,8 +182,9 @@ class _WarningLog:
 class CaseRun:
     """Runs the phases of one case in order, keeping what later phases need (the checked program)."""
 
-    def __init__(self, text: str, name: str, sweep: int | None = None) -> None:
+    def __init__(self, text: str, name: str, sweep: int | None = None, tick: Callable[[], None] | None = None) -> None:
         self.source = Source(text, name)
+        self.tick = tick or (lambda: None)  # a new timed step starts: the watchdog's clock restarts
         self.sweep = sweep  # how many parameters the model phase moves to their min and max (None: all)
         self.program: Program | None = None
         # The check phase lowers once for all the phases (Programs are immutable); each emit phase
@@ -190,9 +192,15 @@ class CaseRun:
         self.lowered: Program | None = None
         self.lower_ms = 0.0
         self.lowers = True
+        # A phase's time is the compiler's: the oracles' reading of the output (pxr parsing a
+        # 16 MB stage) is not counted, and the model phase counts its slowest evaluation, since
+        # each setting it tries is one live edit.
+        self._oracle_s = 0.0
+        self._slowest_ms: float | None = None
 
     def run(self, phase: str) -> Outcome:
         start = time.perf_counter()
+        self._oracle_s, self._slowest_ms = 0.0, None
         log = _WarningLog()
         with warnings.catch_warnings():
             warnings.simplefilter("always")
@@ -205,7 +213,9 @@ class CaseRun:
             except (Exception, SystemExit) as err:  # every other exception is the finding
                 out = Outcome(phase, "finding", findings=[_crash(phase, err)])
         out.findings += log.findings(phase)
-        out.ms = (time.perf_counter() - start) * 1000
+        out.ms = (time.perf_counter() - start - self._oracle_s) * 1000
+        if self._slowest_ms is not None:
+            out.ms = self._slowest_ms
         if phase.startswith("emit:") and out.status != "skipped":
             out.ms += self.lower_ms
         if out.findings and out.status != "skipped":
@@ -251,7 +261,10 @@ class CaseRun:
             self.lower_ms = (time.perf_counter() - start) * 1000
         program, result = compile_lowered(self.lowered, target)
         out = Outcome(phase, "ok", info={"bytes": len(result)})
+        read = time.perf_counter()
+        self.tick()
         out.findings += _problems(phase, output_problems(target, result))
+        self._oracle_s += time.perf_counter() - read
         out.findings += _problems(phase, diagnostic_problems(program.warnings, self.source, errors=False))
         return out
 
@@ -259,18 +272,24 @@ class CaseRun:
         if self.program is None:
             return Outcome("model", "skipped")
         out = Outcome("model", "ok")
+        start = time.perf_counter()
         model = Model(self.program)
         out.info["default"] = self._mesh(model, out)
+        slowest = time.perf_counter() - start
         for p in self.program.params[: self.sweep]:
             for value in (p.min, p.max):
                 if value is None:
                     continue
+                start = time.perf_counter()
+                self.tick()
                 try:
                     model.set(**{p.name: value})
                 except PCGError as err:
                     out.findings += self._diagnostics("model", err)
                     continue
                 self._mesh(model, out)
+                slowest = max(slowest, time.perf_counter() - start)
+        self._slowest_ms = slowest * 1000
         floats = [p for p in self.program.params if p.type.name == "float"]
         for bad in (math.nan, math.inf, -math.inf) if floats else ():
             try:
@@ -361,7 +380,7 @@ def _worker_main(conn: multiprocessing.connection.Connection, mem_limit: int, du
             dump.seek(0)
             dump.truncate()
             _reset_peak()
-            run = CaseRun(job.text, job.name, job.sweep)
+            run = CaseRun(job.text, job.name, job.sweep, tick=lambda: conn.send(("tick",)))
             outcomes = []
             for phase in job.phases:
                 conn.send(("phase", phase))
@@ -507,6 +526,8 @@ class Pool:
                 return self._lost(slot, w, "died")
             if msg[0] == "phase":
                 w.phase, w.phase_start, w.stack_taken = msg[1], time.monotonic(), False
+            elif msg[0] == "tick":  # the phase's next timed step (an oracle, one more setting)
+                w.phase_start, w.stack_taken = time.monotonic(), False
             elif msg[0] == "outcome":
                 outcome: Outcome = msg[1]
                 if outcome.ms > self.time_limit * 1000:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import pathlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,7 +35,7 @@ from proc3d.backends import Target
 from proc3d.backends.templating import Code, render, unique_names, usd_string
 from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
-from proc3d.geometry.evaluate import Evaluator
+from proc3d.geometry.evaluate import Evaluator, Invalid
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.types import GeometryType
@@ -94,13 +94,34 @@ def _quaternion(r: tuple[float, float, float]) -> tuple[float, float, float, flo
     )
 
 
+class _Reached(Mapping[Op, Any]):
+    """The evaluator's values as the writer reads them. A variant set writes both branches of a
+    switch, so a value the defaults never reach can land in the file: one that could not be
+    computed (a non-finite size) is then its node's diagnostic, never a half-written prim."""
+
+    def __init__(self, values: Mapping[Op, Any], source: Source | None) -> None:
+        self._values, self._source = values, source
+
+    def __getitem__(self, op: Op) -> Any:
+        value = self._values[op]
+        if isinstance(value, Invalid):
+            raise PCGError([value.diagnostic], self._source)
+        return value
+
+    def __iter__(self) -> Iterator[Op]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+
 class _Builder:
     def __init__(self, program: Program) -> None:
         self.evaluator = Evaluator(program)
         self.program = self.evaluator.program
         values = {p.name: p.default for p in self.program.params}
         self.evaluator.run(values)
-        self.values = self.evaluator.values
+        self.values = _Reached(self.evaluator.values, self.program.source)
         self.params = {p.name: p for p in self.program.params}
         self.variant_params = self._variant_params()
         self.counter = 0
