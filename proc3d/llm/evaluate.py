@@ -64,7 +64,11 @@ def read_prompts(paths: Iterable[str]) -> list[Prompt]:
 def references(store_examples: Iterable[Any]) -> dict[str, Any]:
     from proc3d.diagnostics import PCGError
     from proc3d.llm.similarity import surface_samples
+    from proc3d.optional import require
 
+    # Here, not in the loop: below, a PCGError means "this program has no surface", and a missing
+    # trimesh (PCG331) would silently leave every row without its Chamfer distance.
+    require("trimesh", "the Chamfer distance of eval-llm")
     out = {}
     for e in store_examples:
         try:
