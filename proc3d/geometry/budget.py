@@ -13,7 +13,7 @@ admits, with the largest one under 2 seconds (docs/benchmarks.md, "Budgets", has
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Hashable, Iterable
 from dataclasses import dataclass
 
 from proc3d.geometry.data import GeometrySet
@@ -40,13 +40,29 @@ NOTHING = Size()
 
 def shallow(geo: GeometrySet) -> Size:
     """What a value holds itself: its mesh and curves, and one transform per instance."""
-    out = NOTHING
-    if geo.mesh is not None:
-        m = geo.mesh
-        out += Size(len(m.vertices), len(m.face_sizes), len(m.corners))
+    return Size(*counts(geo))
+
+
+def joined(geos: Iterable[GeometrySet]) -> Size:
+    """What a join of `geos` holds."""
+    vertices = faces = corners = 0
+    for geo in geos:
+        v, f, c = counts(geo)
+        vertices, faces, corners = vertices + v, faces + f, corners + c
+    return Size(vertices, faces, corners)
+
+
+def counts(geo: GeometrySet) -> tuple[int, int, int]:
+    """shallow() as plain ints: this runs for every node of every live edit."""
+    vertices = faces = corners = 0
+    m = geo.mesh
+    if m is not None:
+        vertices, faces, corners = len(m.vertices), len(m.face_sizes), len(m.corners)
     if geo.curves is not None:
-        out += Size(sum(len(s.points) for s in geo.curves.splines))
-    return out + Size(sum(len(i.transforms) for i in geo.instances))
+        vertices += sum(len(s.points) for s in geo.curves.splines)
+    if geo.instances:
+        vertices += sum(len(i.transforms) for i in geo.instances)
+    return vertices, faces, corners
 
 
 def realized(geo: GeometrySet) -> Size:

@@ -154,7 +154,12 @@ class Evaluator:
         nd = NODES[op.name]
         if nd.fold is not None:
             assert isinstance(op.type, ScalarType)
-            kinds = compute.operand_kinds(nd, [o.type for o in operands])
+            # An operand already held as its input's kind (a float into a float input) needs no
+            # rounding again: None tells compute to take it as it is. Live edits run this per op.
+            kinds: list[str | None] = [
+                None if k == str(o.type) else k
+                for k, o in zip(compute.operand_kinds(nd, [o.type for o in operands]), operands, strict=True)
+            ]
             options = [op.attr(o.name) for o in nd.options]
             result, span = op.type, self.program.spans.get(op)
 

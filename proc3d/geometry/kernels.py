@@ -14,7 +14,7 @@ import numpy as np
 
 from proc3d.geometry import operations as ops
 from proc3d.geometry import primitives as prim
-from proc3d.geometry.budget import NOTHING, Size, curve_points, realized, shallow
+from proc3d.geometry.budget import NOTHING, Size, counts, curve_points, joined, realized, shallow
 from proc3d.geometry.data import GeometrySet, Mesh
 from proc3d.geometry.topology import ValueCache, bounded_cache
 
@@ -147,8 +147,8 @@ ESTIMATES: dict[str, Callable[[list[Any]], Size]] = {
     "rectangle": lambda a: Size(4),
     "curve_circle": lambda a: Size(a[1]),
     "curve_line": lambda a: Size(2),
-    "transform": lambda a: Size(shallow(a[0]).vertices),  # new positions; faces are shared
-    "join": lambda a: sum((shallow(g) for g in a), NOTHING),
+    "transform": lambda a: Size(counts(a[0])[0]),  # new positions; faces are shared
+    "join": lambda a: joined(a),
     "switch": lambda a: NOTHING,
     "instance": lambda a: Size(shallow(GeometrySet(a[0].mesh, a[0].curves)).vertices),  # a transform per point
     "realize": lambda a: realized(a[0]),

@@ -11,6 +11,7 @@ sees infinity, NaN or an unbounded integer.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from proc3d.diagnostics import Diagnostic, Source, Span
@@ -40,15 +41,33 @@ def operand_kinds(node: NodeDef, operand_types: Sequence[Type]) -> list[str]:
 
 
 def compute(
-    node: NodeDef, result: ScalarType, kinds: Sequence[str], operands: Sequence[Value], options: Sequence[object]
+    node: NodeDef,
+    result: ScalarType,
+    kinds: Sequence[str | None],
+    operands: Sequence[Value],
+    options: Sequence[object],
 ) -> Value:
-    """The value of `node` on `operands` (held as `kinds`), or UnrepresentableError."""
-    args = [_held(v, k) for v, k in zip(operands, kinds, strict=True)]
+    """The value of `node` on `operands` (held as `kinds`; None: already held so), or
+    UnrepresentableError."""
+    args = [v if k is None else _held(v, k) for v, k in zip(operands, kinds, strict=True)]
     assert node.fold is not None, node.name
     try:
         value = node.fold(*args, *options)
     except (ArithmeticError, ValueError):  # math.exp(1000) raises OverflowError
         raise UnrepresentableError(node, None) from None
+    # The common cases, kept short (a live edit computes every dependent op): a float or a vector
+    # of floats, rounded to float32, where beyond float32's range is inf.
+    kind = result.name
+    if kind == "float" and type(value) is float:
+        f = sm.f32(value)
+        if math.isfinite(f):
+            return f
+        raise UnrepresentableError(node, value)
+    if kind == "vector" and type(value) is tuple:
+        v = sm.f32x3(value)
+        if math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2]):
+            return v
+        raise UnrepresentableError(node, value)
     if result == INT and isinstance(value, float):
         if not value.is_integer():
             raise UnrepresentableError(node, value)

@@ -158,7 +158,13 @@ def representable(v: object, kind: str) -> bool:
     if isinstance(v, float):
         return math.isfinite(v) and abs(v) <= F32_MAX
     if isinstance(v, tuple):
-        return all(isinstance(c, int | float) and representable(float(c), "float") for c in v)
+        for c in v:  # a loop, not all(): this runs for every vector of every live edit
+            if not isinstance(c, int | float):
+                return False
+            c = float(c)
+            if not (math.isfinite(c) and abs(c) <= F32_MAX):
+                return False
+        return True
     return False
 
 
