@@ -151,8 +151,9 @@ def fill(geo: GeometrySet, mode: str) -> GeometrySet:
     if geo.curves is None:
         return GeometrySet()
     splines = [s for s in geo.curves.splines if len(s.points) >= 3]
-    flat = [s for s in splines if not _no_area(s.points)]
-    wires = [_collapsed(s.points) for s in splines if _no_area(s.points)]
+    empty = [_no_area(s.points) for s in splines]
+    flat = [s for s, no in zip(splines, empty, strict=True) if not no]
+    wires = [_collapsed(s.points) for s, no in zip(splines, empty, strict=True) if no]
     if not flat and not wires:
         return GeometrySet()
     meshes = []
@@ -164,10 +165,12 @@ def fill(geo: GeometrySet, mode: str) -> GeometrySet:
 
 def _no_area(points: F64) -> bool:
     """An outline that encloses nothing in XY (a rectangle of height 0, a circle of radius 0)."""
+    # The shoelace formula with slices, not np.roll: fill runs on every live edit of an outline.
     x, y = points[:, 0], points[:, 1]
-    area = abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))) / 2
-    extent = float(np.ptp(points[:, :2], axis=0).max()) if len(points) else 0.0
-    return area <= 1e-9 * max(extent * extent, 1e-30)
+    twice = float(x[:-1] @ y[1:] - x[1:] @ y[:-1]) + float(x[-1] * y[0] - x[0] * y[-1])
+    xy = points[:, :2]
+    extent = float((xy.max(axis=0) - xy.min(axis=0)).max())
+    return abs(twice) / 2 <= 1e-9 * max(extent * extent, 1e-30)
 
 
 def _collapsed(points: F64) -> Mesh:
