@@ -34,7 +34,7 @@ gltf-validator:
 openscad:
 	@tools/openscad_env.sh > /dev/null
 
-# The embedded local model: llama-cpp-python built from source (~6 min once) with SmolLM2-135M.
+# The embedded local model: llama-cpp-python built from source (~20 min once on 2 cores) with SmolLM2-135M.
 llm-env:
 	@tools/llama_env.sh > /dev/null
 

@@ -62,7 +62,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG006",
         "file too large",
-        "Programs over 64 KiB (65,536 bytes) are refused before they are parsed, from a file (unread), a pipe or the API alike: no PCG program is that big (the largest golden one is 38 KB), and up to it checking and every target stay near one second. Here a file of 200 KiB of comments.",
+        "Programs over 96 KiB (98,304 bytes) are refused before they are parsed, from a file (unread), a pipe or the API alike: a hand-written program is a few KB and an extracted PartNet shape up to about 70 KB, and up to the limit checking and every target stay under 2 seconds. Here a file of 200 KiB of comments.",
         None,
         kind="huge",
     ),

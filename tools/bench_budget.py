@@ -3,7 +3,7 @@
     python tools/bench_budget.py [--targets stl,gltf,...] [--only NAME] [--markdown]
 
 Each program is at the edge of the evaluator's budget (proc3d.geometry.budget: 250,000 vertices
-and faces held by all node outputs) or of the source limit (64 KiB), built the way a hostile or
+and faces held by all node outputs) or of the source limit (96 KiB), built the way a hostile or
 careless program would reach it: one huge primitive, many parts joined, instancing, booleans,
 sweeps, a long file. Each (program, target) runs in a fresh process, so the peak resident memory
 (ru_maxrss) and the wall time are that one compile's. A program over the budget must be refused
@@ -50,10 +50,10 @@ def programs() -> dict[str, str]:
         "refused_joins_12x40k": join_of(12, "grid(vertices_x=200, vertices_y=200)"),
     }
     parts: list[str] = []
-    while sum(len(part) for part in parts) < 56 * 1024:  # with its join line, just under 64 KiB
+    while sum(len(part) for part in parts) < 84 * 1024:  # with its join line, just under 96 KiB
         n = len(parts)
         parts.append(f"p{n} = cube(size=({n % 7} * 0.1 + 0.1, 0.2, 0.3)) |> T({n % 11}, {n % 13}, {n % 5})\n")
-    out["file_63KiB_parts"] = "".join(parts) + "out join(" + ", ".join(f"p{i}" for i in range(len(parts))) + ")\n"
+    out["file_95KiB_parts"] = "".join(parts) + "out join(" + ", ".join(f"p{i}" for i in range(len(parts))) + ")\n"
     return out
 
 

@@ -69,7 +69,7 @@ def measure(text: str, repeat: int) -> dict[str, float]:
         src = Source(text, "bench.pcg")
         with gc_paused():  # as the driver does (proc3d/driver.py says why)
             t0 = time.perf_counter()
-            # parse, not parse_source: 10,000 nodes is over the 64 KiB source limit, and this
+            # parse, not parse_source: 10,000 nodes is over the 96 KiB source limit, and this
             # measures how the front end grows, not what it admits.
             module = parse(src.text, src.filename)
             t1 = time.perf_counter()

@@ -762,9 +762,14 @@ def run(args: argparse.Namespace) -> int:
     started, last = time.monotonic(), [0.0]
     cases: dict[int, Case] = {}
 
+    lo, _, hi = (args.sizes or "0:").partition(":")
+    low, high = int(lo or 0), int(hi) if hi else sys.maxsize
+
     def jobs() -> Iterator[Job]:
         for i in todo:
             case = mutator.case(args.seed, i)
+            if not low <= len(case.text) <= high:
+                continue  # --sizes: only the cases of a band of lengths (a changed source limit)
             cases[i] = case
             yield Job(i, case.text, case.name, all_phases)
 
@@ -945,6 +950,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=2.0, help="seconds per phase before a case is over time")
     ap.add_argument("--mem-limit", type=_bytes, default=DEFAULT_MEM_LIMIT, help="address space per worker (3GB)")
     ap.add_argument("--out", default="fuzz-out", help="folder for results.jsonl, summaries and findings")
+    ap.add_argument(
+        "--sizes", default="", metavar="MIN:MAX", help="run only the cases of MIN to MAX characters (re-run a band)"
+    )
     ap.add_argument("--phases", default="", help="comma-separated phases (default: check, every emit:TARGET, model)")
     ap.add_argument("--no-shrink", action="store_true", help="do not shrink the findings at the end")
     ap.add_argument("--summary-only", action="store_true", help="run nothing: summarize what --out holds")

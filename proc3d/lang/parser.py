@@ -15,11 +15,11 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from proc3d.diagnostics import Diagnostics, Source, Span, source_lines, too_deep
 from proc3d.lang import ast
 
-# A PCG file is a few KB (the largest golden program, a stress test, is 38 KB). Up to this size
-# checking and every target stay near 1 s on 2 slow cores (at 128 KiB the slowest target took
-# 2.2 s: docs/benchmarks.md, "Budgets"); beyond it the input is refused unread, from a file, a
-# pipe or the API alike.
-MAX_SOURCE_BYTES = 64 * 1024
+# A hand-written PCG file is a few KB; `pcgc extract` of a large PartNet shape writes up to about
+# 70 KB (a parameter block per part). Up to this size checking takes under 1.5 s and every target
+# under 2 s on 2 slow cores (at 128 KiB the slowest target took 2.2 s: docs/benchmarks.md,
+# "Budgets"); beyond it the input is refused unread, from a file, a pipe or the API alike.
+MAX_SOURCE_BYTES = 96 * 1024
 MAX_SYNTAX_ERRORS = 20
 REPARSE_BUDGET = 256 * 1024  # characters parsed in all, over the re-parses of error recovery
 _BRACKETS = {"LPAR": 1, "LSQB": 1, "RPAR": -1, "RSQB": -1}
