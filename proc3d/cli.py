@@ -385,7 +385,7 @@ def cmd_extract(argv: Sequence[str]) -> int:
         if not batch:
             o = extract_one(str(src), args.output, not args.no_symmetry)
             if o.status == "failed":
-                raise extract_error(args.input, str(src))
+                raise extract_error(args.input, o.reason)
             extra = f"; {len(o.notes)} fallback boxes" if o.notes else ""
             if o.compacted:
                 shorter = 100 * (o.plain_chars - o.chars) / max(o.plain_chars, 1)

@@ -663,14 +663,14 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             assert entry.example is not None
             return list(compile_program(Source(entry.example, "example.pcg"), "blender")[0].warnings)
         if entry.kind == "extract":
-            from proc3d.extract.batch import extract_error
+            from proc3d.extract.batch import extract_error, extract_one
 
             assert entry.example is not None
             with tempfile.TemporaryDirectory() as tmp:
                 path = os.path.join(tmp, "chair.json")
                 with open(path, "w", encoding="utf-8") as fh:
                     fh.write(entry.example)
-                raise extract_error("chair.json", path)
+                raise extract_error("chair.json", extract_one(path, os.path.join(tmp, "chair.pcg")).reason)
         if entry.kind == "openscad":
             assert entry.example is not None
             compile_program(Source(entry.example, "example.pcg"), "openscad")

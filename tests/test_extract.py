@@ -258,3 +258,18 @@ def test_single_extract_reports_symmetry(tmp_path, capsys):
     src = write(tmp_path / "sym.json", symmetric_legs())
     assert main(["extract", str(src), "-o", str(tmp_path / "sym.pcg")]) == 0
     assert "symmetry wrote 3 boxes as copies" in capsys.readouterr().err
+
+
+def test_a_program_too_large_to_read_back_is_refused(tmp_path, capsys):
+    # 695 boxes make a 139 KB program, which pcgc would refuse to read (PCG006): extract says so
+    # with PCG500 and writes nothing, and a batch lists it as failed and goes on.
+    from proc3d.lang.parser import MAX_SOURCE_BYTES
+
+    big = write(tmp_path / "in" / "big.json", hierarchy("Table", 6, max_depth=8))
+    write(tmp_path / "in" / "small.json", hierarchy("Chair", 1))
+    assert main(["extract", str(big), "-o", str(tmp_path / "big.pcg")]) == 1
+    err = capsys.readouterr().err
+    assert "error[PCG500]" in err and f"over the {MAX_SOURCE_BYTES:,} bytes pcgc reads" in err
+    assert "keep symmetry on" in err and not (tmp_path / "big.pcg").exists()
+    assert main(["extract", str(tmp_path / "in"), "--out", str(tmp_path / "out")]) == 1
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.pcg")) == ["small.pcg"]

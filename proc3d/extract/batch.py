@@ -65,21 +65,16 @@ def extract_one(source: str, out: str, symmetry: bool = True) -> Outcome:
     return Outcome(source, "written", "", e.notes, e.leaves, e.compacted, len(e.text), e.plain_chars)
 
 
-def extract_error(shown: str, path: str) -> Exception:
-    """The PCG500 diagnostic for one input that cannot be extracted (None when it can)."""
+def extract_error(shown: str, reason: str) -> Exception:
+    """The PCG500 diagnostic for one input that cannot be extracted, for the reason extract_one gave."""
     from proc3d.diagnostics import Diagnostic, PCGError, Source
-    from proc3d.extract.hierarchy import ExtractError, load
 
-    try:
-        load(path)
-    except ExtractError as err:
-        return PCGError(
-            [Diagnostic("PCG500", f"cannot extract {shown}: {err}", None, _hint(str(err)))], Source("", shown)
-        )
-    raise AssertionError("the input extracts")
+    return PCGError([Diagnostic("PCG500", f"cannot extract {shown}: {reason}", None, _hint(reason))], Source("", shown))
 
 
 def _hint(reason: str) -> str:
+    if "bytes pcgc reads" in reason:
+        return "extract a sub-tree of the shape, or keep symmetry on (the default) so copies are written once"
     if "JSON" in reason:
         return "StructureNet hierarchies are JSON: see ../shared/data/structurenet/README.md for the format"
     if "box" in reason:

@@ -28,6 +28,7 @@ import numpy as np
 from proc3d.extract import boxes
 from proc3d.extract.boxes import F64, Box
 from proc3d.extract.hierarchy import Hierarchy, Part
+from proc3d.lang.parser import MAX_SOURCE_BYTES
 
 RESERVED = frozenset({"in", "out", "and", "or", "not", "true", "false", "rotation", "T", "R", "S"})
 SYMMETRY = frozenset({"ROT_SYM", "TRANS_SYM", "REF_SYM"})
@@ -192,7 +193,8 @@ class _Writer:
         return n
 
 
-def build(h: Hierarchy, name: str, symmetry: bool = True) -> Extracted:
+def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True) -> Extracted:
+    """The program of `h`; with `readable`, refused (ExtractError) when pcgc could not read it back."""
     root = h.root
     groups = merge(root.children, [(e.kind, e.a, e.b) for e in root.edges], (root.label,)) if root.children else []
     top = Group(root.label, (root.label,), [root.box] if root.box is not None else [], groups)
@@ -217,9 +219,17 @@ def build(h: Hierarchy, name: str, symmetry: bool = True) -> Extracted:
     header.append(legend)
     rot = 'in rotation = 0.0 [-180, 180] "Rotation" "Turns the whole shape about the vertical, in degrees" @shape'
     text = "\n".join([*header, rot, *w.params, "", *w.lines, f"out {body} |> R(0, 0, rotation)", ""])
+    size = len(text.encode("utf-8"))
+    if readable and size > MAX_SOURCE_BYTES:  # pcgc would refuse to read it (PCG006): say so now, write nothing
+        from proc3d.extract.hierarchy import ExtractError
+
+        raise ExtractError(
+            f"its program would be {size:,} bytes ({len(all_boxes):,} boxes), over the {MAX_SOURCE_BYTES:,} bytes "
+            "pcgc reads"
+        )
     out = Extracted(text, name, len(all_boxes), _count(groups), len(w.params) + 1, w.compacted, notes=list(h.notes))
     if symmetry and w.compacted:
-        out.plain_chars = len(build(h, name, symmetry=False).text)
+        out.plain_chars = len(build(h, name, symmetry=False, readable=False).text)  # only measured
     return out
 
 
