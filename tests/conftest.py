@@ -5,10 +5,16 @@ from __future__ import annotations
 import pathlib
 
 import pytest
+from hypothesis import settings
 
 from proc3d.diagnostics import PCGError, Source
 from proc3d.driver import check_source, lower_source
 from proc3d.ir.core import Program, Value
+
+# No hypothesis deadline anywhere: speed is measured by the benchmarks, never asserted, and a fresh
+# CI machine busy with its own set-up once took 282 ms for a 2 ms example.
+settings.register_profile("proc3d", deadline=None)
+settings.load_profile("proc3d")
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "examples").glob("*.pcg"))
