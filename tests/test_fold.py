@@ -6,7 +6,7 @@ import math
 
 import pytest
 from conftest import lower
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from proc3d.diagnostics import PCGError
@@ -118,6 +118,7 @@ def test_int_folds_stay_ints():
     st.floats(-1e6, 1e6, allow_nan=False),
     st.sampled_from(["+", "-", "*", "/", "%", "min", "max"]),
 )
+@example(1.0, 2.324529393025096e-45, "/")  # found by hypothesis: a quotient beyond float32
 def test_folding_matches_blender_float32_on_random_constants(a: float, b: float, op: str):
     from proc3d.ir import safe_math as sm
 
@@ -126,15 +127,19 @@ def test_folding_matches_blender_float32_on_random_constants(a: float, b: float,
         if op.isalpha()
         else f"({format_value(a)}) {op} ({format_value(b)})"
     )
-    _, text = folded(f"cube(size={expr})")
     a, b = sm.f32(a), sm.f32(b)  # folding computes what Blender would: in float32
     want = {
         "+": a + b, "-": a - b, "*": a * b, "/": sm.divide(a, b), "%": sm.fmod(a, b),
         "min": min(a, b), "max": max(a, b),
     }[op]  # fmt: skip
     want = sm.f32(want)
-    if math.isfinite(want):
-        assert f"({format_value(float(want))}, {format_value(float(want))}, {format_value(float(want))})" in text
+    if not math.isfinite(want):  # 1 / 2.3e-45 leaves float32: a diagnostic at the node (PCG034)
+        with pytest.raises(PCGError) as err:
+            folded(f"cube(size={expr})")
+        assert err.value.codes == ["PCG034"]
+        return
+    _, text = folded(f"cube(size={expr})")
+    assert f"({format_value(float(want))}, {format_value(float(want))}, {format_value(float(want))})" in text
 
 
 @pytest.mark.parametrize("after", ["transform()", "mirror", "realize", "T(0, 0, 1)"])

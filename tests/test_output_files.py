@@ -318,7 +318,7 @@ def test_sigterm_during_a_usd_conversion(tmp_path):
     # The conversion that left a 95 MB .usda behind: parsed from memory now, the crate beside the
     # output. The process is stopped the moment its temporary file exists, then sent SIGTERM.
     big = tmp_path / "big.pcg"
-    big.write_text("out grid(vertices_x=700, vertices_y=700)\n")
+    big.write_text("out grid(vertices_x=490, vertices_y=500)\n")  # just under the 250,000 budget
     out = tmp_path / "big.usdz"
     for _attempt in range(3):
         proc = subprocess.Popen(
