@@ -20,6 +20,16 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "examples").glob("*.pcg"))
 
 
+def default_signals() -> None:
+    """Start pcgc as a terminal starts a command, with SIGINT and SIGTERM at their defaults. A suite
+    run as a background job (`make test &`, nohup) inherits SIGINT *ignored*, and pcgc then rightly
+    keeps ignoring it, as every Unix program does: that made the SIGINT test hang outside a terminal."""
+    import signal
+
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def check(text: str) -> Program:
     return check_source(Source(text, "test.pcg"))
 
@@ -104,3 +114,31 @@ def settings_for(program: Program) -> list[dict[str, Value]]:
 @pytest.fixture(scope="session")
 def llama_python() -> str:
     return _env_python("llama_env.sh")
+
+
+@pytest.fixture(scope="session")
+def validate(tmp_path_factory: pytest.TempPathFactory):
+    """The Khronos glTF validator (npm gltf-validator): a function from files to its reports."""
+    import json
+    import os
+    import subprocess
+
+    env = subprocess.run([str(ROOT / "tools" / "gltf_validator_env.sh")], capture_output=True, text=True)
+    if env.returncode != 0:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"the glTF validator could not be installed:\n{env.stderr[-2000:]}")
+        pytest.skip("the glTF validator (tools/gltf_validator_env.sh) is not available")
+    modules = pathlib.Path(env.stdout.strip()) / "node_modules"
+
+    def run(paths: list[pathlib.Path]) -> list[dict]:
+        out = subprocess.run(
+            ["node", str(ROOT / "tools" / "validate_gltf.cjs"), *map(str, paths)],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "NODE_PATH": str(modules)},
+            timeout=300,
+            check=True,
+        )
+        return json.loads(out.stdout)
+
+    return run

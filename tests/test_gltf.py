@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import pathlib
 import subprocess
 import sys
@@ -18,29 +17,6 @@ from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.passes import specialize
 
 pygltflib = pytest.importorskip("pygltflib")
-
-
-@pytest.fixture(scope="session")
-def validate(tmp_path_factory: pytest.TempPathFactory):
-    env = subprocess.run([str(ROOT / "tools" / "gltf_validator_env.sh")], capture_output=True, text=True)
-    if env.returncode != 0:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"the glTF validator could not be installed:\n{env.stderr[-2000:]}")
-        pytest.skip("the glTF validator (tools/gltf_validator_env.sh) is not available")
-    modules = pathlib.Path(env.stdout.strip()) / "node_modules"
-
-    def run(paths: list[pathlib.Path]) -> list[dict]:
-        out = subprocess.run(
-            ["node", str(ROOT / "tools" / "validate_gltf.cjs"), *map(str, paths)],
-            capture_output=True,
-            text=True,
-            env={**os.environ, "NODE_PATH": str(modules)},
-            timeout=300,
-            check=True,
-        )
-        return json.loads(out.stdout)
-
-    return run
 
 
 def _settings(path: pathlib.Path) -> list[dict[str, object]]:

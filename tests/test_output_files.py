@@ -24,7 +24,7 @@ import time
 import zipfile
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, default_signals
 
 from proc3d.output import STALE_AFTER
 
@@ -322,7 +322,12 @@ def test_sigterm_during_a_usd_conversion(tmp_path):
     out = tmp_path / "big.usdz"
     for _attempt in range(3):
         proc = subprocess.Popen(
-            [*PCGC, str(big), "--target", "usd", "-o", str(out)], env=ENV, cwd=ROOT, stderr=subprocess.PIPE, text=True
+            [*PCGC, str(big), "--target", "usd", "-o", str(out)],
+            env=ENV,
+            cwd=ROOT,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=default_signals,
         )
         caught = _stop_while(proc, lambda: temporaries(tmp_path))
         proc.send_signal(signal.SIGTERM)
@@ -431,6 +436,7 @@ def _render_waiting(folder, out, session=False):
         cwd=ROOT,
         stderr=subprocess.PIPE,
         start_new_session=session,
+        preexec_fn=default_signals,
     )
     deadline = time.monotonic() + 60
     while not (temporaries(folder) and _children(proc.pid)):
