@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env infinigen-env gltf-validator openscad llm-env demo test lint typecheck docs bench fidelity gallery clean
+.PHONY: setup blender-env infinigen-env gltf-validator openscad llm-env chromium web web-check demo test lint typecheck docs bench fidelity gallery clean
 
 setup: $(STAMP)
 
@@ -37,6 +37,19 @@ openscad:
 # The embedded local model: llama-cpp-python built from source (~20 min once on 2 cores) with SmolLM2-135M.
 llm-env:
 	@tools/llama_env.sh > /dev/null
+
+# Debian's Chromium for the editor's browser tests (apt, once), checked by a headless WebGL page.
+chromium:
+	@tools/chromium_env.sh > /dev/null
+
+# The editor's page: npm packages from web/package-lock.json (cached outside the checkout by the
+# lock's hash), bundled by esbuild into proc3d/serve/static/. `web-check` rebuilds and compares
+# with what is committed, so the bundle in the package is always the one the sources make.
+web:
+	tools/web_build.sh
+
+web-check:
+	tools/web_build.sh --check
 
 demo: setup llm-env
 	$(BIN)/pcgc check $(EXAMPLES)
@@ -68,7 +81,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck blender-env infinigen-env gltf-validator openscad llm-env
+test: lint typecheck web-check blender-env infinigen-env gltf-validator openscad llm-env chromium
 	$(BIN)/python -m pytest
 
 docs: setup

@@ -65,7 +65,8 @@ def compile(
 def load(path: str, vertex_limit: int | None = None, face_limit: int | None = None) -> Model:
     """Load a .pcg file for live editing (docs/evaluator.md): `.params` (the `pcgc params --json`
     entries with each current "value"), `.values` (name -> current value), `.set(**values)`
-    (checked as --set; a bad value raises PCGError and changes nothing), `.mesh()`, `.warnings`
+    (checked as --set; a bad value raises PCGError and changes nothing), `.mesh()`, `.curves()`
+    (the curves mesh() leaves out: each spline's points, closed or not, and its part), `.warnings`
     (what the last mesh() settled as Blender does, PCG110), and `.undo()` / `.redo()` (True when
     there was a step to take).
 

@@ -22,9 +22,12 @@ if TYPE_CHECKING:
     from contextlib import AbstractContextManager as ContextManager
 
     from proc3d.diagnostics import Diagnostic, PCGError, Source
+    from proc3d.llm.client import Progress
     from proc3d.llm.generate import Generator, Result
 
-COMMANDS = ("check", "ir", "params", "fmt", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm")
+COMMANDS = (
+    "check", "ir", "params", "fmt", "serve", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm",
+)  # fmt: skip
 PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize", "ranges")
 
 _DESCRIPTION = """\
@@ -36,6 +39,7 @@ usage:
   pcgc ir FILE [--after PASS] [--target T]              print the typed SSA IR
   pcgc params FILE [--json]                             list the exposed parameters
   pcgc fmt FILE... [--check|--diff|--stdout]            format canonically
+  pcgc serve [FILE|DIR] [--port N] [--open]             the editor in the browser: sliders, live 3D
   pcgc render FILE -o OUT.png [--views N] [--set ...]   a shaded picture (Blender Workbench)
   pcgc extract INPUT -o OUT.pcg | DIR --out DIR2 [-j N] a program from a part hierarchy
   pcgc dataset PROGRAMS... [--captions F] -o OUT.jsonl  instruction-program pairs (JSONL)
@@ -46,7 +50,7 @@ usage:
 
 Run `pcgc COMMAND --help` for a command's options. Targets: `pcgc FILE --target help`.
 Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code),
-docs/llm.md (generation, editing, providers and their environment variables).
+docs/llm.md (generation, editing, providers and their environment variables), docs/editor.md.
 """
 
 
@@ -457,10 +461,15 @@ def _llm_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _open_llm(
-    args: argparse.Namespace, command: str, quiet: bool = False, needs: tuple[str, ...] = ()
+    args: argparse.Namespace,
+    command: str,
+    quiet: bool = False,
+    needs: tuple[str, ...] = (),
+    progress: Progress | None = None,
 ) -> ContextManager[tuple[Generator, str]]:
     """A context manager yielding (Generator, decoding mode) for the configured or embedded endpoint.
-    The optional libraries the command needs are checked first, before a server is started."""
+    The optional libraries the command needs are checked first, before a server is started.
+    `progress` sees the tokens as they stream (default: a counter on stderr unless `quiet`)."""
     import contextlib
 
     from proc3d.llm.client import Client, Endpoint, stderr_progress
@@ -477,7 +486,8 @@ def _open_llm(
             if endpoint is None:
                 endpoint = stack.enter_context(local_server(quiet=quiet))
             mode = args.decoding or ("scoped" if endpoint.grammar else "none")
-            client = Client(endpoint, progress=None if quiet else stderr_progress("generating"))
+            shown = progress or (None if quiet else stderr_progress("generating"))
+            client = Client(endpoint, progress=shown)
             store = Store.default(args.store)
             yield (
                 Generator(client, store, max(0, args.examples), max(0, args.repairs), max(0, args.example_chars)),
@@ -583,6 +593,42 @@ def cmd_edit(argv: Sequence[str]) -> int:
     return _guard(run)
 
 
+def cmd_serve(argv: Sequence[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="pcgc serve",
+        description="The editor in the browser: the program, its shape and its sliders, live (docs/editor.md).",
+    )
+    p.add_argument("path", nargs="?", default=".", help="a .pcg file (created on save if new) or a folder of them")
+    p.add_argument("--port", type=int, default=8765, help="default 8765; 0 picks a free one")
+    p.add_argument(
+        "--host", default="127.0.0.1", help="the address to listen on (default 127.0.0.1: this machine only)"
+    )
+    p.add_argument("--open", action="store_true", help="open the page in a browser")
+    args = p.parse_args(argv)
+    if not 0 <= args.port <= 65535:
+        p.error("--port is from 0 to 65535")
+
+    def run() -> int:
+        require_serve()
+        from proc3d.serve.run import serve
+
+        try:
+            return serve(args.path, args.host, args.port, args.open)
+        except KeyboardInterrupt:
+            return 0
+
+    return _guard(run)
+
+
+def require_serve() -> None:
+    """The editor's libraries (PCG334), checked before anything starts."""
+    from proc3d.diagnostics import Source
+    from proc3d.optional import require
+
+    for module in ("starlette", "uvicorn", "websockets"):
+        require(module, "pcgc serve", source=Source("", "pcgc serve"))
+
+
 def cmd_grammar(argv: Sequence[str]) -> int:
     p = argparse.ArgumentParser(
         prog="pcgc grammar",
@@ -659,6 +705,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "extract": cmd_extract,
         "dataset": cmd_dataset,
         "generate": cmd_generate,
+        "serve": cmd_serve,
         "edit": cmd_edit,
         "grammar": cmd_grammar,
         "eval-llm": cmd_eval_llm,

@@ -6,6 +6,7 @@ it with a snapshot, so each code is proven to exist, to fire, and to read well.
 
 from __future__ import annotations
 
+import errno
 import os
 import socket
 import sys
@@ -399,6 +400,13 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="optional-broken",
     ),
     Entry(
+        "PCG334",
+        "needs the serve extra",
+        "`pcgc serve`, the editor in the browser, runs on Starlette and uvicorn (with websockets for its WebSocket), which come with `pip install 'proc3d[serve]'`. The page itself is bundled in the package: no npm is needed.",
+        "pcgc serve examples/table.pcg   # after pip install proc3d, without [serve]",
+        kind="optional-serve",
+    ),
+    Entry(
         "PCG340",
         "the target cannot express a node",
         'OpenSCAD models solids: a surface without volume (a grid, an unextruded fill or filled circle, a cylinder or cone with fill="none", an open sweep), an extrusion of faces that are not flat in the XY plane, a sweep along anything but straight lines and circles about Z, instancing on the points of a solid, and an ico_sphere with non-constant subdivisions are refused, one diagnostic per node; nothing is written. docs/targets.md lists what each node becomes. Here the program is compiled with `--target openscad`, and a grid is a flat surface.',
@@ -501,7 +509,38 @@ LLM_CATALOGUE: tuple[Entry, ...] = (
     ),
 )
 
-CATALOGUE = CATALOGUE + LLM_CATALOGUE
+SERVE_CATALOGUE: tuple[Entry, ...] = (
+    Entry(
+        "PCG700",
+        "cannot listen on the port",
+        "`pcgc serve` could not open its port: another program (often another `pcgc serve`) has it, or --host names an address this machine does not have. Pick another with --port N, or --port 0 for any free one. Here port 8765 is taken before the server starts.",
+        "pcgc serve examples/table.pcg --port 8765   # while something else listens on 8765",
+        kind="serve-port",
+    ),
+    Entry(
+        "PCG701",
+        "file not open in the editor",
+        "The editor reads and writes only the file it was opened on, or the `.pcg` files directly in the folder it was opened on. A name with a folder in it, `..`, an absolute path, a symlink that leads out of the folder, or another file is refused, and nothing is read or written. Here the page asks for `../secret.pcg`.",
+        "../secret.pcg",
+        kind="serve-path",
+    ),
+    Entry(
+        "PCG702",
+        "malformed editor message",
+        "A WebSocket message or request body the editor does not understand: not JSON, an unknown `type`, or a field missing or of the wrong kind (docs/editor.md lists them). Nothing changes and the server keeps serving; the page shows the message. Here a `set` without its values.",
+        '{"type": "set", "id": 1}',
+        kind="serve-message",
+    ),
+    Entry(
+        "PCG703",
+        "request refused by the editor",
+        "An HTTP request or WebSocket without this run's token, with a Host that is not the server (DNS rebinding), or with another site's Origin. It is answered 403 and nothing runs. Open the URL that `pcgc serve` printed: it carries the token.",
+        "GET /api/session   # without ?token=",
+        kind="serve-guard",
+    ),
+)
+
+CATALOGUE = CATALOGUE + LLM_CATALOGUE + SERVE_CATALOGUE
 CODES = {e.code: e for e in CATALOGUE}
 
 
@@ -621,11 +660,45 @@ def _trigger_optional(entry: Entry) -> None:
         elif entry.kind == "optional-llm":
             sys.modules["openai"] = None  # type: ignore[assignment]
             require_llm("generate")
+        elif entry.kind == "optional-serve":
+            from proc3d.cli import require_serve
+
+            sys.modules["uvicorn"] = None  # type: ignore[assignment]
+            require_serve()
         else:  # installed, but a dependency of it is missing
             for name in [m for m in sys.modules if m == "pygltflib" or m.startswith("pygltflib.")]:
                 del sys.modules[name]
             sys.modules["dataclasses_json"] = None  # type: ignore[assignment]
             compile_program(chair, "gltf")
+
+
+def _trigger_serve(entry: Entry) -> None:
+    """The editor's refusals, each from the code that makes it."""
+    from proc3d.serve.workspace import Workspace
+
+    if entry.kind == "serve-port":
+        from proc3d.serve.run import bind
+
+        # As when another process listens there (the port in the message must not vary from run to run).
+        taken = OSError(errno.EADDRINUSE, os.strerror(errno.EADDRINUSE))
+        with mock.patch.object(socket.socket, "bind", side_effect=taken):
+            bind("127.0.0.1", 8765)
+    elif entry.kind == "serve-path":
+        assert entry.example is not None
+        with tempfile.TemporaryDirectory() as tmp:
+            with open(os.path.join(tmp, "table.pcg"), "w", encoding="utf-8") as fh:
+                fh.write("out cube()\n")
+            Workspace.open(tmp).resolve(entry.example)
+    elif entry.kind == "serve-message":
+        from proc3d.serve.app import parse_message
+
+        parse_message(entry.example)
+    else:
+        from proc3d.serve.guard import Guard, allowed_hosts, refusal_error
+
+        guard = Guard(lambda *_: None, "t0k3n", allowed_hosts("127.0.0.1", 8765))  # type: ignore[arg-type]
+        scope = {"type": "http", "headers": [(b"host", b"127.0.0.1:8765")], "query_string": b""}
+        raise refusal_error(guard.refusal(scope) or "")
 
 
 def trigger(entry: Entry) -> tuple[list[object], Source | None]:
@@ -640,6 +713,9 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             return []
         if entry.kind.startswith("output"):
             _trigger_output(entry)
+            return []
+        if entry.kind.startswith("serve"):
+            _trigger_serve(entry)
             return []
         if entry.kind.startswith("optional"):
             _trigger_optional(entry)

@@ -24,8 +24,11 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "openai": ("openai", "llm"),
     "bm25s": ("bm25s", "llm"),
     "matplotlib": ("matplotlib", "llm"),
+    "starlette": ("starlette", "serve"),
+    "uvicorn": ("uvicorn", "serve"),
+    "websockets": ("websockets", "serve"),
 }
-CODES = {"usd": "PCG330", "mesh": "PCG331", "llm": "PCG332"}
+CODES = {"usd": "PCG330", "mesh": "PCG331", "llm": "PCG332", "serve": "PCG334"}
 BROKEN = "PCG333"
 
 

@@ -50,3 +50,17 @@ def test_deterministic_output():
     a = proc3d.compile(TABLE, "ir", params={"leg_height": 1.2})
     b = proc3d.compile(TABLE, "ir", params={"leg_height": 1.2})
     assert a == b
+
+
+def test_the_model_gives_the_curves_mesh_leaves_out_each_with_its_part(tmp_path):
+    path = tmp_path / "frame.pcg"
+    path.write_text(
+        "in w = 2.0 [1, 3]\noutline = rectangle(w, 1)\npath = curve_line(start=(0, 0, 0), end=(0, 0, 1))\n"
+        "body = cube()\nout join(outline, path, body)\n"
+    )
+    model = proc3d.load(str(path))
+    splines = model.curves().splines
+    assert [(s.part, s.cyclic, len(s.points)) for s in splines] == [("outline", True, 4), ("path", False, 2)]
+    assert len(model.mesh().vertices) == 8 and model.mesh().parts == ("body",)
+    model.set(w=3.0)
+    assert float(model.curves().splines[0].points[:, 0].max()) == 1.5  # live, as the mesh is

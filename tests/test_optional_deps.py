@@ -185,6 +185,14 @@ def test_llm_commands_check_before_starting(blocker, tmp_path, block, args, libr
     assert "PCG600" not in r.stderr  # refused before any connection was tried
 
 
+@pytest.mark.parametrize("library", ["starlette", "uvicorn", "websockets"])
+def test_serve_checks_its_libraries_before_listening(blocker, tmp_path, library):
+    (tmp_path / "table.pcg").write_text("out cube()\n")
+    r = run(blocker, library, "serve", str(tmp_path / "table.pcg"), "--port", "0", cwd=tmp_path)
+    assert_refused(r, "PCG334", library, "serve", tmp_path)
+    assert "http://" not in r.stderr  # refused before a URL was printed
+
+
 def test_an_installed_library_whose_dependency_is_missing(blocker, tmp_path):
     # pygltflib is there, but dataclasses_json (which it imports) is not: PCG333 with the reason.
     out = tmp_path / "out.gltf"

@@ -105,12 +105,12 @@ def triangulate(mesh: Mesh) -> I64:
 class Spline:
     points: F64
     cyclic: bool
+    part: str = ""  # the named line that made it, as a mesh face's part (the editor colours by it)
 
 
 @dataclass(frozen=True, eq=False)
 class Curves:
     splines: tuple[Spline, ...] = ()
-    part: str = ""
 
 
 @dataclass(frozen=True, eq=False)

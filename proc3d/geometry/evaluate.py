@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, NoReturn
 
 import numpy as np
 
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError
 from proc3d.geometry.budget import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, NOTHING, Budget
-from proc3d.geometry.data import EMPTY, GeometrySet, Instances, Mesh
+from proc3d.geometry.data import EMPTY, Curves, GeometrySet, Instances, Mesh
 from proc3d.geometry.kernels import ESTIMATES, KERNELS, NotEvaluableError
 from proc3d.geometry.operations import realize
 from proc3d.ir import compute, ranges
@@ -292,10 +292,13 @@ def _f32(v: Any, op: Op) -> Any:
 
 
 def label(geo: GeometrySet, name: str) -> GeometrySet:
-    """Give `name` to every face not already in a (more deeply) named part, instances included."""
+    """Give `name` to every face and spline not already in a (more deeply) named part, instances included."""
     mesh = geo.mesh.labelled(name) if geo.mesh is not None else None
+    curves = geo.curves
+    if curves is not None and any(not s.part for s in curves.splines):
+        curves = Curves(tuple(s if s.part else replace(s, part=name) for s in curves.splines))
     inst = tuple(Instances(label(i.geometry, name), i.transforms) for i in geo.instances)
-    return GeometrySet(mesh, geo.curves, inst)
+    return GeometrySet(mesh, curves, inst)
 
 
 def evaluate(

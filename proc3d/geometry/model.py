@@ -3,6 +3,7 @@
 model = proc3d.load("examples/table.pcg")
 model.set(leg_height=1.0)      # checked; a bad value raises PCGError and changes nothing
 mesh = model.mesh()            # only what depends on leg_height is recomputed
+model.curves()                 # the curves the output holds (outlines, paths), which mesh() leaves out
 model.warnings                 # what that evaluation settled as Blender does (PCG110)
 model.undo(); model.redo()
 
@@ -17,7 +18,7 @@ import builtins
 from typing import Any
 
 from proc3d.diagnostics import Diagnostic, Diagnostics
-from proc3d.geometry.data import Mesh
+from proc3d.geometry.data import Curves, GeometrySet, Mesh
 from proc3d.geometry.evaluate import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, Evaluator
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Program, Value
@@ -32,7 +33,7 @@ class Model:
         self._undo: list[dict[str, Value]] = []
         self._redo: list[dict[str, Value]] = []
         self._pending: builtins.set[str] | None = None  # None: nothing evaluated yet
-        self._mesh: Mesh | None = None
+        self._geometry: GeometrySet | None = None
 
     @property
     def params(self) -> list[dict[str, object]]:
@@ -74,7 +75,7 @@ class Model:
         self._values.update(values)
         if self._pending is not None:
             self._pending |= changed
-        self._mesh = None
+        self._geometry = None
 
     @property
     def warnings(self) -> list[Diagnostic]:
@@ -82,12 +83,26 @@ class Model:
         return self._evaluator.warnings
 
     def mesh(self) -> Mesh:
-        if self._mesh is None:
+        """The output's faces, instances realized; curves are in `curves()`."""
+        geo = self.geometry()
+        return geo.mesh if geo.mesh is not None else _EMPTY_MESH
+
+    def curves(self) -> Curves:
+        """The output's curves, instances realized: each spline's points, whether it is closed, and its part."""
+        geo = self.geometry()
+        return geo.curves if geo.curves is not None else _NO_CURVES
+
+    def geometry(self) -> GeometrySet:
+        """The output with its instances realized: mesh and curves, as Realize Instances leaves them."""
+        if self._geometry is None:
             changed = self._pending if self._pending is not None else None
-            geo = realize(self._evaluator.run(self._values, changed))
+            self._geometry = realize(self._evaluator.run(self._values, changed))
             self._pending = set()
-            self._mesh = geo.mesh if geo.mesh is not None else Mesh()
-        return self._mesh
+        return self._geometry
+
+
+_EMPTY_MESH = Mesh()
+_NO_CURVES = Curves()
 
 
 def _jsonable(v: Value) -> object:

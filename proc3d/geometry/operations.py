@@ -43,7 +43,7 @@ def transform_matrix(geo: GeometrySet, m: F64) -> GeometrySet:
     mesh = geo.mesh.with_vertices(_apply(geo.mesh.vertices, m)) if geo.mesh is not None else None
     curves = None
     if geo.curves is not None:
-        curves = Curves(tuple(Spline(_apply(s.points, m), s.cyclic) for s in geo.curves.splines), geo.curves.part)
+        curves = Curves(tuple(Spline(_apply(s.points, m), s.cyclic, s.part) for s in geo.curves.splines))
     inst = tuple(Instances(i.geometry, np.einsum("ij,kjl->kil", m, i.transforms)) for i in geo.instances)
     return GeometrySet(mesh, curves, inst)
 
@@ -307,7 +307,7 @@ def fillet(geo: GeometrySet, radius: float, count: int, limit_radius: bool) -> G
     if geo.curves is None:
         return geo
     splines = tuple(_fillet_spline(s, radius, count, limit_radius) for s in geo.curves.splines)
-    return GeometrySet(geo.mesh, Curves(splines, geo.curves.part), geo.instances)
+    return GeometrySet(geo.mesh, Curves(splines), geo.instances)
 
 
 def _fillet_spline(s: Spline, radius: float, count: int, limit: bool) -> Spline:
@@ -352,7 +352,7 @@ def _fillet_spline(s: Spline, radius: float, count: int, limit: bool) -> Spline:
     arcs = np.where(ok[:, None, None], arcs, p[:, None, :])  # straight or degenerate corners repeat the point
     # An open spline's ends stay single points.
     pts = arcs.reshape(-1, 3) if s.cyclic else np.concatenate([p[:1], arcs[1:-1].reshape(-1, 3), p[-1:]])
-    return Spline(pts, s.cyclic)
+    return Spline(pts, s.cyclic, s.part)
 
 
 def _cross(a: F64, b: F64) -> F64:

@@ -183,14 +183,6 @@ def _coerce(spec: ParamSpec, raw: str) -> Change | None:
 
 def rewrite_defaults(text: str, program: Program, changes: list[Change]) -> str:
     """The source with each changed parameter's default replaced in its `in` line, nothing else."""
-    lines = text.splitlines(keepends=True)
-    for c in changes:
-        spec = next(p for p in program.params if p.name == c.name)
-        if spec.span is None:
-            continue
-        i = spec.span.line - 1
-        pattern = re.compile(rf"^(\s*in\s+{re.escape(c.name)}\s*=\s*)(\([^)]*\)|[^\s\[\"@#]+)")
-        m = pattern.match(lines[i])
-        if m is not None:
-            lines[i] = m.group(1) + format_value(c.new) + lines[i][m.end() :]
-    return "".join(lines)
+    from proc3d.lang.rewrite import with_defaults
+
+    return with_defaults(text, {c.name: c.new for c in changes}, program.source.filename if program.source else "")
