@@ -84,18 +84,21 @@ def _inside(a: Span, b: Span) -> bool:
     return (b.line, b.col) <= (a.line, a.col) and (a.end_line, a.end_col) <= (b.end_line, b.end_col)
 
 
-def check_source(source: Source, after: str | None = None) -> Program:
-    """Lower and run the passes; also look at the program with its default values (warnings only)."""
-    return check_lowered(lower_source(source), after)
+def check_source(source: Source, after: str | None = None, at_defaults: bool = True) -> Program:
+    """Lower and run the passes; also look at the program with its default values (warnings only,
+    PCG102; the editor skips that with `at_defaults=False`: its model reports them at the values shown)."""
+    return check_lowered(lower_source(source), after, at_defaults)
 
 
-def check_lowered(lowered: Program, after: str | None = None) -> Program:
+def check_lowered(lowered: Program, after: str | None = None, at_defaults: bool = True) -> Program:
     """check_source from a program lower_source made (the fuzzer lowers once for every phase)."""
     with gc_paused(), nesting_guard(lowered):
         program = run_pipeline(lowered, PipelineOptions(after=after))
         if after is not None:
             return program
-        extra = [*_ineffective_params(lowered, program), *_default_range_warnings(program)]
+        extra = _ineffective_params(lowered, program)
+        if at_defaults:
+            extra += _default_range_warnings(program)
     return program.with_(warnings=merged(program.warnings, extra))
 
 

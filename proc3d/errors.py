@@ -690,7 +690,7 @@ def _trigger_serve(entry: Entry) -> None:
                 fh.write("out cube()\n")
             Workspace.open(tmp).resolve(entry.example)
     elif entry.kind == "serve-message":
-        from proc3d.serve.app import parse_message
+        from proc3d.serve.page import parse_message
 
         parse_message(entry.example)
     else:

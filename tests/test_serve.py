@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import re
 import signal
 import socket
@@ -65,21 +66,25 @@ def test_every_request_needs_the_token(folder):
     c = client(folder)
     assert "token" in refused_with(c.get("/api/session"), 403, "PCG703")
     assert "token" in refused_with(c.get("/api/session?token=wrong"), 403, "PCG703")
-    assert "token" in refused_with(c.get("/static/editor.js"), 403, "PCG703")
+    assert "token" in refused_with(c.get("/"), 403, "PCG703")
     assert get(c, "/api/session").status_code == 200
     assert c.get("/api/session", headers={"x-pcgc-token": TOKEN}).status_code == 200
 
 
-def test_the_page_sets_a_strict_cookie_that_then_stands_for_the_token(folder):
+def test_the_page_is_hardened_and_sets_no_cookie(folder):
     c = client(folder)
     page = get(c, "/")
     assert page.status_code == 200 and "/static/editor.js" in page.text
-    cookie = page.headers["set-cookie"]
-    assert f"pcgc_token={TOKEN}" in cookie and "HttpOnly" in cookie and "SameSite=strict" in cookie
-    assert "script-src 'self'" in page.headers["content-security-policy"]
+    assert "set-cookie" not in page.headers  # a cookie on 127.0.0.1 would reach every local port
+    policy = page.headers["content-security-policy"]
+    assert "script-src 'self'" in policy and "object-src 'none'" in policy and "unsafe-eval" not in policy
     assert page.headers["referrer-policy"] == "no-referrer"  # the URL's token never leaks to a link
-    assert c.get("/static/editor.js").status_code == 200  # the cookie alone
-    assert c.get("/api/session", headers={"cookie": "pcgc_token=nope"}).status_code == 403
+
+
+def test_the_bundled_assets_need_no_token_but_the_host_is_still_checked(folder):
+    c = client(folder)
+    assert c.get("/static/editor.js").status_code == 200  # no secret: the same bytes ship in the wheel
+    assert c.get("/static/editor.js", headers={"host": "evil.example:8765"}).status_code == 403
 
 
 def test_a_rebound_host_or_another_origin_is_refused(folder):
@@ -223,30 +228,34 @@ def test_a_slider_move_sends_only_the_arrays_that_changed(folder):
         assert "triangles" in frame[1]
 
 
-def test_a_fast_drag_is_coalesced_to_its_newest_value(folder, monkeypatch):
+def _hold_first(monkeypatch, method: str) -> None:
+    """Hold the first call of Session.`method` until the server has read the message marked "end":
+    as when a drag or typing outpaces the compute thread, the messages behind it queue."""
     import threading
 
-    import proc3d.serve.app as app
+    import proc3d.serve.page as page
     from proc3d.serve.session import Session
 
-    # The first set is held until the server has read every message behind it, as when a drag
-    # outpaces the evaluator: those queue, and a set behind a set replaces it.
     all_read, first = threading.Event(), threading.Event()
-    take, compute = app.Page._take, Session.set
+    take, compute = page.Page._take, getattr(Session, method)
 
     async def reading(self, text):
         await take(self, text)
         if text and '"end"' in text:
             all_read.set()
 
-    def held(self, id_, values):
+    def held(self, *args, **kw):
         if not first.is_set():
             first.set()
             assert all_read.wait(30)
-        return compute(self, id_, values)
+        return compute(self, *args, **kw)
 
-    monkeypatch.setattr(app.Page, "_take", reading)
-    monkeypatch.setattr(Session, "set", held)
+    monkeypatch.setattr(page.Page, "_take", reading)
+    monkeypatch.setattr(Session, method, held)
+
+
+def test_a_fast_drag_is_coalesced_to_its_newest_value(folder, monkeypatch):
+    _hold_first(monkeypatch, "set")
     with _connect(client(folder)) as ws:
         ws.send_json({"type": "compile", "id": 1, "text": TABLE, "values": {}})
         _answer(ws)
@@ -358,21 +367,22 @@ def test_set_as_defaults_rewrites_only_the_in_lines_literals(folder):
     assert answer["text"] == want
 
 
-def test_an_edit_on_disk_is_announced_but_our_own_save_is_not(folder, monkeypatch):
-    import proc3d.serve.app as app
+def test_a_change_on_disk_is_announced_to_the_watching_page(folder, monkeypatch):
+    import proc3d.serve.page as page
 
-    monkeypatch.setattr(app, "POLL_SECONDS", 0.05)
+    monkeypatch.setattr(page, "POLL_SECONDS", 0.05)
     c = client(folder)
     with _connect(c) as ws:
         ws.send_json({"type": "watch", "name": "table.pcg"})
         time.sleep(0.2)
-        assert c.put(f"/api/file?name=table.pcg&token={TOKEN}", json={"text": "out cube()\n"}).status_code == 200
-        time.sleep(0.3)
+        saved = c.put(f"/api/file?name=table.pcg&token={TOKEN}", json={"text": "out cube()\n"})
+        # Every page hears of a save (another tab may hold the file); the saver knows it by the mtime.
+        msg = ws.receive_json()
+        assert msg["type"] == "disk" and msg["mtime"] == saved.json()["mtime"]
+        time.sleep(0.1)
         (folder / "table.pcg").write_text("out cube(size=2)\n")  # another editor, git checkout, …
         msg = ws.receive_json()
-        assert msg["type"] == "disk" and msg["name"] == "table.pcg"
-        ws.send_json({"type": "format", "id": "after", "text": "out cube()\n"})
-        assert ws.receive_json()["id"] == "after"  # nothing else was announced in between
+        assert msg["type"] == "disk" and msg["name"] == "table.pcg" and msg["mtime"] != saved.json()["mtime"]
 
 
 # ── export ───────────────────────────────────────────────────────────────────────────────────
@@ -574,3 +584,114 @@ def test_an_edit_of_a_program_that_does_not_compile_is_refused_before_the_model_
         _, done = _until_llm(ws)
     assert not done["ok"] and done["diagnostics"][0]["code"] == "PCG001" and done["diagnostics"][0]["line"] == 1
     assert llm.requests == 0
+
+
+# ── what a hostile or broken page may send ──────────────────────────────────────────────────
+
+
+def test_odd_values_and_deep_json_are_refused_and_the_socket_goes_on(folder):
+    with _connect(client(folder)) as ws:
+        ws.send_json({"type": "compile", "id": 1, "text": TABLE, "values": {"leg_height": 10**400}})
+        program, _ = _answer(ws)
+        assert program["ok"] and any(d["code"] == "PCG051" for d in program["diagnostics"])  # dropped, warned
+        for values in ({"leg_height": 10**400}, {"leg_height": -(10**4000)}, {"legs_on": 10**4000}):
+            ws.send_text(json.dumps({"type": "set", "id": 2, "values": values}))
+            state, _ = _answer(ws)
+            assert not state["ok"] and state["diagnostics"][0]["code"] == "PCG051"
+        ws.send_text(json.dumps({"type": "defaults", "id": 3, "text": TABLE, "values": {"leg_height": 10**400}}))
+        assert ws.receive_json()["diagnostics"][0]["code"] == "PCG051"
+        ws.send_text("[" * 100_000 + "]" * 100_000)
+        assert ws.receive_json()["code"] == "PCG702"
+        ws.send_text('{"type": "compile", "id": 4, "text": "out cube()\\n# \\ud800\\n"}')  # a lone surrogate
+        assert "surrogate" in ws.receive_json()["message"]
+        ws.send_json({"type": "set", "id": 5, "values": {"leg_height": 1.0}})
+        assert _answer(ws)[0]["ok"]  # the page's program is still there
+
+
+def test_a_request_body_that_cannot_be_text_is_refused(folder):
+    c = client(folder)
+    deep = c.put(f"/api/file?name=table.pcg&token={TOKEN}", content=b"[" * 100_000 + b"]" * 100_000)
+    refused_with(deep, 400, "PCG702")
+    lone = c.put(f"/api/file?name=table.pcg&token={TOKEN}", content=b'{"text": "out cube()\\n# \\ud800\\n"}')
+    assert "surrogate" in refused_with(lone, 400, "PCG702")
+    assert (folder / "table.pcg").read_text() == TABLE
+
+
+def test_a_failure_of_ours_is_answered_and_the_page_goes_on(folder, monkeypatch):
+    from proc3d.serve.session import Session
+
+    def broken(*args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(Session, "format", staticmethod(broken))
+    with _connect(client(folder)) as ws:
+        ws.send_json({"type": "format", "id": 1, "text": "out cube()\n"})
+        error = ws.receive_json()
+        assert error["type"] == "error" and error["id"] == 1 and "bug in pcgc serve" in error["hint"]
+        ws.send_json({"type": "compile", "id": 2, "text": TABLE})
+        assert _answer(ws)[0]["ok"]
+
+
+def test_typing_fast_computes_only_the_newest_compile(folder, monkeypatch):
+    _hold_first(monkeypatch, "compile")
+    with _connect(client(folder)) as ws:
+        for i in range(10):
+            ws.send_json({"type": "compile", "id": i, "text": f"out cube(size={i + 1})\n"})
+        ws.send_json({"type": "format", "id": "end", "text": "out cube()\n"})
+        answers = [_answer(ws)[0] for _ in range(3)]
+    assert [a["id"] for a in answers] == [0, 9, "end"]
+
+
+def test_one_job_at_a_time_and_a_page_that_leaves_ends_its_job(folder, scripted_llm):
+    scripted_llm(hang=True)
+
+    def jobs() -> list[str]:
+        found = []
+        for entry in os.listdir("/proc"):
+            try:
+                cmd = pathlib.Path(f"/proc/{entry}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"proc3d.serve.llm_job" in cmd:
+                found.append(entry)
+        return found
+
+    assert jobs() == []
+    with client(folder) as c:  # one event loop for the whole test, so the page's clean-up runs in it
+        with _connect(c) as ws:
+            ws.send_json({"type": "generate", "id": 1, "prompt": "a chair"})
+            assert ws.receive_json()["type"] == "progress"
+            ws.send_json({"type": "generate", "id": 2, "prompt": "a table"})
+            _, second = _until_llm(ws)
+            assert second["id"] == 2 and "still running" in second["diagnostics"][0]["message"]
+            assert len(jobs()) == 1
+        deadline = time.monotonic() + 20
+        while jobs() and time.monotonic() < deadline:
+            time.sleep(0.1)
+    assert jobs() == []  # the socket closed: the job and its model went with it
+
+
+def test_a_cancel_that_comes_before_the_job_has_started_still_cancels_it(folder, scripted_llm):
+    scripted_llm(hang=True)
+    with _connect(client(folder)) as ws:
+        ws.send_json({"type": "generate", "id": 7, "prompt": "a chair"})
+        ws.send_json({"type": "cancel", "id": 7})  # before its process exists, most likely
+        _, done = _until_llm(ws)
+    assert done["id"] == 7 and done["cancelled"]
+
+
+def test_serve_refuses_a_file_that_is_not_pcg_and_symlinks_to_one(tmp_path):
+    (tmp_path / "notes.txt").write_text("hello")
+    run = subprocess.run([*PCGC, "serve", str(tmp_path / "notes.txt")], capture_output=True, text=True, cwd=ROOT)
+    assert run.returncode == 1 and "PCG701" in run.stderr and "Traceback" not in run.stderr
+    (tmp_path / "run.pcg").symlink_to(tmp_path / "notes.txt")  # a .pcg name for a file that is not one
+    c = client(tmp_path)
+    assert get(c, "/api/session").json()["files"] == []
+    refused_with(get(c, "/api/file?name=run.pcg"), 403, "PCG701")
+
+
+def test_set_as_defaults_keeps_a_byte_order_mark():
+    from proc3d.lang.rewrite import with_defaults
+
+    text = "\ufeffin a = 1.5 [0, 2]  # width\nout cube(size=a)\n"
+    assert with_defaults(text, {"a": 0.3}) == "\ufeffin a = 0.3 [0, 2]  # width\nout cube(size=a)\n"

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -74,6 +75,22 @@ def ours(prog: Program, param: str, values: list[float]) -> tuple[float, float]:
     return cold, statistics.median(times)
 
 
+def blender_edits(jobs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Blender's side: for each job ({graph, param, values}), its cold time and its edit times."""
+    python = subprocess.run(
+        [str(ROOT / "tools" / "blender_env.sh")], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    with tempfile.TemporaryDirectory() as tmp:
+        (pathlib.Path(tmp) / "jobs.json").write_text(json.dumps(jobs))
+        subprocess.run(
+            [python, str(ROOT / "proc3d" / "blender_runner.py"), "--bench", f"{tmp}/jobs.json", f"{tmp}/out.json"],
+            check=True,
+            capture_output=True,
+        )
+        result: list[dict[str, Any]] = json.loads((pathlib.Path(tmp) / "out.json").read_text())
+        return result
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--edits", type=int, default=30)
@@ -98,17 +115,7 @@ def main() -> None:
         cold, edit = ours(prog, param, values)
         rows.append((name, param, cold, edit))
         jobs.append({"graph": blender_graph(prog), "param": param, "values": values})
-    python = subprocess.run(
-        [str(ROOT / "tools" / "blender_env.sh")], capture_output=True, text=True, check=True
-    ).stdout.strip()
-    with tempfile.TemporaryDirectory() as tmp:
-        (pathlib.Path(tmp) / "jobs.json").write_text(json.dumps(jobs))
-        subprocess.run(
-            [python, str(ROOT / "proc3d" / "blender_runner.py"), "--bench", f"{tmp}/jobs.json", f"{tmp}/out.json"],
-            check=True,
-            capture_output=True,
-        )
-        theirs = json.loads((pathlib.Path(tmp) / "out.json").read_text())
+    theirs = blender_edits(jobs)
     head = ("program", "param", "cold ms", "bl cold", "ratio", "edit ms", "bl edit", "ratio")
     print(f"{head[0]:15} {head[1]:14} " + " ".join(f"{h:>8}" for h in head[2:]))
     for (name, param, cold, edit), b in zip(rows, theirs, strict=True):

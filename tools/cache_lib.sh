@@ -18,3 +18,18 @@ new_venv() {
   python3 -m venv "$1"
   PIP=("$1/bin/pip" install --quiet --disable-pip-version-check)
 }
+
+# apt_command CMD PACKAGE...: Debian's PACKAGEs, installed once with apt (root) unless CMD is on the
+# PATH. System packages, not cached folders: after the first run this only checks.
+apt_command() {
+  local cmd="$1"
+  shift
+  if ! command -v "$cmd" > /dev/null; then
+    if [ "$(id -u)" != 0 ]; then
+      echo "$cmd is missing: run 'apt-get install $*' as root" >&2
+      exit 1
+    fi
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" > /dev/null
+  fi
+}

@@ -3,14 +3,9 @@
 # own browser download, which cannot work here). A system package: installed once with apt, then
 # checked with a real headless screenshot of a WebGL page in SwiftShader. Prints the binary.
 set -euo pipefail
-if ! command -v chromium > /dev/null; then
-  if [ "$(id -u)" != 0 ]; then
-    echo "chromium is missing: run 'apt-get install chromium' as root" >&2
-    exit 1
-  fi
-  apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium fonts-dejavu-core > /dev/null
-fi
+cd "$(dirname "$0")/.."
+source tools/cache_lib.sh
+apt_command chromium chromium fonts-dejavu-core
 bin=$(command -v chromium)
 smoke=$(mktemp -d)
 trap 'rm -rf "$smoke"' EXIT

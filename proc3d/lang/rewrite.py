@@ -14,6 +14,8 @@ from proc3d.lang.parser import parse_source
 
 def with_defaults(text: str, values: Mapping[str, Value], filename: str = "<input>") -> str:
     """`text` with the default literal of each `in` line named in `values` replaced by its value."""
+    bom = "\ufeff" if text.startswith("\ufeff") else ""  # Source drops it; positions count from after it
+    text = text[len(bom) :]
     module = parse_source(Source(text, filename))
     starts = [0]
     for i, ch in enumerate(text):
@@ -28,4 +30,4 @@ def with_defaults(text: str, values: Mapping[str, Value], filename: str = "<inpu
             edits.append((begin, end, format_value(values[stmt.name])))
     for begin, end, literal in sorted(edits, reverse=True):
         text = text[:begin] + literal + text[end:]
-    return text
+    return bom + text

@@ -109,7 +109,7 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
     # either way no model server is left running on its own.
     with tempfile.TemporaryFile(mode="w+b", prefix="pcgc-llama-") as log, terminating():
         proc = subprocess.Popen(
-            cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent
+            cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=die_with_parent
         )
         base = f"http://127.0.0.1:{port}/v1"
         try:
@@ -131,7 +131,7 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
                 proc.wait()
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In the server's process, before it starts (Linux): SIGTERM it when its parent dies."""
     try:
         import ctypes

@@ -1,4 +1,5 @@
-"""The editor's Starlette application: the page, files, exports, and one WebSocket per page.
+"""The editor's Starlette application: the page, files and exports over HTTP, and one WebSocket per
+page (page.py). What it was opened on and what its pages share is an `Editor`.
 
 Compiling and evaluating run on one worker thread (the evaluator's caches are not shared between
 threads), so the event loop keeps answering while a big program computes.
@@ -12,7 +13,6 @@ import os
 import re
 import tempfile
 import urllib.parse
-from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,27 +21,25 @@ from starlette.applications import Starlette
 from starlette.requests import Request
 from starlette.responses import FileResponse, JSONResponse, Response
 from starlette.routing import Route, WebSocketRoute
-from starlette.websockets import WebSocket, WebSocketDisconnect
+from starlette.websockets import WebSocket
 
-from proc3d.diagnostics import Diagnostic, PCGError, Source
+from proc3d.diagnostics import PCGError, Source
 from proc3d.lang.parser import MAX_SOURCE_BYTES
 from proc3d.serve.completions import node_catalogue
-from proc3d.serve.guard import COOKIE, Guard, allowed_hosts
-from proc3d.serve.llm_jobs import Jobs
+from proc3d.serve.guard import Guard, allowed_hosts
 from proc3d.serve.session import Session, diagnostic_dict
 from proc3d.serve.workspace import Workspace
 
 STATIC = os.path.join(os.path.dirname(__file__), "static")
 ASSETS = {"editor.js": "text/javascript", "editor.css": "text/css"}
 MAX_BODY = 4 * MAX_SOURCE_BYTES  # JSON-escaped text may be longer than the text
-MESSAGE_TYPES = ("compile", "set", "format", "defaults", "generate", "edit", "cancel", "watch")
-POLL_SECONDS = 0.5
 
 
 def csp(host: str) -> str:
     return (
         "default-src 'self'; script-src 'self'; connect-src 'self' ws://" + host + "; "
-        "img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'; base-uri 'none'; frame-ancestors 'none'"
+        "img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'; base-uri 'none'; frame-ancestors 'none'; "
+        "form-action 'none'; object-src 'none'"
     )
 
 
@@ -55,7 +53,6 @@ class Editor:
     port: int
     vertex_limit: int | None = None
     compute: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(1, "pcgc-compute"))
-    own_writes: dict[str, tuple[int, int]] = field(default_factory=dict)  # path -> (mtime_ns, size) we wrote
 
     async def run(self, fn: Any, *args: Any) -> Any:
         return await asyncio.get_running_loop().run_in_executor(self.compute, fn, *args)
@@ -77,9 +74,7 @@ def _refused_from(err: PCGError, status: int = 400) -> RefusedError:
 
 def build(editor: Editor) -> Guard:
     async def index(request: Request) -> Response:
-        response = FileResponse(os.path.join(STATIC, "index.html"), media_type="text/html")
-        response.set_cookie(COOKIE, editor.token, httponly=True, samesite="strict", path="/")
-        return _hardened(response, request)
+        return _hardened(FileResponse(os.path.join(STATIC, "index.html"), media_type="text/html"), request)
 
     async def asset(request: Request) -> Response:
         name = request.path_params["name"]
@@ -101,6 +96,7 @@ def build(editor: Editor) -> Guard:
                     {"name": "usdz", "ext": ".usdz", "label": "OpenUSD package (.usdz)"},
                 ]
         doc = {
+            "workspace": editor.workspace.id,
             "mode": editor.workspace.mode,
             "files": editor.workspace.names(),
             "targets": targets,
@@ -125,7 +121,7 @@ def build(editor: Editor) -> Guard:
                 raise _refused_from(err) from None
             return text, os.stat(path).st_mtime
 
-        text, mtime = await editor.run(read)
+        text, mtime = await asyncio.to_thread(read)  # I/O and decoding: not behind a long compile
         return _hardened(JSONResponse({"name": name, "text": text, "mtime": mtime, "exists": True}), request)
 
     async def write_file(request: Request) -> Response:
@@ -136,6 +132,7 @@ def build(editor: Editor) -> Guard:
             raise RefusedError(400, "PCG702", "a save needs the program's text", 'send {"text": …}')
         if len(text.encode("utf-8", "surrogatepass")) > MAX_SOURCE_BYTES:
             raise RefusedError(400, "PCG006", f"the program is over the {MAX_SOURCE_BYTES:,}-byte limit", "split it")
+        _check_unicode(text)
 
         def save() -> dict[str, Any]:
             from proc3d.output import write_output
@@ -151,18 +148,18 @@ def build(editor: Editor) -> Guard:
                 write_output(path, formatted)
             except PCGError as err:
                 raise _refused_from(err) from None
-            st = os.stat(path)
-            editor.own_writes[path] = (st.st_mtime_ns, st.st_size)
-            return {"name": os.path.basename(path), "text": formatted, "mtime": st.st_mtime, "note": note}
+            # Every page watching the file hears of this save too: each knows its own by the mtime.
+            return {"name": os.path.basename(path), "text": formatted, "mtime": os.stat(path).st_mtime, "note": note}
 
         return _hardened(JSONResponse(await editor.run(save)), request)
 
     async def export(request: Request) -> Response:
         body = await _json_body(request)
-        text, values, target = body.get("text"), body.get("values") or {}, body.get("target")
-        name = _name_in(body)
+        text, values, target = body.get("text"), body.get("values", {}), body.get("target")
+        name = name_in(body)
         if not isinstance(text, str) or not isinstance(values, dict) or not isinstance(target, str):
             raise RefusedError(400, "PCG702", "an export needs text, values and a target", "see docs/editor.md")
+        _check_unicode(text)
         blob, ext = await editor.run(_export, text, values, target, name)
         stem = os.path.splitext(os.path.basename(name))[0] or "program"
         response = Response(blob, media_type="application/octet-stream")
@@ -170,6 +167,8 @@ def build(editor: Editor) -> Guard:
         return _hardened(response, request)
 
     async def websocket(ws: WebSocket) -> None:
+        from proc3d.serve.page import Page
+
         await ws.accept()
         await Page(editor, ws).serve()
 
@@ -216,14 +215,22 @@ async def _json_body(request: Request) -> dict[str, Any]:
         chunks.append(chunk)
     try:
         body = json.loads(b"".join(chunks) or b"{}")
-    except ValueError:
+    except (ValueError, RecursionError):  # RecursionError: JSON nested deeper than Python's stack
         raise RefusedError(400, "PCG702", "the request body is not JSON", "send a JSON object") from None
     if not isinstance(body, dict):
         raise RefusedError(400, "PCG702", "the request body is not a JSON object", "send a JSON object")
     return body
 
 
-def _name_in(doc: dict[str, Any]) -> str:
+def _check_unicode(text: str) -> None:
+    """A lone surrogate (JSON can carry one) is no text a file or a compiler can hold: refused."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise RefusedError(400, "PCG702", "the text holds a lone surrogate (not Unicode text)", "retype it") from None
+
+
+def name_in(doc: dict[str, Any]) -> str:
     """The file name a message compiles under (diagnostics and exports show it); never a path."""
     name = doc.get("name")
     return os.path.basename(name) if isinstance(name, str) and name else "program.pcg"
@@ -258,185 +265,3 @@ def _export(text: str, values: dict[str, Any], target: str, name: str) -> tuple[
                 return fh.read(), "." + binary
     except PCGError as err:
         raise _refused_from(err) from None
-
-
-# ── one page's WebSocket ─────────────────────────────────────────────────────────────────────
-
-
-class Page:
-    """Reads messages, queues them (a `set` behind a `set` replaces it: only the newest is
-    computed), answers in order, and runs LLM jobs and the file watch beside that."""
-
-    def __init__(self, editor: Editor, ws: WebSocket) -> None:
-        self.editor = editor
-        self.ws = ws
-        self.session = Session(editor.vertex_limit)
-        self.queue: deque[dict[str, Any]] = deque()
-        self.wake = asyncio.Event()
-        self.jobs = Jobs(self.send_json)
-        self.send_lock = asyncio.Lock()
-        self.tasks: set[asyncio.Task[Any]] = set()
-        self.watching: asyncio.Task[None] | None = None
-
-    async def send_json(self, doc: dict[str, Any]) -> None:
-        async with self.send_lock:
-            await self.ws.send_text(json.dumps(doc))
-
-    async def send_frame(self, frame: bytes) -> None:
-        async with self.send_lock:
-            await self.ws.send_bytes(frame)
-
-    async def serve(self) -> None:
-        worker = asyncio.create_task(self._work())
-        try:
-            while True:
-                message = await self.ws.receive()
-                if message["type"] == "websocket.disconnect":
-                    break
-                await self._take(message.get("text"))
-        except WebSocketDisconnect:
-            pass
-        finally:
-            worker.cancel()
-            for task in self.tasks:
-                task.cancel()
-            await self.jobs.close()
-
-    async def _take(self, text: str | None) -> None:
-        try:
-            msg = parse_message(text)
-        except PCGError as err:
-            d = err.diagnostics[0]
-            answer = {"type": "error", "id": _id_of(text), "code": d.code, "message": d.message, "hint": d.help}
-            await self.send_json(answer)
-            return
-        id_ = msg.get("id")
-        kind = msg["type"]
-        if kind in ("generate", "edit"):
-            self._spawn(self.jobs.start(id_, msg | {"kind": kind}))
-        elif kind == "cancel":
-            await self.jobs.cancel(id_)
-        elif kind == "watch":
-            try:
-                path = self.editor.workspace.resolve(msg.get("name"))
-            except PCGError as err:
-                d = err.diagnostics[0]
-                await self.send_json({"type": "error", "id": id_, "code": d.code, "message": d.message, "hint": d.help})
-                return
-            if self.watching is not None:
-                self.watching.cancel()  # one file at a time: the page watches the one it shows
-            self.watching = asyncio.create_task(self._watch(path))
-            self._spawn(self.watching)
-        else:
-            last = self.queue[-1] if self.queue else None
-            if kind == "set" and last is not None and last["type"] == "set":
-                last["values"] = {**last["values"], **msg["values"]}  # coalesced: only the newest is computed
-                last["id"] = id_
-            else:
-                self.queue.append(msg)
-            self.wake.set()
-
-    def _spawn(self, task: asyncio.Task[Any]) -> None:
-        self.tasks.add(task)
-        task.add_done_callback(self.tasks.discard)
-
-    async def _work(self) -> None:
-        while True:
-            await self.wake.wait()
-            self.wake.clear()
-            while self.queue:
-                msg = self.queue.popleft()
-                answer, frame = await self.editor.run(self._answer, msg)
-                await self.send_json(answer)
-                if frame is not None:
-                    await self.send_frame(frame)
-
-    def _answer(self, msg: dict[str, Any]) -> tuple[dict[str, Any], bytes | None]:
-        s, id_, kind = self.session, msg.get("id"), msg["type"]
-        name = _name_in(msg)
-        if kind == "compile":
-            return s.compile(id_, msg["text"], msg.get("values") or {}, name, msg.get("exact") is True)
-        if kind == "set":
-            return s.set(id_, msg["values"])
-        if kind == "format":
-            return s.format(id_, msg["text"], name), None
-        return s.defaults(id_, msg["text"], msg.get("values") or {}, name), None
-
-    async def _watch(self, path: str) -> None:
-        last = _stat(path)
-        while True:
-            await asyncio.sleep(POLL_SECONDS)
-            now = _stat(path)
-            if now == last:
-                continue
-            last = now
-            if now is not None and self.editor.own_writes.get(path) == now:
-                continue  # our own save
-            mtime = os.stat(path).st_mtime if now is not None else None
-            await self.send_json({"type": "disk", "name": os.path.basename(path), "mtime": mtime})
-
-
-_PROTOCOL_HINT = "the page and the server disagree on the protocol (docs/editor.md); reload the page"
-
-
-def message_error(problem: str) -> PCGError:
-    return PCGError([Diagnostic("PCG702", problem, None, _PROTOCOL_HINT)], Source("", "pcgc serve"))
-
-
-def parse_message(text: str | None) -> dict[str, Any]:
-    """A WebSocket message as a checked dict, or PCG702 saying what is wrong with it."""
-    if text is None:
-        raise message_error("the editor sends JSON text messages, not binary ones")
-    try:
-        msg = json.loads(text)
-    except ValueError:
-        raise message_error("a message that is not JSON") from None
-    if not isinstance(msg, dict) or msg.get("type") not in MESSAGE_TYPES:
-        kind = msg.get("type") if isinstance(msg, dict) else None
-        raise message_error(f"an unknown message type {json.dumps(kind)}")
-    if not (msg.get("id") is None or isinstance(msg.get("id"), int | str)):
-        raise message_error("a message id is a number or a string")
-    problem = _shape_problem(msg)
-    if problem:
-        raise message_error(problem)
-    return msg
-
-
-def _id_of(text: str | None) -> object:
-    try:
-        msg = json.loads(text or "")
-    except ValueError:
-        return None
-    id_ = msg.get("id") if isinstance(msg, dict) else None
-    return id_ if isinstance(id_, int | str) else None
-
-
-_FIELDS: dict[str, dict[str, type | tuple[type, ...]]] = {
-    "compile": {"text": str, "values": (dict, type(None))},
-    "set": {"values": dict},
-    "format": {"text": str},
-    "defaults": {"text": str, "values": (dict, type(None))},
-    "generate": {"prompt": str},
-    "edit": {"text": str, "instruction": str},
-    "cancel": {},
-    "watch": {"name": str},
-}
-
-
-def _shape_problem(msg: dict[str, Any]) -> str | None:
-    for key, kind in _FIELDS[msg["type"]].items():
-        if not isinstance(msg.get(key), kind):
-            return f"a {msg['type']} message needs '{key}'"
-    for key in ("prompt", "instruction"):  # a long text gets PCG006 from the compiler, on the page
-        value = msg.get(key)
-        if isinstance(value, str) and len(value) > MAX_SOURCE_BYTES:
-            return f"'{key}' is over the {MAX_SOURCE_BYTES:,}-byte limit of a program"
-    return None
-
-
-def _stat(path: str) -> tuple[int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return st.st_mtime_ns, st.st_size

@@ -1,7 +1,9 @@
 """Who may talk to the editor: a pure ASGI wrapper that every HTTP request and WebSocket passes.
 
 The server writes files and runs an LLM, so a page the user happens to visit must not drive it:
-- the run's token is required (`?token=`, the `X-PCGC-Token` header, or the cookie the page sets);
+- the run's token is required (`?token=` or the `X-PCGC-Token` header), except for the page's
+  bundled scripts and styles under /static/, which hold no secret (they ship in the wheel). No
+  cookie: cookies on 127.0.0.1 go to every port, so one would hand the token to any local server;
 - the Host header must name this server, so a DNS-rebound name is refused;
 - an Origin, when sent, must be this server's own, and a WebSocket must send one.
 """
@@ -11,11 +13,11 @@ from __future__ import annotations
 import hmac
 import json
 from collections.abc import Awaitable, Callable, MutableMapping
-from http.cookies import CookieError, SimpleCookie
 from typing import Any
 from urllib.parse import parse_qs
 
-from proc3d.diagnostics import Diagnostic, PCGError, Source
+from proc3d.diagnostics import PCGError
+from proc3d.serve.errors import serve_error
 
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
@@ -23,14 +25,17 @@ Receive = Callable[[], Awaitable[Message]]
 SendFn = Callable[[Message], Awaitable[None]]
 ASGIApp = Callable[[Scope, Receive, SendFn], Awaitable[None]]
 
-COOKIE = "pcgc_token"
 HEADER = "x-pcgc-token"
+PUBLIC = "/static/"
 
 
 def allowed_hosts(host: str, port: int) -> frozenset[str]:
     names = {host, "127.0.0.1", "localhost"} if host in ("127.0.0.1", "localhost") else {host}
     bracketed = {f"[{n}]" if ":" in n else n for n in names}
-    return frozenset(f"{n}:{port}".lower() for n in bracketed)
+    hosts = {f"{n}:{port}".lower() for n in bracketed}
+    if port == 80:  # browsers leave the default port out of Host and Origin
+        hosts |= {n.lower() for n in bracketed}
+    return frozenset(hosts)
 
 
 class Guard:
@@ -67,6 +72,8 @@ class Guard:
             return "a WebSocket must come from the editor's page"
         if origin is not None and origin.lower() != f"http://{host}":
             return f"requests from '{origin}' are not allowed"
+        if scope["type"] == "http" and scope.get("path", "").startswith(PUBLIC):
+            return None
         if not any(hmac.compare_digest(t.encode(), self.token.encode()) for t in _tokens(scope, headers)):
             return "a missing or wrong token"
         return None
@@ -76,18 +83,11 @@ _HINT = "open the URL that `pcgc serve` printed, with its ?token="
 
 
 def refusal_error(reason: str) -> PCGError:
-    return PCGError([Diagnostic("PCG703", f"request refused: {reason}", None, _HINT)], Source("", "pcgc serve"))
+    return serve_error("PCG703", f"request refused: {reason}", _HINT)
 
 
 def _tokens(scope: Scope, headers: dict[str, str]) -> list[str]:
     found = parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token", [])
     if HEADER in headers:
         found.append(headers[HEADER])
-    if "cookie" in headers:
-        try:
-            jar = SimpleCookie(headers["cookie"])
-        except CookieError:
-            jar = SimpleCookie()
-        if COOKIE in jar:
-            found.append(jar[COOKIE].value)
     return found

@@ -1,4 +1,8 @@
-"""The page's Generate and Edit jobs: child processes (llm_job.py) it can watch and cancel."""
+"""A page's Generate or Edit job: a child process (llm_job.py) it can watch and cancel.
+
+One job at a time per page (a second one is refused until the first ends or is cancelled); a
+cancel may come before the process exists, and a page that leaves ends its job and the model.
+"""
 
 from __future__ import annotations
 
@@ -10,46 +14,69 @@ import sys
 from collections.abc import Awaitable, Callable
 from typing import Any
 
+from proc3d.diagnostics import Diagnostic
+from proc3d.llm.local import die_with_parent
+from proc3d.serve.session import diagnostic_dict
+
 Send = Callable[[dict[str, Any]], Awaitable[None]]
 
 
 class Jobs:
     def __init__(self, send: Send) -> None:
         self._send = send
-        self._running: dict[object, asyncio.subprocess.Process] = {}
-        self._cancelled: set[object] = set()
+        self._task: asyncio.Task[None] | None = None
+        self._id: object = None
+        self._proc: asyncio.subprocess.Process | None = None
+        self._cancelled = False
 
-    def start(self, id_: object, request: dict[str, Any]) -> asyncio.Task[None]:
-        return asyncio.create_task(self._run(id_, request))
+    async def start(self, id_: object, request: dict[str, Any]) -> None:
+        if self._task is not None and not self._task.done():
+            busy = Diagnostic("PCG702", "a Generate or Edit is still running", None, "cancel it first, or wait for it")
+            await self._send(_answer(id_, diagnostics=[diagnostic_dict(busy)]))
+            return
+        self._id, self._proc, self._cancelled = id_, None, False
+        self._task = asyncio.create_task(self._run(id_, request))
 
     async def cancel(self, id_: object) -> None:
-        proc = self._running.get(id_)
-        if proc is not None and proc.returncode is None:
-            self._cancelled.add(id_)
-            proc.send_signal(signal.SIGTERM)
+        if self._task is None or self._task.done() or id_ != self._id:
+            return
+        self._cancelled = True  # seen by _run even if the process does not exist yet
+        if self._proc is not None and self._proc.returncode is None:
+            self._proc.send_signal(signal.SIGTERM)
 
     async def close(self) -> None:
-        for id_ in list(self._running):
-            await self.cancel(id_)
+        if self._task is not None and not self._task.done():
+            if self._proc is not None and self._proc.returncode is None:
+                self._proc.kill()  # now, before anything can be cancelled in turn
+            self._task.cancel()
+            await asyncio.gather(self._task, return_exceptions=True)
 
     async def _run(self, id_: object, request: dict[str, Any]) -> None:
+        # -P: the user's working folder is not put first on the child's sys.path.
         proc = await asyncio.create_subprocess_exec(
             sys.executable,
+            "-P",
             "-m",
             "proc3d.serve.llm_job",
             stdin=asyncio.subprocess.PIPE,
             stdout=asyncio.subprocess.PIPE,
             stderr=asyncio.subprocess.DEVNULL,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            preexec_fn=die_with_parent,  # a server killed outright leaves no job (and no model) behind
         )
-        self._running[id_] = proc
-        answer: dict[str, Any] = {"type": "llm", "id": id_, "ok": False, "cancelled": False, "diagnostics": []}
+        self._proc = proc
+        answer = _answer(id_)
         try:
+            if self._cancelled:
+                proc.send_signal(signal.SIGTERM)
             assert proc.stdin is not None and proc.stdout is not None
-            proc.stdin.write(json.dumps(request).encode())
-            await proc.stdin.drain()
-            proc.stdin.close()
-            async for raw in proc.stdout:
+            try:
+                proc.stdin.write(json.dumps(request).encode())
+                await proc.stdin.drain()
+                proc.stdin.close()
+            except (BrokenPipeError, ConnectionResetError):
+                pass  # it died (or was cancelled) before it read the request: its status says so
+            async for raw in proc.stdout:  # read to the end, so its pipes are closed here
                 try:
                     line = json.loads(raw)
                 except ValueError:
@@ -61,23 +88,24 @@ class Jobs:
                 elif "error" in line:
                     answer["diagnostics"] = line["error"]
             status = await proc.wait()
-        finally:
-            self._running.pop(id_, None)
-        if id_ in self._cancelled:
-            self._cancelled.discard(id_)
+        except asyncio.CancelledError:  # the page left: nothing of its job may stay running
+            if proc.returncode is None:
+                proc.kill()
+            await proc.communicate()  # to the end of its output: the pipes close here, not at exit
+            raise
+        if self._cancelled:
             answer |= {"ok": False, "cancelled": True}
         elif not answer["ok"] and not answer["diagnostics"]:
             how = f"signal {-status}" if status < 0 else f"status {status}"
-            answer["diagnostics"] = [
-                {
-                    "code": "PCG607",
-                    "severity": "error",
-                    "message": f"the LLM job ended with {how} before it answered",
-                    "hint": "run the same request with pcgc generate or pcgc edit to see its output",
-                    "line": None,
-                    "col": None,
-                    "end_line": None,
-                    "end_col": None,
-                }
-            ]
+            ended = Diagnostic(
+                "PCG607",
+                f"the LLM job ended with {how} before it answered",
+                None,
+                "run the same request with pcgc generate or pcgc edit to see its output",
+            )
+            answer["diagnostics"] = [diagnostic_dict(ended)]
         await self._send(answer)
+
+
+def _answer(id_: object, diagnostics: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    return {"type": "llm", "id": id_, "ok": False, "cancelled": False, "diagnostics": diagnostics or []}

@@ -8,7 +8,7 @@ import secrets
 import socket
 import sys
 
-from proc3d.diagnostics import Diagnostic, PCGError, Source
+from proc3d.serve.errors import serve_error as _error
 
 MAX_MESSAGE = 1024 * 1024  # a WebSocket message: room for a program at the limit, JSON-escaped
 
@@ -33,7 +33,6 @@ def bind(host: str, port: int) -> socket.socket:
             raise _error("PCG700", why, "use --host 127.0.0.1") from None
         raise _error("PCG700", f"cannot listen on {where}: {err.strerror}", "try another --port") from None
     sock.listen(64)
-    sock.set_inheritable(True)
     return sock
 
 
@@ -52,6 +51,12 @@ def serve(path: str, host: str, port: int, open_browser: bool, vertex_limit: int
     editor = Editor(workspace, token, host, port, vertex_limit)
     what = f"the .pcg files in {path}" if workspace.mode == "folder" else path
     print(f"pcgc serve: editing {what}\n  {url}\n(Ctrl+C stops it)", file=sys.stderr, flush=True)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        print(
+            f"pcgc serve: warning: listening on {host}: other machines can reach this server, and the token "
+            "travels in plain HTTP",
+            file=sys.stderr,
+        )
     if open_browser:
         import webbrowser
 
@@ -61,6 +66,7 @@ def serve(path: str, host: str, port: int, open_browser: bool, vertex_limit: int
         log_level="warning",
         ws_max_size=MAX_MESSAGE,
         ws="websockets-sansio",
+        proxy_headers=False,  # nothing sits in front of it: X-Forwarded-* from a page are not to be believed
         lifespan="off",
         access_log=False,
         server_header=False,
@@ -84,7 +90,3 @@ def _token() -> str:
         hint = "use 32 or more letters and digits, e.g. python -c 'import secrets; print(secrets.token_hex(24))'"
         raise _error("PCG703", "PCGC_SERVE_TOKEN is too short or not letters and digits", hint)
     return given
-
-
-def _error(code: str, message: str, hint: str) -> PCGError:
-    return PCGError([Diagnostic(code, message, None, hint)], Source("", "pcgc serve"))

@@ -52,7 +52,7 @@ class Session:
 
         t0 = time.perf_counter()
         try:
-            program = check_source(Source(text, name))
+            program = check_source(Source(text, name), at_defaults=False)  # the model warns at its values
             model = Model(program, *self._limits)
             if not exact and self.model is not None:
                 before = {p.name: (p.type, p.default) for p in self.model.program.params}

@@ -7,10 +7,12 @@ that lead out never reach the disk (PCG701).
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass
 
-from proc3d.diagnostics import Diagnostic, PCGError, Source
+from proc3d.diagnostics import PCGError
+from proc3d.serve.errors import serve_error
 
 SUFFIX = ".pcg"
 
@@ -19,6 +21,11 @@ SUFFIX = ".pcg"
 class Workspace:
     folder: str  # real path of the folder the files are in
     file: str | None  # the one file's name in file mode; None in folder mode
+
+    @property
+    def id(self) -> str:
+        """A stable name for what is open, so the page keeps each workspace's drafts apart."""
+        return hashlib.sha256(f"{self.folder}\0{self.file or ''}".encode("utf-8", "surrogateescape")).hexdigest()[:16]
 
     @staticmethod
     def open(path: str) -> Workspace:
@@ -30,6 +37,8 @@ class Workspace:
             raise _refused(path, f"the folder '{os.path.dirname(path) or '.'}' does not exist", "create it first")
         if os.path.exists(path) and not os.path.isfile(os.path.realpath(path)):
             raise _refused(path, "it is not a regular file", "open a .pcg file or a folder of them")
+        if not path.endswith(SUFFIX):
+            raise _refused(path, f"the editor opens {SUFFIX} files", "open a .pcg file or a folder of them")
         return Workspace(os.path.realpath(folder), os.path.basename(path))
 
     @property
@@ -62,7 +71,7 @@ class Workspace:
     def _inside(self, name: str) -> bool:
         path = os.path.join(self.folder, name)
         real = os.path.realpath(path)
-        if os.path.dirname(real) != self.folder:  # a symlink to elsewhere
+        if os.path.dirname(real) != self.folder or not real.endswith(SUFFIX):  # a symlink elsewhere, or to a non-.pcg
             return False
         return not os.path.exists(real) or os.path.isfile(real)
 
@@ -72,5 +81,4 @@ class Workspace:
 
 
 def _refused(name: str, why: str, hint: str) -> PCGError:
-    d = Diagnostic("PCG701", f"cannot open '{name}': {why}", None, hint)
-    return PCGError([d], Source("", "pcgc serve"))
+    return serve_error("PCG701", f"cannot open '{name}': {why}", hint)

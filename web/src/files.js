@@ -2,8 +2,16 @@
 // page reload never loses it), export downloads, and the notice bar for a file changed on disk.
 import { attachmentName, request, requestJson } from "./api.js";
 
-const DRAFT_PREFIX = "pcgc:draft:";
-const LAST_FILE_KEY = "pcgc:last-file";
+// Keys carry the server's workspace id: localStorage is shared by every `pcgc serve` on this
+// origin, and another folder's table.pcg is not this one's.
+let workspace = "";
+const draftKey = (name) => `pcgc:draft:${workspace}:${name}`;
+const lastFileKey = () => `pcgc:last-file:${workspace}`;
+
+/** Drafts and the last file are kept per workspace (the id /api/session gives). */
+export function useWorkspace(id) {
+  workspace = typeof id === "string" ? id : "";
+}
 
 export function loadSession() {
   return requestJson("/api/session");
@@ -28,13 +36,16 @@ export class FileStore {
   async open(name) {
     const file = await this.fetch(name);
     this.markSaved(file, name);
-    storageSet(LAST_FILE_KEY, this.name);
+    storageSet(lastFileKey(), this.name);
     const draft = readDraft(this.name);
-    const values = (draft && draft.values) || {};
-    if (draft && typeof draft.text === "string" && draft.text !== this.savedText) {
-      return { text: draft.text, values, restored: true };
+    if (!draft || typeof draft.text !== "string") return { text: this.savedText, values: {}, restored: false };
+    // The draft was made on top of `base`, the file as it then was. Unsaved edits are restored even
+    // if the file changed since (the notice offers the disk's); slider values only if it did not.
+    const sameBase = draft.base === this.savedText;
+    if (draft.text !== draft.base && draft.text !== this.savedText) {
+      return { text: draft.text, values: draft.values || {}, restored: true, changedOnDisk: !sameBase };
     }
-    return { text: this.savedText, values, restored: false };
+    return { text: this.savedText, values: sameBase ? draft.values || {} : {}, restored: false };
   }
 
   /** Writes `text` (already formatted) to the file; resolves to the server's {name, text, mtime}. */
@@ -59,13 +70,13 @@ export class FileStore {
   }
 
   saveDraft(text, values) {
-    if (this.name !== null) storageSet(DRAFT_PREFIX + this.name, JSON.stringify({ text, values }));
+    if (this.name !== null) storageSet(draftKey(this.name), JSON.stringify({ text, values, base: this.savedText }));
   }
 }
 
 /** The file the page had open last time, if the session still lists it. */
 export function lastOpenedFile(files) {
-  const last = storageGet(LAST_FILE_KEY);
+  const last = storageGet(lastFileKey());
   return files.includes(last) ? last : files[0];
 }
 
@@ -118,7 +129,7 @@ export class NoticeBar {
 
 function readDraft(name) {
   try {
-    return JSON.parse(storageGet(DRAFT_PREFIX + name) || "null");
+    return JSON.parse(storageGet(draftKey(name)) || "null");
   } catch {
     return null;
   }

@@ -3,7 +3,7 @@
 import "./style.css";
 import { Connection } from "./connection.js";
 import { CodeEditor } from "./editor.js";
-import { exportProgram, FileStore, lastOpenedFile, loadSession, NoticeBar } from "./files.js";
+import { exportProgram, FileStore, lastOpenedFile, loadSession, NoticeBar, useWorkspace } from "./files.js";
 import { decodeFrame } from "./frame.js";
 import { History } from "./history.js";
 import { LlmBoxes } from "./llm.js";
@@ -12,7 +12,7 @@ import { SetPipeline } from "./set_pipeline.js";
 import { countDiagnostics, StatusArea } from "./status.js";
 import { ShapeView } from "./view.js";
 
-const COMPILE_DELAY_MS = 150;
+const COMPILE_DELAY_MS = 60; // a pause in typing; the server also drops a compile a newer one overtakes
 const MAX_TIMINGS = 20000;
 
 const $ = (id) => document.getElementById(id);
@@ -249,6 +249,8 @@ function handleFrame(buffer, receivedAt) {
   const decoded = performance.now();
   performance.mark("pcgc:frame");
   const set = setPipeline.answered(frame.header.id); // sends the next pending set right away
+  const forProgram = awaitingProgramFrame !== null && frame.header.id === awaitingProgramFrame;
+  if (!set && !forProgram) return; // a superseded compile's shape: its program was not shown either
   if (!view) return;
   let timing;
   try {
@@ -259,7 +261,6 @@ function handleFrame(buffer, receivedAt) {
   }
   hooks.frames += 1;
   if (set) recordTiming(set, receivedAt, decoded, timing, frame.header, buffer.byteLength);
-  const forProgram = awaitingProgramFrame !== null && (frame.header.id === awaitingProgramFrame || frame.header.id === undefined);
   if (forProgram) {
     awaitingProgramFrame = null;
     if (!view.framed) view.frameShape();
@@ -384,7 +385,8 @@ async function openFile(name) {
   }
   if (opened.restored) {
     status.info(`Restored your unsaved edits of ${files.name}`);
-    notice.show(`Your unsaved edits of ${files.name} were restored from this browser.`, [
+    const since = opened.changedOnDisk ? " The file has changed on disk since you made them." : "";
+    notice.show(`Your unsaved edits of ${files.name} were restored from this browser.${since}`, [
       { label: "Load the file from disk", run: () => replaceText(files.savedText) },
       { label: "Keep mine", run: () => {} },
     ]);
@@ -600,6 +602,7 @@ async function start() {
     status.failure("Loading the session", err);
     return;
   }
+  useWorkspace(session.workspace);
   showSession();
   if (session.files.length === 0) {
     status.warn("No .pcg files here to edit");

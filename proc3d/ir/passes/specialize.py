@@ -7,6 +7,7 @@ their defaults, which is what `--set` means for a parametric target (Blender, Op
 
 from __future__ import annotations
 
+import math
 import numbers
 import re
 from collections.abc import Mapping
@@ -100,13 +101,23 @@ def _coerce(raw: object, spec: ParamSpec) -> Value | None:
     if spec.type == INT:
         return int(raw) if isinstance(raw, numbers.Integral) and not _is_bool(raw) else None
     if spec.type == FLOAT:
-        return float(raw) if isinstance(raw, numbers.Real) and not _is_bool(raw) else None
+        return _float(raw) if isinstance(raw, numbers.Real) and not _is_bool(raw) else None
     items = raw.tolist() if hasattr(raw, "tolist") else raw  # a numpy array of three
     if spec.type != VECTOR or not isinstance(items, tuple | list) or len(items) != 3:
         return None
     if not all(isinstance(c, numbers.Real) and not _is_bool(c) for c in items):
         return None
-    return (float(items[0]), float(items[1]), float(items[2]))
+    return (_float(items[0]), _float(items[1]), _float(items[2]))
+
+
+def _float(raw: numbers.Real) -> float:
+    """float(), except that an int too big for a float is infinite (and so refused as unholdable)."""
+    try:
+        return float(raw)
+    except OverflowError:
+        if isinstance(raw, int):
+            return math.inf if raw > 0 else -math.inf
+        raise
 
 
 def _is_bool(raw: object) -> bool:
@@ -114,6 +125,8 @@ def _is_bool(raw: object) -> bool:
 
 
 def _shown(raw: object) -> str:
+    if isinstance(raw, int) and raw.bit_length() > 128:  # str() of a huge int is slow, or refused
+        return f"an integer of {raw.bit_length()} bits"
     text = str(raw)
     return text if len(text) <= 40 else text[:37] + "..."
 
