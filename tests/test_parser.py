@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import ROOT
 
 from proc3d import PCGError, parse
 from proc3d.lang import ast
@@ -106,7 +107,8 @@ def test_unclosed_bracket_points_at_the_opening():
 
 def test_error_recovery_reparses_within_a_budget(monkeypatch):
     # Each recovered syntax error costs a whole parse: a large file gets few of them (linear time),
-    # a small one reports many.
+    # a small one reports many. Before them, the statement-by-statement parse (statements.py) tries
+    # the pieces up to the first that fails: at most one more pass over the text.
     from proc3d.lang import parser as pcg_parser
 
     calls = []
@@ -122,8 +124,75 @@ def test_error_recovery_reparses_within_a_budget(monkeypatch):
     big = (bad_line + "# " + "y" * 10_000 + "\n") * 12 + "out cube()\n"
     with pytest.raises(PCGError):
         pcg_parser.parse(big)
-    assert sum(calls) <= pcg_parser.REPARSE_BUDGET + len(big)
+    assert sum(calls) <= pcg_parser.REPARSE_BUDGET + 2 * len(big)
     calls.clear()
     with pytest.raises(PCGError) as err:
         pcg_parser.parse(bad_line * 12 + "out cube()\n")
-    assert len(err.value.diagnostics) == 12 and len(calls) == 13
+    assert len(err.value.diagnostics) == 12 and len(calls) == 1 + 13  # the first piece, then 13 whole parses
+
+
+def _spans(node: object) -> list[object]:
+    """Every node type, value and span of a syntax tree, in order (spans do not take part in ==)."""
+    import dataclasses
+
+    from proc3d.diagnostics import Span
+
+    if isinstance(node, Span):
+        return [node]
+    if isinstance(node, tuple):
+        return [x for item in node for x in _spans(item)]
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        return [type(node).__name__, *(x for f in dataclasses.fields(node) for x in _spans(getattr(node, f.name)))]
+    return [node]
+
+
+def _whole(text: str) -> object:
+    from proc3d.lang import parser as pcg_parser
+
+    saved = pcg_parser.BY_STATEMENT_CHARS
+    pcg_parser.BY_STATEMENT_CHARS = -1  # the whole-text parse only
+    try:
+        return pcg_parser.parse(text)
+    finally:
+        pcg_parser.BY_STATEMENT_CHARS = saved
+
+
+def test_statement_by_statement_gives_the_whole_parse_spans_included():
+    from proc3d.lang import parser as pcg_parser
+
+    files = sorted([*ROOT.glob("examples/*.pcg"), *ROOT.glob("tests/golden/*.pcg")])
+    assert len(files) >= 30
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        # As it is, below a new first line, and with blank lines added (the same pieces, moved).
+        for variant in (text, "# a new first line\n" + text, text.replace("\n", "\n\n", 3), text + "out cube()\n"):
+            whole, pieces = _whole(variant), pcg_parser.parse(variant)
+            assert _spans(pieces.statements) == _spans(whole.statements), path  # type: ignore[attr-defined]
+            assert pieces.comments == whole.comments  # type: ignore[attr-defined]
+
+
+def test_a_one_line_edit_parses_only_that_statement(monkeypatch):
+    from proc3d.lang import parser as pcg_parser
+
+    text = (ROOT / "examples" / "office_chair.pcg").read_text(encoding="utf-8")
+    pcg_parser.parse(text)
+    parsed: list[str] = []
+    real = pcg_parser._lark
+
+    class Counting:
+        def parse(self, piece: str, on_error: object = None) -> object:
+            parsed.append(piece)
+            return real().parse(piece, on_error=on_error)
+
+    monkeypatch.setattr(pcg_parser, "_lark", lambda: Counting())
+    edited = text.replace("in lift = 0.5 [0, 1]", "in lift = 0.25 [0, 1]")
+    module = pcg_parser.parse(edited)
+    assert len(parsed) == 1 and parsed[0].startswith("in lift = 0.25")
+    assert _spans(module.statements) == _spans(_whole(edited).statements)
+
+
+def test_the_statement_cuts_follow_brackets_strings_comments_and_continuations():
+    from proc3d.lang.statements import statement_starts
+
+    text = 'a = f(1,\n  2)\nb = "x # ( not a bracket"  # ( nor this\nc = 1 + \\\n  2\nout g([\n])\n'
+    assert [line for _, line in statement_starts(text)] == [1, 3, 4, 6, 8]

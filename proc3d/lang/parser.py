@@ -14,12 +14,14 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from proc3d.diagnostics import Diagnostics, Source, Span, source_lines, too_deep
 from proc3d.lang import ast
+from proc3d.lang.statements import parse_statements
 
 # A hand-written PCG file is a few KB; `pcgc extract` of a large PartNet shape writes up to about
 # 70 KB (a parameter block per part). Up to this size checking takes under 1.5 s and every target
 # under 2 s on 2 slow cores (at 128 KiB the slowest target took 2.2 s: docs/benchmarks.md,
 # "Budgets"); beyond it the input is refused unread, from a file, a pipe or the API alike.
 MAX_SOURCE_BYTES = 96 * 1024
+BY_STATEMENT_CHARS = 32 * 1024  # up to this size, parse statement by statement and remember them
 MAX_SYNTAX_ERRORS = 20
 REPARSE_BUDGET = 256 * 1024  # characters parsed in all, over the re-parses of error recovery
 _BRACKETS = {"LPAR": 1, "LSQB": 1, "RPAR": -1, "RSQB": -1}
@@ -57,6 +59,7 @@ _TOKEN_WORDS = {
 
 
 _open_brackets = threading.local()  # the post-lexer's open brackets, read when reporting an error
+_first_line = threading.local()  # the line a piece of text starts on (statements.py), 1 for a whole text
 
 
 class _BracketNewlines:
@@ -67,7 +70,11 @@ class _BracketNewlines:
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
         stack: list[Token] = []
         _open_brackets.stack = stack
+        below = getattr(_first_line, "line", 1) - 1
         for tok in stream:
+            if below and tok.line is not None and tok.end_line is not None:
+                tok.line += below  # a statement parsed alone, at its place in the program
+                tok.end_line += below
             if tok.type == "NAME" and tok.value in KEYWORDS:
                 # The contextual lexer reads a keyword as a NAME where no keyword fits (`in out = 1`);
                 # give it back its keyword type so the parser refuses it.
@@ -384,6 +391,11 @@ def parse(text: str, filename: str = "<input>") -> ast.Module:
     """Parse PCG text. Raises PCGError carrying every syntax error found (recovering line by line)."""
     source = Source(text, filename)
     text = source.text  # without a byte-order mark
+    # Statement by statement, remembered (statements.py): for programs of an editable size. A big
+    # one is parsed whole, so a failing piece never makes its worst case (a deep nesting) parse twice.
+    known = parse_statements(text, _parse_piece) if len(text) <= BY_STATEMENT_CHARS else None
+    if known is not None:
+        return ast.Module(known, tuple(_scan_comments(text)), filename)
     diags = Diagnostics(source)
     comments: list[ast.Comment] = []
     work = text
@@ -418,6 +430,19 @@ def parse(text: str, filename: str = "<input>") -> ast.Module:
     diags.raise_if_errors()
     comments = list(_scan_comments(text))
     return ast.Module(tuple(statements), tuple(comments), filename)
+
+
+def _parse_piece(piece: str, line: int) -> tuple[ast.Stmt, ...] | None:
+    """One statement's text, starting on `line`; None if it does not parse or nests too deeply:
+    the whole-text parse then says why."""
+    _first_line.line = line
+    try:
+        tree = _lark().parse(piece, on_error=None)
+        return tuple(_ToAst().transform(stmt) for stmt in tree.children if isinstance(stmt, Tree))
+    except (UnexpectedInput, RecursionError, VisitError):
+        return None
+    finally:
+        _first_line.line = 1
 
 
 def _tree_span(tree: Tree[Token]) -> Span | None:
