@@ -12,7 +12,7 @@ import { SetPipeline } from "./set_pipeline.js";
 import { countDiagnostics, StatusArea } from "./status.js";
 import { ShapeView } from "./view.js";
 
-const COMPILE_DELAY_MS = 60; // a pause in typing; the server also drops a compile a newer one overtakes
+const COMPILE_DELAY_MS = 30; // a pause in typing; the server also drops a compile a newer one overtakes
 const MAX_TIMINGS = 20000;
 
 const $ = (id) => document.getElementById(id);
@@ -123,13 +123,13 @@ function createView() {
 // ---- text and compiling ----
 
 function textEdited() {
-  files.saveDraft(editor.getText(), values);
   updateDirty();
   clearTimeout(compileTimer);
   compileTimer = setTimeout(() => {
     compileTimer = null;
     compile();
     pushHistory(); // one history entry per pause in typing, not per keystroke
+    files.saveDraft(editor.getText(), values); // kept per pause too: a keystroke stays cheap
   }, COMPILE_DELAY_MS);
 }
 
@@ -567,6 +567,7 @@ function wireTopBar() {
   }, true);
   window.addEventListener("beforeunload", (event) => {
     if (!files.isDirty(editor.getText())) return;
+    files.saveDraft(editor.getText(), values); // the last keystrokes, if the pause had not come yet
     event.preventDefault();
     event.returnValue = ""; // the draft is in localStorage, but the file on disk is not saved
   });
