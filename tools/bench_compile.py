@@ -26,6 +26,7 @@ from proc3d.driver import gc_paused  # noqa: E402
 from proc3d.ir.lower import lower  # noqa: E402
 from proc3d.ir.passes import run_pipeline  # noqa: E402
 from proc3d.lang.parser import parse  # noqa: E402
+from proc3d.lang.statements import forget  # noqa: E402
 
 
 def generate(n: int) -> str:
@@ -66,6 +67,7 @@ def generate(n: int) -> str:
 def measure(text: str, repeat: int) -> dict[str, float]:
     stages: dict[str, list[float]] = {"parse": [], "lower": [], "passes": [], "total": []}
     for _ in range(repeat):
+        forget()  # a cold parse each time: the parser remembers statements it has seen (statements.py)
         src = Source(text, "bench.pcg")
         with gc_paused():  # as the driver does (proc3d/driver.py says why)
             t0 = time.perf_counter()

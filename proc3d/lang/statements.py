@@ -89,6 +89,12 @@ _KNOWN: OrderedDict[str, tuple[int, tuple[ast.Stmt, ...]]] = OrderedDict()  # pi
 _LOCK = threading.Lock()
 
 
+def forget() -> None:
+    """Drop every remembered statement (benchmarks of a cold parse)."""
+    with _LOCK:
+        _KNOWN.clear()
+
+
 def _known(piece: str, line: int, parse_piece: Parse) -> tuple[ast.Stmt, ...] | None:
     with _LOCK:
         hit = _KNOWN.get(piece)
