@@ -389,3 +389,25 @@ def test_a_screenshot_of_the_editor_with_the_office_chair(browser, tmp_path):
     finally:
         page.close()
         s.stop()
+
+
+def test_hovering_a_part_or_a_curve_highlights_its_line_and_the_caret_highlights_the_part(browser, tmp_path):
+    path = tmp_path / "frame.pcg"
+    path.write_text("outline = rectangle(2, 1)\nbox = cube(size=0.4)\nout join(outline, box)\n")
+    s = Server(path)
+    page = Page(browser, s.url)
+    try:
+        for point, part, line in (([1.0, 0.5, 0.0], "outline", 1), ([0.0, 0.0, 0.2], "box", 2)):
+            at = page.eval("(p) => window.pcgcEditor.screenPoint(p)", point)
+            page.page.mouse.move(at["x"], at["y"])
+            found = page.until(
+                "(want) => { const h = window.pcgcEditor.highlighted(); return h.part === want && h; }", part
+            )
+            assert found["line"] == line
+            assert page.page.locator(".cm-part-line").inner_text().startswith(part)
+        page.page.mouse.move(1, 1)  # off the view: the caret's line decides again
+        page.eval("() => window.pcgcEditor.goToLine(2)")
+        assert page.until("() => window.pcgcEditor.highlighted().part === 'box'")
+    finally:
+        page.close()
+        s.stop()

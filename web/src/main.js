@@ -45,6 +45,9 @@ const hooks = {
   undo: () => undo(),
   redo: () => redo(),
   diagnostics: () => editor.diagnostics(),
+  screenPoint: (point) => (view ? view.screenPoint(point) : null), // client {x, y} of a scene point
+  highlighted: () => ({ part: view ? view.highlighted : null, line: editor.partLine }),
+  goToLine: (line) => goToLine(line),
 };
 window.pcgcEditor = hooks;
 

@@ -216,18 +216,39 @@ export class ShapeView {
     });
   }
 
-  /** The name of the part under a pointer event, or null. */
+  /** The name of the part under a pointer event, or null: the nearest face or curve hit. */
   partAt(event) {
-    if (!this.mesh.visible) return null;
     const rect = this.renderer.domElement.getBoundingClientRect();
     const pointer = new THREE.Vector2(
       ((event.clientX - rect.left) / rect.width) * 2 - 1,
       -((event.clientY - rect.top) / rect.height) * 2 + 1,
     );
     this.raycaster.setFromCamera(pointer, this.camera);
-    const hit = this.raycaster.intersectObject(this.mesh, false)[0];
-    if (!hit || !hit.face) return null;
-    return this.partNames[hit.face.materialIndex] ?? null;
+    let best = null;
+    if (this.mesh.visible) {
+      const hit = this.raycaster.intersectObject(this.mesh, false)[0];
+      if (hit && hit.face) best = { distance: hit.distance, part: this.partNames[hit.face.materialIndex] };
+    }
+    if (this.curves.visible) {
+      const geometry = this.curves.geometry;
+      if (!geometry.boundingSphere) geometry.computeBoundingSphere();
+      // A line has no area: a hit is within 1% of the curves' size of it, in world units.
+      this.raycaster.params.Line.threshold = Math.max(geometry.boundingSphere.radius * 0.01, 1e-6);
+      const hit = this.raycaster.intersectObject(this.curves, false)[0];
+      // `index` is the segment's place in the index array: its group names the part.
+      const group = hit && geometry.groups.find((g) => hit.index >= g.start && hit.index < g.start + g.count);
+      if (group && (!best || hit.distance < best.distance)) {
+        best = { distance: hit.distance, part: this.partNames[group.materialIndex] };
+      }
+    }
+    return best ? best.part ?? null : null;
+  }
+
+  /** Where a scene point [x, y, z] is on the page, in client pixels (for tests that hover). */
+  screenPoint([x, y, z]) {
+    const ndc = new THREE.Vector3(x, y, z).project(this.camera);
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    return { x: rect.left + ((ndc.x + 1) / 2) * rect.width, y: rect.top + ((1 - ndc.y) / 2) * rect.height };
   }
 
   // ---- camera and rendering ----
