@@ -129,13 +129,13 @@ def nodes_md() -> str:
 
 
 def _lowered(n: NodeDef) -> str:
-    from proc3d.ir.build import full_attrs
+    from proc3d.ir.build import full_attrs, node
     from proc3d.ir.core import Op, param
     from proc3d.ir.types import GEOMETRY, ScalarType
 
     operands = [param(i.name, i.type) if isinstance(i.type, ScalarType) else param(i.name, GEOMETRY) for i in n.inputs]  # type: ignore[arg-type]
     assert n.lowering is not None
-    root = n.lowering(operands, full_attrs(n))
+    root = n.lowering(node, operands, full_attrs(n))
 
     def show(op: Op) -> str:
         if op.name == "param":

@@ -23,7 +23,8 @@ from proc3d.diagnostics import Source
 from proc3d.driver import check_source
 from proc3d.geometry.data import triangulate
 from proc3d.geometry.model import Model
-from proc3d.serve.app import Editor, build
+from proc3d.serve.app import build
+from proc3d.serve.editor import Editor
 from proc3d.serve.frames import decode
 from proc3d.serve.workspace import Workspace
 
@@ -646,13 +647,15 @@ def test_one_job_at_a_time_and_a_page_that_leaves_ends_its_job(folder, scripted_
     scripted_llm(hang=True)
 
     def jobs() -> list[str]:
+        """This test process's llm_job children (another test run may have its own)."""
         found = []
         for entry in os.listdir("/proc"):
             try:
                 cmd = pathlib.Path(f"/proc/{entry}/cmdline").read_bytes()
-            except OSError:
+                parent = int(pathlib.Path(f"/proc/{entry}/stat").read_text().rpartition(")")[2].split()[1])
+            except (OSError, ValueError, IndexError):
                 continue
-            if b"proc3d.serve.llm_job" in cmd:
+            if b"proc3d.serve.llm_job" in cmd and parent == os.getpid():
                 found.append(entry)
         return found
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, Protocol
 
 from proc3d.ir.types import GeometryType, ScalarType, Type
 
@@ -13,8 +13,16 @@ if TYPE_CHECKING:
 
 # Given the operand types and options, the result type, or a message saying why the operands are wrong.
 ResultRule = Callable[[Sequence[Type], Mapping[str, "AttrValue"]], "Type | str"]
-# A lowering builds the node out of core nodes: (operands, options) -> op.
-Lowering = Callable[[Sequence["Op"], Mapping[str, "AttrValue"]], "Op"]
+
+
+# Builds an op for a table node: (name, operands) -> op (proc3d.ir.build.node). Lowerings are given
+# it, so the table never imports the builder that reads the table.
+class Build(Protocol):
+    def __call__(self, name: str, operands: Sequence[Op], attrs: Mapping[str, AttrValue] | None = None, /) -> Op: ...
+
+
+# A lowering builds the node out of core nodes: (build, operands, options) -> op.
+Lowering = Callable[[Build, Sequence["Op"], Mapping[str, "AttrValue"]], "Op"]
 Fold = Callable[..., "Value"]
 
 

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 from proc3d.ir import safe_math as sm
-from proc3d.ir.schema import Alias, Blender, In, NodeDef, Opt, Sugar
+from proc3d.ir.schema import Alias, Blender, Build, In, NodeDef, Opt, Sugar
 from proc3d.ir.types import (
     ANY,
     BOOL,
@@ -413,16 +413,14 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
 # ── nodes made of other nodes ──────────────────────────────────────────────────────────────────
 
 
-def _lower_torus(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
-    from proc3d.ir.build import node
+def _lower_torus(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
 
     major_r, minor_r, major_n, minor_n = ops
     path, profile = node("curve_circle", [major_r, major_n]), node("curve_circle", [minor_r, minor_n])
     return node("curve_to_mesh", [path, profile, _c(False)])
 
 
-def _lower_mirror(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
-    from proc3d.ir.build import node
+def _lower_mirror(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
 
     (geometry,) = ops
     flip = {"x": (-1.0, 1.0, 1.0), "y": (1.0, -1.0, 1.0), "z": (1.0, 1.0, -1.0)}[str(attrs["axis"])]
@@ -431,8 +429,7 @@ def _lower_mirror(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     return node("join", [geometry, node("flip_faces", [mirrored])])
 
 
-def _lower_array(ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
-    from proc3d.ir.build import node
+def _lower_array(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     from proc3d.ir.core import empty
 
     geometry, count, offset = ops

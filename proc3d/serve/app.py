@@ -1,8 +1,5 @@
 """The editor's Starlette application: the page, files and exports over HTTP, and one WebSocket per
-page (page.py). What it was opened on and what its pages share is an `Editor`.
-
-Compiling and evaluating run on one worker thread (the evaluator's caches are not shared between
-threads), so the event loop keeps answering while a big program computes.
+page (page.py). What it was opened on and what its pages share is an `Editor` (editor.py).
 """
 
 from __future__ import annotations
@@ -13,8 +10,6 @@ import os
 import re
 import tempfile
 import urllib.parse
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from typing import Any
 
 from starlette.applications import Starlette
@@ -26,9 +21,10 @@ from starlette.websockets import WebSocket
 from proc3d.diagnostics import PCGError, Source
 from proc3d.lang.parser import MAX_SOURCE_BYTES
 from proc3d.serve.completions import node_catalogue
+from proc3d.serve.editor import Editor, name_in
 from proc3d.serve.guard import Guard, allowed_hosts
+from proc3d.serve.page import Page
 from proc3d.serve.session import Session, diagnostic_dict
-from proc3d.serve.workspace import Workspace
 
 STATIC = os.path.join(os.path.dirname(__file__), "static")
 ASSETS = {"editor.js": "text/javascript", "editor.css": "text/css"}
@@ -41,21 +37,6 @@ def csp(host: str) -> str:
         "img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'; base-uri 'none'; frame-ancestors 'none'; "
         "form-action 'none'; object-src 'none'"
     )
-
-
-@dataclass
-class Editor:
-    """What the server was opened on and what it shares between pages."""
-
-    workspace: Workspace
-    token: str
-    host: str
-    port: int
-    vertex_limit: int | None = None
-    compute: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(1, "pcgc-compute"))
-
-    async def run(self, fn: Any, *args: Any) -> Any:
-        return await asyncio.get_running_loop().run_in_executor(self.compute, fn, *args)
 
 
 class RefusedError(Exception):
@@ -167,8 +148,6 @@ def build(editor: Editor) -> Guard:
         return _hardened(response, request)
 
     async def websocket(ws: WebSocket) -> None:
-        from proc3d.serve.page import Page
-
         await ws.accept()
         await Page(editor, ws).serve()
 
@@ -228,12 +207,6 @@ def _check_unicode(text: str) -> None:
         text.encode("utf-8")
     except UnicodeEncodeError:
         raise RefusedError(400, "PCG702", "the text holds a lone surrogate (not Unicode text)", "retype it") from None
-
-
-def name_in(doc: dict[str, Any]) -> str:
-    """The file name a message compiles under (diagnostics and exports show it); never a path."""
-    name = doc.get("name")
-    return os.path.basename(name) if isinstance(name, str) and name else "program.pcg"
 
 
 def _attachment(filename: str) -> str:

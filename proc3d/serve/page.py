@@ -19,7 +19,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from proc3d.diagnostics import PCGError
 from proc3d.lang.parser import MAX_SOURCE_BYTES
-from proc3d.serve.app import Editor, name_in
+from proc3d.serve.editor import Editor, name_in
 from proc3d.serve.errors import error_answer, serve_error
 from proc3d.serve.llm_jobs import Jobs
 from proc3d.serve.session import Session

@@ -39,7 +39,8 @@ def bind(host: str, port: int) -> socket.socket:
 def serve(path: str, host: str, port: int, open_browser: bool, vertex_limit: int | None = None) -> int:
     import uvicorn
 
-    from proc3d.serve.app import Editor, build
+    from proc3d.serve.app import build
+    from proc3d.serve.editor import Editor
     from proc3d.serve.workspace import Workspace
 
     workspace = Workspace.open(path)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from proc3d.ir.build import node
 from proc3d.ir.core import Op, Program
 from proc3d.ir.rewrite import Pat, Rule, graph_rewrite
 from proc3d.ir.table import NODES
@@ -20,7 +21,7 @@ def _expand(op: Op) -> Op | None:
     nd = NODES.get(op.name)
     if nd is None or nd.lowering is None:
         return None
-    out = nd.lowering(op.operands, dict(op.attrs))
+    out = nd.lowering(node, op.operands, dict(op.attrs))
     assert out.type == op.type or op.name == "array", (op, out)
     return out
 
