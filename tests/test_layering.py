@@ -98,3 +98,10 @@ def test_the_import_graph_has_no_cycles():
 
 def test_the_cycle_finder_finds_one():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_the_rewrite_engine_knows_no_node_table():
+    # Its callers give it what it needs of the table (the retype hook), as lowerings get the builder.
+    modules = _modules()
+    assert _imports("proc3d.ir.rewrite", modules["proc3d.ir.rewrite"], modules) <= {"proc3d.ir.core"}
+    assert "proc3d.ir.build" not in _imports("proc3d.ir.table", modules["proc3d.ir.table"], modules)

@@ -6,7 +6,7 @@ from collections.abc import Mapping, Sequence
 
 from proc3d.ir.core import AttrValue, Op
 from proc3d.ir.schema import NodeDef
-from proc3d.ir.types import INT, Type
+from proc3d.ir.types import INT, GeometryType, Type
 
 
 def result_type(node: NodeDef, types: Sequence[Type], attrs: Mapping[str, AttrValue]) -> Type | str:
@@ -31,3 +31,18 @@ def node(name: str, operands: Sequence[Op], attrs: Mapping[str, AttrValue] | Non
     if isinstance(t, str):
         raise TypeError(f"ill-typed {name}: {t}")
     return Op.make(name, operands, all_attrs, t)
+
+
+def retyped(old: Op, new: Op) -> Op:
+    """A geometry op whose operands were narrowed (a switch folded to one branch) gets the narrower
+    type its node's result rule gives; the stale wider one would fail verification downstream.
+    The rewrite engine's `retype` hook for the passes (it knows no table itself)."""
+    if not isinstance(new.type, GeometryType) or [a.type for a in old.operands] == [b.type for b in new.operands]:
+        return new
+    from proc3d.ir.table import NODES
+
+    nd = NODES.get(new.name)
+    if nd is None:
+        return new
+    want = result_type(nd, [o.type for o in new.operands], dict(new.attrs))
+    return new.replace(type=want) if isinstance(want, GeometryType) and want != new.type else new

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from proc3d.ir.core import Op, Program, toposort
-from proc3d.ir.types import GeometryType
 
 _UNSET: Any = object()
 
@@ -81,10 +80,20 @@ def apply_rules(op: Op, rules: Sequence[Rule]) -> tuple[Op, str] | None:
     return None
 
 
+# Given an op and the op it became once its operands were rewritten, the op to keep (for example
+# with the narrower type its node gives the narrower operands: proc3d.ir.build.retyped).
+Retype = Callable[[Op, Op], Op]
+
+
 def graph_rewrite(
-    program: Program, rules: Sequence[Rule], max_steps: int = 64, trace: list[str] | None = None
+    program: Program,
+    rules: Sequence[Rule],
+    max_steps: int = 64,
+    trace: list[str] | None = None,
+    retype: Retype | None = None,
 ) -> Program:
-    """Rewrite every op of `program` with `rules`; `trace`, if given, collects the rules that fired."""
+    """Rewrite every op of `program` with `rules`; `trace`, if given, collects the rules that fired.
+    The engine knows no node table: `retype` is how a caller re-derives a rewritten op's type."""
     memo: dict[Op, Op] = {}
     names = dict(program.names)
     spans = dict(program.spans)
@@ -100,7 +109,9 @@ def graph_rewrite(
     def settle(op: Op) -> Op:
         # Rewrite operands first (iteratively: graphs can be deep), then apply rules to a fixpoint.
         for o in toposort([op], known=memo):
-            new = _retyped(o, o.replace(tuple(memo[x] for x in o.operands))) if o.operands else o
+            new = o.replace(tuple(memo[x] for x in o.operands)) if o.operands else o
+            if retype is not None and new is not o:
+                new = retype(o, new)
             carry(o, new)
             for _ in range(max_steps):
                 step = apply_rules(new, rules)
@@ -120,21 +131,6 @@ def graph_rewrite(
     out = memo[program.output]
     body = _ordered(memo[o] for o in program.body)
     return program.with_(body=body, output=out, names=names, spans=spans)
-
-
-def _retyped(old: Op, new: Op) -> Op:
-    """A geometry op whose operands were narrowed (a switch folded to one branch) gets the narrower
-    type its node's result rule gives; the stale wider one would fail verification downstream."""
-    if not isinstance(new.type, GeometryType) or [a.type for a in old.operands] == [b.type for b in new.operands]:
-        return new
-    from proc3d.ir.build import result_type
-    from proc3d.ir.table import NODES
-
-    node = NODES.get(new.name)
-    if node is None:
-        return new
-    want = result_type(node, [o.type for o in new.operands], dict(new.attrs))
-    return new.replace(type=want) if isinstance(want, GeometryType) and want != new.type else new
 
 
 def _ordered(roots: Any) -> tuple[Op, ...]:

@@ -9,7 +9,7 @@ hold for every input, one per line.
 from __future__ import annotations
 
 from proc3d.diagnostics import Diagnostics
-from proc3d.ir.build import node
+from proc3d.ir.build import node, retyped
 from proc3d.ir.compute import UnrepresentableError, compute, diagnostic, operand_kinds
 from proc3d.ir.core import Op, Program, const, empty
 from proc3d.ir.rewrite import Pat, Rule, cst, graph_rewrite, var
@@ -134,7 +134,7 @@ RULES: tuple[Rule, ...] = (
 
 
 def run(program: Program, trace: list[str] | None = None) -> Program:
-    folded = graph_rewrite(program, RULES, trace=trace)
+    folded = graph_rewrite(program, RULES, trace=trace, retype=retyped)
     _report_unrepresentable(folded)
     return folded
 

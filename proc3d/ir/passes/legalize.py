@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from proc3d.ir.build import node
+from proc3d.ir.build import node, retyped
 from proc3d.ir.core import Op, Program
 from proc3d.ir.rewrite import Pat, Rule, graph_rewrite
 from proc3d.ir.table import NODES
@@ -32,4 +32,4 @@ def expansion_rules(native: frozenset[str]) -> tuple[Rule, ...]:
 
 
 def run(program: Program, native: frozenset[str] = frozenset(), extra: Sequence[Rule] = ()) -> Program:
-    return graph_rewrite(program, (*expansion_rules(native), *extra))
+    return graph_rewrite(program, (*expansion_rules(native), *extra), retype=retyped)

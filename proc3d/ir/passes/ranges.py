@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from proc3d.diagnostics import merged
 from proc3d.ir import ranges
+from proc3d.ir.build import retyped
 from proc3d.ir.core import Op, Program, const, empty
 from proc3d.ir.rewrite import Pat, Rule, graph_rewrite
 from proc3d.ir.schema import NodeDef
@@ -45,7 +46,7 @@ def run(program: Program) -> Program:
         return None  # raw: Blender computes with the value; only the warning remains
 
     # The pipeline runs dce first, so every op met here reaches the output.
-    out = graph_rewrite(program, (Rule("derived-range", Pat(name="op"), settle),))
+    out = graph_rewrite(program, (Rule("derived-range", Pat(name="op"), settle),), retype=retyped)
     notes = [w for op, nd, s in found for w in ranges.warnings(nd, s, out.spans.get(op))]
     return out.with_(warnings=merged(out.warnings, notes)) if notes else out
 

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import replace
 
 from proc3d.diagnostics import Diagnostics, Span, did_you_mean
+from proc3d.ir.build import retyped
 from proc3d.ir.core import Op, ParamSpec, Program, Value, const, format_value, param
 from proc3d.ir.rewrite import Pat, Rule, graph_rewrite
 from proc3d.ir.safe_math import INT_MAX, INT_MIN, describe, representable
@@ -155,7 +156,7 @@ def run(program: Program, values: Mapping[str, Value], bake: bool = True) -> Pro
     def bind(op: Op) -> Op | None:
         return binding.get(str(op.attr("name")))
 
-    prog = graph_rewrite(program, (Rule("bind-param", Pat("param", name="op"), bind),))
+    prog = graph_rewrite(program, (Rule("bind-param", Pat("param", name="op"), bind),), retype=retyped)
     baked = tuple((p, values.get(p.name, p.default)) for p in program.params)
     return prog.with_(params=(), baked=program.baked + baked)
 
