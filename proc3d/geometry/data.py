@@ -101,6 +101,11 @@ def triangulate(mesh: Mesh) -> I64:
     return out
 
 
+class NotEvaluableError(Exception):
+    """A node the reference evaluator cannot compute (yet); carries the node name. Here, beside the
+    data, so a kernel or an operation can raise it without importing the kernel table."""
+
+
 @dataclass(frozen=True, eq=False)
 class Spline:
     points: F64

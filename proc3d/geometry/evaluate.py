@@ -27,8 +27,8 @@ import numpy as np
 
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError
 from proc3d.geometry.budget import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, NOTHING, Budget
-from proc3d.geometry.data import EMPTY, Curves, GeometrySet, Instances, Mesh
-from proc3d.geometry.kernels import ESTIMATES, KERNELS, NotEvaluableError
+from proc3d.geometry.data import EMPTY, Curves, GeometrySet, Instances, Mesh, NotEvaluableError
+from proc3d.geometry.kernels import ESTIMATES, KERNELS
 from proc3d.geometry.operations import realize
 from proc3d.ir import compute, ranges
 from proc3d.ir.core import Op, Program, Value

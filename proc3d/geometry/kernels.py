@@ -21,10 +21,6 @@ from proc3d.geometry.topology import ValueCache, bounded_cache
 Kernel = Callable[[list[Any], Mapping[str, Any]], GeometrySet]
 
 
-class NotEvaluableError(Exception):
-    """A node the reference evaluator cannot compute (yet); carries the node name."""
-
-
 @bounded_cache(512)
 def _unit(name: str, *topology: Any) -> Mesh:
     """A primitive at unit size: its faces are shared by every size made from it."""
