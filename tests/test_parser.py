@@ -196,3 +196,13 @@ def test_the_statement_cuts_follow_brackets_strings_comments_and_continuations()
 
     text = 'a = f(1,\n  2)\nb = "x # ( not a bracket"  # ( nor this\nc = 1 + \\\n  2\nout g([\n])\n'
     assert [line for _, line in statement_starts(text)] == [1, 3, 4, 6, 8]
+
+
+def test_the_pipe_and_power_terminals_have_names_in_messages():
+    # Lark names a terminal it was given as a bare string __ANON_n, which shifts when the grammar
+    # changes; they are named, and every terminal the parser can expect reads as words.
+    from proc3d.lang import parser as pcg_parser
+
+    terminals = {t.name for t in pcg_parser._lark().terminals}
+    assert {"PIPE", "POW"} <= terminals and not any(t.startswith("__ANON") for t in terminals)
+    assert pcg_parser._describe_expected({"PIPE", "POW"}) == "'**', '|>'"
