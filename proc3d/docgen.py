@@ -5,10 +5,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 from proc3d.ir.core import format_value
 from proc3d.ir.ranges import EFFECT
 from proc3d.ir.schema import In, NodeDef, Opt
 from proc3d.ir.table import ALL, FUNCTIONS, SUGAR
+
+if TYPE_CHECKING:
+    from proc3d.errors import Entry
 
 _CATEGORIES = (
     "mesh primitive",
@@ -149,8 +155,10 @@ def _lowered(n: NodeDef) -> str:
     return show(root)
 
 
-def errors_md() -> str:
-    from proc3d.errors import CATALOGUE, render_example
+def errors_md(render_example: Callable[[Entry], str]) -> str:
+    """docs/errors.md; `render_example` prints what an entry's example triggers (the harness that
+    runs them, tools/error_examples.py, is not part of the package)."""
+    from proc3d.errors import CATALOGUE
 
     out = [
         "# Diagnostic codes",

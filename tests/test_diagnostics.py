@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import re
+import sys
 
 import pytest
+from conftest import ROOT
 
 from proc3d import PCGError
 from proc3d.diagnostics import Diagnostic, Source, Span
-from proc3d.errors import CATALOGUE, CODES, Entry, render_example, trigger
+from proc3d.errors import CATALOGUE, CODES, Entry
+
+sys.path.insert(0, str(ROOT / "tools"))
+from error_examples import render_example, trigger
 
 
 @pytest.mark.parametrize("entry", CATALOGUE, ids=[e.code for e in CATALOGUE])

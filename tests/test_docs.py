@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import sys
+
 from conftest import ROOT
 
 from proc3d.docgen import errors_md, nodes_md
+
+sys.path.insert(0, str(ROOT / "tools"))
+from error_examples import render_example
+
 from proc3d.ir.table import ALL
 
 
@@ -13,7 +19,7 @@ def test_nodes_md_is_current():
 
 
 def test_errors_md_is_current():
-    assert (ROOT / "docs" / "errors.md").read_text() == errors_md(), "run `make docs`"
+    assert (ROOT / "docs" / "errors.md").read_text() == errors_md(render_example), "run `make docs`"
 
 
 def test_every_node_is_documented():
