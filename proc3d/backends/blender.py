@@ -11,10 +11,9 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
-from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.blender_graph import blender_graph
-from proc3d.backends.templating import Code, render
+from proc3d.backends.templating import Code, generated_by, render
 from proc3d.ir.core import Program
 
 SUPPORT = pathlib.Path(__file__).resolve().parent.parent / "blender_support.py"
@@ -43,11 +42,9 @@ def _inputs(node: dict[str, Any]) -> list[dict[str, Any]]:
 def emit(program: Program) -> str:
     graph = blender_graph(program)
     nodes = [{**n, "inputs": _inputs(n)} for n in graph["nodes"]]
-    source_name = program.source.filename if program.source else "<input>"
     return render(
         "blender/script.py.j2",
-        version=__version__,
-        source_name=pathlib.PurePath(source_name).name,
+        generated_by=generated_by(program),
         script_name=f"{program.name}.py",
         support=Code(SUPPORT.read_text(encoding="utf-8")),  # proc3d's own code
         name=graph["name"],

@@ -10,13 +10,11 @@ target's.
 
 from __future__ import annotations
 
-import pathlib
 from typing import Any
 
-from proc3d import __version__
 from proc3d.backends import Target
 from proc3d.backends.blender_graph import blender_graph
-from proc3d.backends.templating import Code, ident, py, render, unique_names
+from proc3d.backends.templating import Code, generated_by, ident, py, render, unique_names
 from proc3d.ir.core import Program
 
 # bl_idname -> the attribute of infinigen 1.15.5's `Nodes` that holds it (checked against the real
@@ -95,7 +93,6 @@ def _node(n: dict[str, Any], sockets: dict[str, str]) -> dict[str, Any]:
 
 def emit(program: Program) -> str:
     graph = blender_graph(program)
-    source_name = program.source.filename if program.source else "<input>"
     names = [p["name"] for p in graph["params"]]
     sockets = dict(zip(names, unique_names(names, _GROUP_SOCKETS), strict=True))
     params = [{**p, "socket": sockets[p["name"]]} for p in graph["params"]]
@@ -110,8 +107,7 @@ def emit(program: Program) -> str:
     example = f"{first['name']}={py(first['default'])}" if first else ""
     return render(
         "infinigen/module.py.j2",
-        version=__version__,
-        source_name=pathlib.PurePath(source_name).name,
+        generated_by=generated_by(program),
         module_name=program.name,
         example_kwarg=example,
         name=graph["name"],

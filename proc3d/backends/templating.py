@@ -25,7 +25,18 @@ from typing import Any
 
 import jinja2
 
+from proc3d.ir.core import Program
+
 TEMPLATES = pathlib.Path(__file__).resolve().parent.parent / "templates"
+
+
+def generated_by(program: Program) -> str:
+    """Where a generated file came from, as every text target's header says it: "pcgc VERSION from
+    FILE" (raw text: each target puts it through its own escaping)."""
+    from proc3d import __version__
+
+    source = pathlib.PurePath(program.source.filename).name if program.source else "<input>"
+    return f"pcgc {__version__} from {source}"
 
 
 class Code(str):
