@@ -28,7 +28,6 @@ if TYPE_CHECKING:
 COMMANDS = (
     "check", "ir", "params", "fmt", "serve", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm",
 )  # fmt: skip
-PASSES = ("lower", "verify", "fold", "dce", "legalize", "specialize", "ranges")
 
 _DESCRIPTION = """\
 pcgc compiles PCG (Procedural Compact Graph) programs to 3D targets.
@@ -204,9 +203,11 @@ def cmd_check(argv: Sequence[str]) -> int:
 
 
 def cmd_ir(argv: Sequence[str]) -> int:
+    from proc3d.ir.passes import PASS_NAMES  # the pipeline, declared once (ir/passes/__init__.py)
+
     p = argparse.ArgumentParser(prog="pcgc ir", description="Print a program's IR after a pass.")
     p.add_argument("file")
-    p.add_argument("--after", choices=PASSES, help="stop after this pass (default: after dce)")
+    p.add_argument("--after", choices=PASS_NAMES, help="stop after this pass (default: after dce)")
     p.add_argument("--target", "-t", help="legalize for this target")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="bind a parameter")
     args = p.parse_args(argv)

@@ -12,12 +12,10 @@ program right after the first run of pass NAME.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from proc3d.ir.core import Program, Value
 from proc3d.ir.passes import dce, fold, legalize, ranges, specialize, verify
-
-PASS_NAMES = ("lower", verify.NAME, fold.NAME, dce.NAME, legalize.NAME, specialize.NAME, ranges.NAME)
 
 
 @dataclass(frozen=True)
@@ -28,46 +26,56 @@ class PipelineOptions:
     after: str | None = None  # stop right after this pass
 
 
-@dataclass
-class _Runner:
-    program: Program
-    opts: PipelineOptions
-    done: bool = False
-    trace: list[str] = field(default_factory=list)
+@dataclass(frozen=True)
+class Stage:
+    """One run of a pass. `name` is the pass's for its first run (what `pcgc ir --after` takes),
+    with a #suffix for the later ones; `when` names the part of the pipeline it belongs to."""
 
-    def step(self, name: str, fn: Callable[[Program], Program]) -> None:
-        if self.done:
-            return
-        self.program = fn(self.program)
-        self.trace.append(name)
-        if self.opts.after == name:
-            self.done = True
+    name: str
+    run: Callable[[Program, PipelineOptions], Program]
+    when: str = "always"  # "always", "target" (legalize: a target is known) or "values" (bound)
+
+
+# The pipeline, declared once: the CLI's `--after` choices and the docs read it from here.
+PIPELINE: tuple[Stage, ...] = (
+    Stage(verify.NAME, lambda p, o: verify.run(p)),
+    Stage(fold.NAME, lambda p, o: fold.run(p)),
+    Stage(verify.NAME + "#folded", lambda p, o: verify.run(p)),  # folded constants may be out of an input's range
+    Stage(dce.NAME, lambda p, o: dce.run(p)),
+    Stage(legalize.NAME, lambda p, o: legalize.run(p, o.native or frozenset()), "target"),
+    Stage(fold.NAME + "#2", lambda p, o: fold.run(p), "target"),
+    Stage(dce.NAME + "#2", lambda p, o: dce.run(p), "target"),
+    Stage(specialize.NAME, lambda p, o: specialize.run(p, o.values or {}, o.bake), "values"),
+    Stage(fold.NAME + "#3", lambda p, o: fold.run(p), "values"),
+    Stage(dce.NAME + "#ranges", lambda p, o: dce.run(p), "values"),  # a branch folded away is not looked at
+    Stage(ranges.NAME, lambda p, o: ranges.run(p), "values"),  # bound values may put an input out of range
+    Stage(fold.NAME + "#4", lambda p, o: fold.run(p), "values"),
+    Stage(dce.NAME + "#3", lambda p, o: dce.run(p), "values"),
+    Stage(verify.NAME + "#2", lambda p, o: verify.run(p, check_ranges=False), "values"),  # `ranges` settled them
+)
+
+# What `--after` takes: the lowering, then each pass by the name of its first run.
+PASS_NAMES: tuple[str, ...] = ("lower", *dict.fromkeys(s.name for s in PIPELINE if "#" not in s.name))
+
+
+def _runs(stage: Stage, opts: PipelineOptions) -> bool:
+    if stage.when == "target":
+        return opts.native is not None or opts.after == legalize.NAME
+    if stage.when == "values":
+        return opts.values is not None or opts.after in (specialize.NAME, ranges.NAME)
+    return True
 
 
 def run_pipeline(program: Program, opts: PipelineOptions | None = None) -> Program:
     opts = opts or PipelineOptions()
     if opts.after == "lower":
         return program
-    r = _Runner(program, opts)
-    r.step(verify.NAME, verify.run)
-    r.step(fold.NAME, fold.run)
-    r.step(verify.NAME + "#folded", verify.run)  # folded constants may be out of an input's range
-    r.step(dce.NAME, dce.run)
-    if opts.native is not None or opts.after == legalize.NAME:
-        native = opts.native or frozenset()
-        r.step(legalize.NAME, lambda p: legalize.run(p, native))
-        r.step(fold.NAME + "#2", fold.run)
-        r.step(dce.NAME + "#2", dce.run)
-    if opts.values is not None or opts.after in (specialize.NAME, ranges.NAME):
-        values = opts.values or {}
-        r.step(specialize.NAME, lambda p: specialize.run(p, values, opts.bake))
-        r.step(fold.NAME + "#3", fold.run)
-        r.step(dce.NAME + "#ranges", dce.run)  # a branch folded away is not looked at
-        r.step(ranges.NAME, ranges.run)  # bound values may put an input out of its range
-        r.step(fold.NAME + "#4", fold.run)
-        r.step(dce.NAME + "#3", dce.run)
-        r.step(verify.NAME + "#2", lambda p: verify.run(p, check_ranges=False))  # `ranges` settled them
-    return r.program
+    for stage in PIPELINE:
+        if _runs(stage, opts):
+            program = stage.run(program, opts)
+            if opts.after == stage.name:
+                break
+    return program
 
 
-__all__ = ["PASS_NAMES", "PipelineOptions", "run_pipeline"]
+__all__ = ["PASS_NAMES", "PIPELINE", "PipelineOptions", "Stage", "run_pipeline"]
