@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from proc3d.ir.core import format_value
+from proc3d.ir.core import format_option, format_value
 from proc3d.ir.ranges import EFFECT
 from proc3d.ir.schema import In, NodeDef, Opt
 from proc3d.ir.table import ALL, FUNCTIONS, SUGAR
@@ -56,9 +56,7 @@ def _outside(i: In) -> str:
 
 
 def _opt(o: Opt) -> str:
-    def lit(c: str | bool) -> str:
-        return ("true" if c else "false") if isinstance(c, bool) else f'"{c}"'
-
+    lit = format_option
     choices = " · ".join(f"`{lit(c)}`" for c in o.choices)
     blender = f" → `{o.prop}`" if o.prop else ""
     return f"| `{o.name}` (option) | {choices} | `{lit(o.default)}` | | {o.doc}{blender} |"

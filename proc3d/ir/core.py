@@ -152,6 +152,11 @@ def format_value(value: Value) -> str:
     return "(" + ", ".join(format_value(v) for v in value) + ")"
 
 
+def format_option(choice: str | bool) -> str:
+    """An option's value as PCG writes it: `true`, `false`, or a string in double quotes."""
+    return format_value(choice) if isinstance(choice, bool) else f'"{choice}"'
+
+
 # ── the program ──────────────────────────────────────────────────────────────────────────────
 
 

@@ -16,7 +16,7 @@ from proc3d.diagnostics import Diagnostics, NameIndex, Source, Span, did_you_mea
 from proc3d.ir import mistakes, table
 from proc3d.ir import safe_math as sm
 from proc3d.ir.build import full_attrs, result_type
-from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, param, toposort
+from proc3d.ir.core import AttrValue, Op, ParamSpec, Program, Value, const, empty, format_option, param, toposort
 from proc3d.ir.schema import In, NodeDef, Opt, Sugar
 from proc3d.ir.types import ANY, BOOL, FLOAT, INT, VECTOR, GeometryType, ScalarType, Type, assignable
 from proc3d.lang import ast
@@ -633,7 +633,7 @@ class Lowerer:
                 if name in preset:
                     self.error(
                         "PCG017",
-                        f"'{fname}' already sets {name}={_lit(preset[name])}",
+                        f"'{fname}' already sets {name}={format_option(preset[name])}",
                         kw.span,
                         f"use boolean(…, {name}=…) instead",
                     )
@@ -696,7 +696,7 @@ class Lowerer:
         value: str | bool | None = None
         if isinstance(e, ast.String | ast.Bool):
             value = e.value
-        choices = ", ".join(_lit(c) for c in opt.choices)
+        choices = ", ".join(format_option(c) for c in opt.choices)
         if value is None or isinstance(value, bool) != isinstance(opt.default, bool):
             self.error(
                 "PCG023",
@@ -710,7 +710,7 @@ class Lowerer:
             hint = did_you_mean(str(value), [str(c) for c in opt.choices]) if isinstance(value, str) else None
             self.error(
                 "PCG022",
-                f"{_lit(value)} is not a choice for option '{opt.name}' of {fname}",
+                f"{format_option(value)} is not a choice for option '{opt.name}' of {fname}",
                 e.span,
                 (hint + f" (choices: {choices})") if hint else f"choices: {choices}",
             )
@@ -910,12 +910,6 @@ def _is_option_literal(e: ast.Expr) -> bool:
     return isinstance(e, ast.String)
 
 
-def _lit(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return f'"{v}"'
-
-
 def _kind_hint(need: str, got: str) -> str:
     if need == "curve" and "mesh" in got:
         return "start from a curve: rectangle, curve_circle or curve_line"
@@ -944,7 +938,7 @@ def _argument_hint(fname: str, name: str, inputs: tuple[In, ...], options: tuple
 
 def _signature_hint(fname: str, inputs: tuple[In, ...], options: tuple[Opt, ...]) -> str:
     parts = [i.name if i.required else f"{i.name}={_show_default(i)}" for i in inputs]
-    parts += [f"{o.name}={_lit(o.default)}" for o in options]
+    parts += [f"{o.name}={format_option(o.default)}" for o in options]
     return f"{fname}({', '.join(parts)})"
 
 

@@ -20,6 +20,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from proc3d.ir import table
+from proc3d.ir.core import format_option
 from proc3d.ir.types import GeometryType, Type
 from proc3d.lang.parser import KEYWORDS
 from proc3d.llm.cfg import NEVER, Chars, Expr, Grammar, Lit, Ref, alt, excluding, opt, rep, seq, words
@@ -276,7 +277,7 @@ class _Builder:
             # The first one or two optional inputs may also go by position: `extrude(0.1)`.
             positional = [x for x in given if x.input.required or x.input.optional_geometry]
             keywords = [x for x in given if x not in positional]
-            options = [seq(o.name, "=", words(_option_literal(c) for c in o.choices)) for o in s.options]
+            options = [seq(o.name, "=", words(format_option(c) for c in o.choices)) for o in s.options]
             forms = []
             for k in range(min(2, len(keywords)) + 1):
                 by_position = [self.slot(x, d + 1) for x in positional + keywords[:k]]
@@ -330,10 +331,6 @@ def _keyword_tail(kws: list[Expr], first: bool) -> Expr:
         # (k1 (", " k2)? …) | (k2 …) | …: the first keyword given has no comma before it
         return opt(alt(*(seq(k, _keyword_tail(kws[i + 1 :], first=False)) for i, k in enumerate(kws))))
     return seq(*(opt(", ", k) for k in kws))
-
-
-def _option_literal(choice: str | bool) -> str:
-    return ("true" if choice else "false") if isinstance(choice, bool) else f'"{choice}"'
 
 
 def _pipe_steps(have: str) -> list[Signature]:
