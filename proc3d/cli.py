@@ -138,17 +138,15 @@ def cmd_compile(argv: Sequence[str]) -> int:
                 print(f"{name:10} {tgt.description}")
             return 0
         source = read_source(args.file)
-        target = args.target
-        if target == "gltf" and args.output and args.output.lower().endswith(".glb"):
-            target = "glb"  # the extension picks glTF's binary form
-        if backends.get(target) is None:
+        target = backends.for_output(args.target, args.output)  # `-o x.glb`: the glb target
+        tgt = backends.get(target)
+        if tgt is None:
             raise unknown_target(target, source)
         program, out = compile_program(source, target, sets)
         _print_warnings(program.warnings, source)
-        if args.output and target == "usd" and args.output.lower().endswith((".usdc", ".usdz")):
-            from proc3d.backends.usd import write_binary  # the extension picks the USD format
-
-            write_binary(program, str(out), args.output)
+        writer = backends.writer_for(tgt, args.output)  # `-o x.usdz`: the usd target's other forms
+        if writer is not None and args.output:
+            writer(program, out, args.output)
         elif args.output or not args.blend:
             write_output(args.output or "-", out)  # `-o -`, or no -o: standard output
         if args.blend:

@@ -190,3 +190,16 @@ def test_output_is_byte_identical_across_processes(tmp_path):
     first = {name: text for seed, name, text in outs if seed == "1"}
     second = {name: text for seed, name, text in outs if seed == "2"}
     assert first == second
+
+
+def test_an_output_extension_picks_the_form_through_the_target_table():
+    # Writers of other forms live with their target (usd's .usdc/.usdz, gltf's .glb), not in the CLI;
+    # the CLI and the editor's export both read them from there.
+    from proc3d import backends
+
+    assert backends.for_output("gltf", "out/chair.GLB") == "glb" and backends.for_output("gltf", "x.gltf") == "gltf"
+    usd = backends.get("usd")
+    assert usd is not None and backends.writer_for(usd, "a.b/x.usdz") is not None
+    assert backends.writer_for(usd, "x.usda") is None and backends.writer_for(usd, None) is None
+    forms = {form: (target, ext) for form, target, ext, _ in backends.output_forms()}
+    assert forms["usdz"] == ("usd", ".usdz") and forms["usdc"] == ("usd", ".usdc") and forms["stl"] == ("stl", ".stl")

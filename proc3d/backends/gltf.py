@@ -128,5 +128,6 @@ GLTF = Target(
     True,
     frozenset(),
     emit_gltf,
+    retarget={".glb": "glb"},  # the extension picks glTF's binary form
 )
 GLB = Target("glb", "binary glTF 2.0 (as gltf)", ".glb", True, frozenset(), emit_glb)

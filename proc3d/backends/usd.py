@@ -394,6 +394,10 @@ def _usd_step(step: Callable[[], bool], what: str, out_path: str, partial: str) 
     raise PCGError([Diagnostic(code, message, None, hint)], Source("", out_path))
 
 
+def _binary(program: Program, usda: str | bytes, path: str) -> None:
+    write_binary(program, str(usda), path)
+
+
 TARGET = Target(
     name="usd",
     description="OpenUSD stage (.usda): Xforms, PointInstancers and variant sets following the program",
@@ -401,4 +405,5 @@ TARGET = Target(
     baked=False,  # the stage keeps switches on bool parameters as variant sets
     native=frozenset(),
     emit=emit,
+    writers={".usdc": _binary, ".usdz": _binary},  # the extension picks the USD format
 )

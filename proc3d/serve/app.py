@@ -66,16 +66,7 @@ def build(editor: Editor) -> Guard:
     async def session(request: Request) -> Response:
         from proc3d import __version__, backends
 
-        targets = []
-        for name in backends.available():
-            tgt = backends.get(name)
-            assert tgt is not None
-            targets.append({"name": name, "ext": tgt.extension, "label": tgt.description})
-            if name == "usd":
-                targets += [
-                    {"name": "usdc", "ext": ".usdc", "label": "OpenUSD crate (binary)"},
-                    {"name": "usdz", "ext": ".usdz", "label": "OpenUSD package (.usdz)"},
-                ]
+        targets = [{"name": form, "ext": ext, "label": label} for form, _, ext, label in backends.output_forms()]
         doc = {
             "workspace": editor.workspace.id,
             "mode": editor.workspace.mode,
@@ -214,27 +205,27 @@ def _attachment(filename: str) -> str:
     return f"attachment; filename=\"{ascii_name}\"; filename*=UTF-8''{urllib.parse.quote(filename)}"
 
 
-def _export(text: str, values: dict[str, Any], target: str, name: str) -> tuple[bytes, str]:
-    """The file `pcgc NAME --target T -o NAME.EXT` writes, as bytes."""
+def _export(text: str, values: dict[str, Any], form: str, name: str) -> tuple[bytes, str]:
+    """The file `pcgc NAME --target T -o NAME.EXT` writes, as bytes: `form` is a target, or another
+    form a target's writer makes (backends.output_forms: `usdz`)."""
     from proc3d import backends
-    from proc3d.driver import compile_program
+    from proc3d.driver import compile_program, unknown_target
 
-    binary = target if target in ("usdc", "usdz") else None
-    tgt = backends.get("usd" if binary else target)
     try:
-        if tgt is None:
-            from proc3d.driver import unknown_target
-
-            raise unknown_target(target, Source(text, name))
-        program, out = compile_program(Source(text, name), tgt.name, values)
-        if binary is None:
-            return (out.encode("utf-8") if isinstance(out, str) else out), tgt.extension
-        from proc3d.backends.usd import write_binary
-
-        with tempfile.TemporaryDirectory() as tmp:
-            path = os.path.join(tmp, "export." + binary)
-            write_binary(program, str(out), path)
+        found = next(((t, ext) for f, t, ext, _ in backends.output_forms() if f == form), None)
+        if found is None:
+            raise unknown_target(form, Source(text, name))
+        target, ext = found
+        tgt = backends.get(target)
+        assert tgt is not None
+        program, out = compile_program(Source(text, name), target, values)
+        writer = backends.writer_for(tgt, "export" + ext)
+        if writer is None:
+            return (out.encode("utf-8") if isinstance(out, str) else out), ext
+        with tempfile.TemporaryDirectory() as tmp:  # the writer makes a file: read it back
+            path = os.path.join(tmp, "export" + ext)
+            writer(program, out, path)
             with open(path, "rb") as fh:
-                return fh.read(), "." + binary
+                return fh.read(), ext
     except PCGError as err:
         raise _refused_from(err) from None
