@@ -38,7 +38,7 @@ class Model:
     @property
     def params(self) -> list[dict[str, object]]:
         """The same contract as `pcgc params --json`, with each parameter's current value."""
-        return [p.to_dict() | {"value": _jsonable(self._values[p.name])} for p in self.program.params]
+        return [p.to_dict() | {"value": jsonable(self._values[p.name])} for p in self.program.params]
 
     @property
     def values(self) -> dict[str, Value]:
@@ -105,5 +105,6 @@ _EMPTY_MESH = Mesh()
 _NO_CURVES = Curves()
 
 
-def _jsonable(v: Value) -> object:
+def jsonable(v: Value) -> object:
+    """A value as JSON holds it (a vector as a list)."""
     return list(v) if isinstance(v, tuple) else v

@@ -11,8 +11,9 @@ from collections.abc import Mapping
 from typing import Any
 
 from proc3d.diagnostics import Diagnostic, PCGError, Source
-from proc3d.geometry.model import Model
+from proc3d.geometry.model import Model, jsonable
 from proc3d.ir.core import Program
+from proc3d.serve.errors import error_answer, serve_error
 from proc3d.serve.frames import Frames
 
 Answer = tuple[dict[str, Any], bytes | None]
@@ -104,7 +105,8 @@ class Session:
     def set(self, id_: object, values: Mapping[str, Any]) -> Answer:
         model = self.model
         if model is None:
-            return _refusal(id_, "PCG702", "no program is compiled yet", "send a compile message first"), None
+            early = serve_error("PCG702", "no program is compiled yet", "send a compile message first")
+            return error_answer(id_, early), None
         t0 = time.perf_counter()
         try:
             model.set(**values)
@@ -162,9 +164,5 @@ def _part_lines(program: Program) -> list[dict[str, Any]]:
     return [{"name": n, "line": line} for n, line in sorted(lines.items(), key=lambda kv: kv[1])]
 
 
-def _refusal(id_: object, code: str, message: str, hint: str) -> dict[str, Any]:
-    return {"type": "error", "id": id_, "code": code, "message": message, "hint": hint}
-
-
 def _jsonable(values: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+    return {k: jsonable(v) for k, v in values.items()}
