@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from collections import namedtuple
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal, Protocol
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, Literal, Protocol, cast
 
+from proc3d.ir.core import Op
 from proc3d.ir.types import GeometryType, ScalarType, Type
 
 if TYPE_CHECKING:
-    from proc3d.ir.core import AttrValue, Op, Value
+    from proc3d.ir.core import AttrValue, Value
 
 # Given the operand types and options, the result type, or a message saying why the operands are wrong.
 ResultRule = Callable[[Sequence[Type], Mapping[str, "AttrValue"]], "Type | str"]
@@ -103,6 +106,12 @@ class Alias:
     preset: tuple[tuple[str, str | bool], ...] = ()
 
 
+class Bound(Protocol):
+    """A node's operands by input name (`NodeDef.bind`)."""
+
+    def __getattr__(self, name: str, /) -> Any: ...
+
+
 @dataclass(frozen=True)
 class NodeDef:
     name: str
@@ -123,6 +132,23 @@ class NodeDef:
 
     def input(self, name: str) -> In | None:
         return next((i for i in self.inputs if i.name == name), None)
+
+    def bind(self, operands: Op | Sequence[Any]) -> Bound:
+        """The operands (of an op, or values in input order) by input name: `bind(op).radius`.
+
+        Backends and kernels read operands through this, never by position, so reordering a
+        node's inputs in its entry cannot silently swap them. A variadic node's one input holds
+        every operand (`bind(op).geometry` of a join is a tuple)."""
+        items = operands.operands if isinstance(operands, Op) else operands
+        if self.variadic:
+            return cast(Bound, self._bound((tuple(items),)))
+        return cast(Bound, self._bound(items))
+
+    @cached_property
+    def _bound(self) -> Callable[[Sequence[Any]], tuple[Any, ...]]:
+        # One named-tuple class per entry: attribute access as fast as a tuple index.
+        cls = namedtuple(f"{self.name.replace('.', '_')}_inputs", [i.name for i in self.inputs])  # type: ignore[misc]
+        return cls._make
 
     def option(self, name: str) -> Opt | None:
         return next((o for o in self.options if o.name == name), None)
