@@ -4,8 +4,9 @@ The evaluator keeps every node's last value (that is what makes a live edit reco
 changed), so what a program costs in memory is the sum of its nodes' outputs, not its largest one:
 twelve grids each under a per-node limit, joined, once took 7.8 GB. Each geometry node therefore
 states, from its arguments alone, how many vertices (curve points and instances count as vertices)
-and faces it is about to make (`kernels.ESTIMATES`); the budget adds them up over the program,
-replacing a node's old claim when it is recomputed, and refuses (PCG400) before the kernel runs.
+and faces it is about to make (each kernel's `size`, `proc3d.geometry.kernels`); the budget adds
+them up over the program, replacing a node's old claim when it is recomputed, and refuses (PCG400)
+before the kernel runs.
 
 The default budget keeps the evaluator and every mesh target under 2 GB of memory on any program it
 admits, with the largest one under 2 seconds (docs/benchmarks.md, "Budgets", has the figures).

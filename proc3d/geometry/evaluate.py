@@ -28,7 +28,7 @@ import numpy as np
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError
 from proc3d.geometry.budget import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, NOTHING, Budget
 from proc3d.geometry.data import EMPTY, Curves, GeometrySet, Instances, Mesh, NotEvaluableError
-from proc3d.geometry.kernels import ESTIMATES, KERNELS
+from proc3d.geometry.kernels import KERNELS, Kernel
 from proc3d.geometry.operations import realize
 from proc3d.ir import compute, ranges
 from proc3d.ir.core import Op, Program, Value
@@ -186,10 +186,9 @@ class Evaluator:
 
             return choose
         kernel, attrs = KERNELS[op.name], dict(op.attrs)
-        estimate = ESTIMATES[op.name]
         name = self.program.names.get(op)
         positions = ranges.ranged_inputs(nd, attrs)
-        return lambda params: self._eval(op, [values[o] for o in operands], kernel, attrs, estimate, name, positions)
+        return lambda params: self._eval(op, [values[o] for o in operands], kernel, attrs, name, positions)
 
     def _refuse(self, op: Op, message: str, hint: str) -> NoReturn:
         d = Diagnostics(self.program.source)
@@ -200,9 +199,8 @@ class Evaluator:
         self,
         op: Op,
         args: list[Any],
-        kernel: Any,
+        kernel: Kernel,
         attrs: dict[str, Any],
-        estimate: Any,
         name: str | None,
         positions: tuple[int, ...],
     ) -> Any:
@@ -221,9 +219,10 @@ class Evaluator:
                     self.budget.claim(op, NOTHING)
                     return args[0]
                 args = list(settled.values)
-        if op.name == "boolean" and not all(_finite(a) for a in args[:2]):
+        if op.name == "boolean" and not all(_finite(a) for a in args):
             self._raise_nonfinite()  # manifold3d must never see inf; the culprit is upstream
-        refused = self.budget.claim(op, estimate(args))
+        bound = kernel.node.bind(args)
+        refused = self.budget.claim(op, kernel.size(bound))
         if refused is not None:
             self._refuse(
                 op,
@@ -232,7 +231,7 @@ class Evaluator:
                 "proc3d.load(path, vertex_limit=N)",
             )
         try:
-            value = kernel(args, attrs)
+            value = kernel.make(bound, attrs)
         except MissingLibraryError as err:  # a node that needs an optional library: point at it
             raise err.at(self.program.spans.get(op), self.program.source) from None
         except NotEvaluableError as err:

@@ -1,13 +1,17 @@
-"""The reference evaluator's kernel for each geometry node of the table, keyed by node name.
+"""The reference evaluator's kernel for each geometry node of the table.
 
-A kernel takes the node's operand values in the table's input order (numbers, vectors, geometry)
-and its options. Value nodes (math, logic, vectors) need no kernel: the table's `fold` functions
-compute them. `tests/test_evaluate.py` checks that every geometry node has a kernel or a lowering.
+A kernel is registered once, with `@kernel(node, size=...)`: the function that makes the node's
+geometry and the estimate of what it is about to allocate, which the budget
+(`proc3d.geometry.budget`) adds up before the kernel runs. Both read the operand values by input
+name (`a.radius`, through the entry's `bind`) and the kernel also gets the options. Value nodes
+(math, logic, vectors) need no kernel: the table's `fold` functions compute them.
+`tests/test_evaluate.py` checks that every geometry node has a kernel or a lowering.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,8 +21,32 @@ from proc3d.geometry import primitives as prim
 from proc3d.geometry.budget import NOTHING, Size, counts, curve_points, joined, realized, shallow
 from proc3d.geometry.data import GeometrySet, Mesh
 from proc3d.geometry.topology import ValueCache, bounded_cache
+from proc3d.ir.schema import NodeDef
+from proc3d.ir.table import NODES
 
-Kernel = Callable[[list[Any], Mapping[str, Any]], GeometrySet]
+Make = Callable[[Any, Mapping[str, Any]], GeometrySet]  # (operands by name, options) -> geometry
+Estimate = Callable[[Any], Size]  # operands by name -> an upper bound of what the kernel allocates
+
+
+@dataclass(frozen=True)
+class Kernel:
+    node: NodeDef
+    make: Make
+    size: Estimate
+
+
+KERNELS: dict[str, Kernel] = {}
+
+
+def kernel(name: str, size: Estimate) -> Callable[[Make], Make]:
+    """Registers the decorated function as the kernel of table node `name`, with its size estimate."""
+
+    def register(make: Make) -> Make:
+        assert name in NODES and name not in KERNELS, name
+        KERNELS[name] = Kernel(NODES[name], make, size)
+        return make
+
+    return register
 
 
 @bounded_cache(512)
@@ -56,40 +84,6 @@ def _scaled(name: str, scale: tuple[float, float, float], *topology: Any) -> Geo
     return GeometrySet(mesh=unit.with_vertices(unit.vertices * np.asarray(scale, dtype=np.float64)))
 
 
-def _cylinder(a: Sequence[Any], fill: str) -> GeometrySet:
-    if a[0] == 0:  # radius 0: not the unit cylinder scaled flat, but Blender's line down the axis
-        return prim.cone(0.0, 0.0, a[1], a[2], a[3], a[4], fill, -a[1] / 2)
-    return _scaled("cylinder", (a[0], a[0], a[1]), a[2], a[3], a[4], fill)
-
-
-KERNELS: dict[str, Kernel] = {
-    "cube": lambda a, o: _scaled("cube", a[0], a[1], a[2], a[3]),
-    "cylinder": lambda a, o: _cylinder(a, str(o["fill"])),
-    # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
-    "cone": lambda a, o: _interned(prim.cone(a[1], a[0], a[2], a[3], a[4], a[5], str(o["fill"]), 0.0)),
-    "uv_sphere": lambda a, o: _scaled("uv_sphere", (a[0], a[0], a[0]), a[1], a[2]),
-    # Blender builds the icosphere from |radius| (measured): a negative one is not mirrored.
-    "ico_sphere": lambda a, o: _scaled("ico_sphere", (abs(a[0]),) * 3, _ico_level(a[1])),
-    "grid": lambda a, o: _scaled("grid", (a[0], a[1], 1.0), a[2], a[3]),
-    "circle": lambda a, o: _scaled("circle", (a[0], a[0], 1.0), a[1], str(o["fill"])),
-    "line": lambda a, o: prim.line(a[0], a[1], a[2]),
-    "rectangle": lambda a, o: prim.rectangle(a[0], a[1]),
-    "curve_circle": lambda a, o: prim.curve_circle(a[0], a[1]),
-    "curve_line": lambda a, o: prim.curve_line(a[0], a[1]),
-    "transform": lambda a, o: ops.transform(a[0], a[1], a[2], a[3]),
-    "join": lambda a, o: ops.join(list(a)),
-    "switch": lambda a, o: a[1] if a[0] else a[2],
-    "instance": lambda a, o: ops.instance(a[0], a[1], a[2], a[3]),
-    "realize": lambda a, o: ops.realize(a[0]),
-    "extrude": lambda a, o: ops.extrude(a[0], a[1], a[2]),
-    "fillet": lambda a, o: ops.fillet(a[0], a[1], a[2], a[3]),
-    "fill": lambda a, o: ops.fill(a[0], str(o["mode"])),
-    "curve_to_mesh": lambda a, o: ops.curve_to_mesh(a[0], a[1], a[2]),
-    "boolean": lambda a, o: ops.boolean(a[0], a[1], str(o["operation"])),
-    "flip_faces": lambda a, o: ops.flip_faces(a[0]),
-}
-
-
 def _ico_level(subdivisions: int) -> int:
     return min(max(subdivisions, 1), 10)  # Blender's own bounds for Subdivisions
 
@@ -105,6 +99,134 @@ def _cone_size(n: int, side: int, fill_segments: int) -> Size:
     return Size(n * (side + 2 * fill_segments + 1) + 2, faces, 4 * faces)
 
 
+def _grid_size(nx: int, ny: int) -> Size:
+    faces = max(nx - 1, 0) * max(ny - 1, 0)
+    return Size(nx * ny, faces, 4 * faces)
+
+
+# ── primitives ────────────────────────────────────────────────────────────────────────────────
+
+
+@kernel("cube", size=lambda a: _cube_size(a.vertices_x, a.vertices_y, a.vertices_z))
+def _cube(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return _scaled("cube", a.size, a.vertices_x, a.vertices_y, a.vertices_z)
+
+
+@kernel("cylinder", size=lambda a: _cone_size(a.vertices, a.side_segments, a.fill_segments))
+def _cylinder(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    topology = (a.vertices, a.side_segments, a.fill_segments, str(o["fill"]))
+    if a.radius == 0:  # not the unit cylinder scaled flat, but Blender's line down the axis
+        return prim.cone(0.0, 0.0, a.depth, *topology, -a.depth / 2)
+    return _scaled("cylinder", (a.radius, a.radius, a.depth), *topology)
+
+
+@kernel("cone", size=lambda a: _cone_size(a.vertices, a.side_segments, a.fill_segments))
+def _cone(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    # Blender 5.0's cone stands on the XY plane: from z = 0 up to z = depth.
+    topology = (a.vertices, a.side_segments, a.fill_segments, str(o["fill"]))
+    return _interned(prim.cone(a.radius_top, a.radius_bottom, a.depth, *topology, 0.0))
+
+
+@kernel(
+    "uv_sphere", size=lambda a: Size(a.segments * (a.rings - 1) + 2, a.segments * a.rings, 4 * a.segments * a.rings)
+)
+def _uv_sphere(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return _scaled("uv_sphere", (a.radius,) * 3, a.segments, a.rings)
+
+
+@kernel(
+    "ico_sphere",
+    size=lambda a: Size(10 * 4 ** (_ico_level(a.subdivisions) - 1) + 2, 20 * 4 ** (_ico_level(a.subdivisions) - 1)),
+)
+def _ico_sphere(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    # Blender builds the icosphere from |radius| (measured): a negative one is not mirrored.
+    return _scaled("ico_sphere", (abs(a.radius),) * 3, _ico_level(a.subdivisions))
+
+
+@kernel("grid", size=lambda a: _grid_size(a.vertices_x, a.vertices_y))
+def _grid(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return _scaled("grid", (a.size_x, a.size_y, 1.0), a.vertices_x, a.vertices_y)
+
+
+@kernel("circle", size=lambda a: Size(a.vertices + 1, a.vertices, 3 * a.vertices))
+def _circle(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return _scaled("circle", (a.radius, a.radius, 1.0), a.vertices, str(o["fill"]))
+
+
+@kernel("line", size=lambda a: Size(max(a.count, 0)))
+def _line(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.line(a.count, a.start, a.offset)
+
+
+@kernel("rectangle", size=lambda a: Size(4))
+def _rectangle(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.rectangle(a.width, a.height)
+
+
+@kernel("curve_circle", size=lambda a: Size(a.resolution))
+def _curve_circle(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.curve_circle(a.radius, a.resolution)
+
+
+@kernel("curve_line", size=lambda a: Size(2))
+def _curve_line(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.curve_line(a.start, a.end)
+
+
+# ── geometry operations ───────────────────────────────────────────────────────────────────────
+
+
+@kernel("transform", size=lambda a: Size(counts(a.geometry)[0]))  # new positions; faces are shared
+def _transform(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.transform(a.geometry, a.translation, a.rotation, a.scale)
+
+
+@kernel("join", size=lambda a: joined(a.geometry))
+def _join(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.join(list(a.geometry))
+
+
+@kernel("switch", size=lambda a: NOTHING)
+def _switch(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return a.on_true if a.condition else a.on_false  # type: ignore[no-any-return]
+
+
+# A transform per point.
+@kernel("instance", size=lambda a: Size(shallow(GeometrySet(a.points.mesh, a.points.curves)).vertices))
+def _instance(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.instance(a.points, a.instance, a.rotation, a.scale)
+
+
+@kernel("realize", size=lambda a: realized(a.geometry))
+def _realize(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.realize(a.geometry)
+
+
+def _extrude_size(geo: GeometrySet) -> Size:
+    s = shallow(geo)
+    return Size(2 * s.vertices, s.faces + s.corners, 5 * s.corners)
+
+
+@kernel("extrude", size=lambda a: _extrude_size(a.mesh))
+def _extrude(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.extrude(a.mesh, a.height, a.individual)
+
+
+@kernel("fillet", size=lambda a: Size(sum(curve_points(a.curve)) * (max(a.count, 0) + 1)))
+def _fillet(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.fillet(a.curve, a.radius, a.count, a.limit_radius)
+
+
+def _fill_size(curve: GeometrySet) -> Size:
+    n = sum(curve_points(curve))
+    return Size(n, n, 3 * n)
+
+
+@kernel("fill", size=lambda a: _fill_size(a.curve))
+def _fill(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.fill(a.curve, str(o["mode"]))
+
+
 def _sweep_size(curve: GeometrySet, profile: GeometrySet) -> Size:
     path, prof = curve_points(curve), curve_points(profile)
     if not prof:
@@ -113,9 +235,9 @@ def _sweep_size(curve: GeometrySet, profile: GeometrySet) -> Size:
     return Size(n, n + 2 * len(path) * len(prof), 4 * n + 2 * len(path) * sum(prof))
 
 
-def _extrude_size(geo: GeometrySet) -> Size:
-    s = shallow(geo)
-    return Size(2 * s.vertices, s.faces + s.corners, 5 * s.corners)
+@kernel("curve_to_mesh", size=lambda a: _sweep_size(a.curve, a.profile))
+def _curve_to_mesh(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.curve_to_mesh(a.curve, a.profile, a.fill_caps)
 
 
 def _boolean_size(a: GeometrySet, b: GeometrySet) -> Size:
@@ -124,34 +246,11 @@ def _boolean_size(a: GeometrySet, b: GeometrySet) -> Size:
     return Size(2 * (shallow(a).vertices + shallow(b).vertices), 2 * tris, 6 * tris)
 
 
-def _grid_size(nx: int, ny: int) -> Size:
-    faces = max(nx - 1, 0) * max(ny - 1, 0)
-    return Size(nx * ny, faces, 4 * faces)
+@kernel("boolean", size=lambda a: _boolean_size(a.a, a.b))
+def _boolean(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.boolean(a.a, a.b, str(o["operation"]))
 
 
-# What each kernel is about to allocate, from its arguments alone (after the range policies): the
-# budget (proc3d.geometry.budget) adds it up before the kernel runs. Upper bounds, close to exact.
-ESTIMATES: dict[str, Callable[[list[Any]], Size]] = {
-    "cube": lambda a: _cube_size(a[1], a[2], a[3]),
-    "cylinder": lambda a: _cone_size(a[2], a[3], a[4]),
-    "cone": lambda a: _cone_size(a[3], a[4], a[5]),
-    "uv_sphere": lambda a: Size(a[1] * (a[2] - 1) + 2, a[1] * a[2], 4 * a[1] * a[2]),
-    "ico_sphere": lambda a: Size(10 * 4 ** (_ico_level(a[1]) - 1) + 2, 20 * 4 ** (_ico_level(a[1]) - 1)),
-    "grid": lambda a: _grid_size(a[2], a[3]),
-    "circle": lambda a: Size(a[1] + 1, a[1], 3 * a[1]),
-    "line": lambda a: Size(max(a[0], 0)),
-    "rectangle": lambda a: Size(4),
-    "curve_circle": lambda a: Size(a[1]),
-    "curve_line": lambda a: Size(2),
-    "transform": lambda a: Size(counts(a[0])[0]),  # new positions; faces are shared
-    "join": lambda a: joined(a),
-    "switch": lambda a: NOTHING,
-    "instance": lambda a: Size(shallow(GeometrySet(a[0].mesh, a[0].curves)).vertices),  # a transform per point
-    "realize": lambda a: realized(a[0]),
-    "extrude": lambda a: _extrude_size(a[0]),
-    "fillet": lambda a: Size(sum(curve_points(a[0])) * (max(a[2], 0) + 1)),
-    "fill": lambda a: Size(sum(curve_points(a[0])), sum(curve_points(a[0])), 3 * sum(curve_points(a[0]))),
-    "curve_to_mesh": lambda a: _sweep_size(a[0], a[1]),
-    "boolean": lambda a: _boolean_size(a[0], a[1]),
-    "flip_faces": lambda a: Size(0, shallow(a[0]).faces, shallow(a[0]).corners),
-}
+@kernel("flip_faces", size=lambda a: Size(0, shallow(a.mesh).faces, shallow(a.mesh).corners))
+def _flip_faces(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.flip_faces(a.mesh)
