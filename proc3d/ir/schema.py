@@ -106,6 +106,26 @@ class Alias:
     preset: tuple[tuple[str, str | bool], ...] = ()
 
 
+# An operand that is the empty geometry (the `empty` op), where a trait names an operand value.
+EMPTY_GEOMETRY: Literal["empty"] = "empty"
+
+
+@dataclass(frozen=True)
+class Traits:
+    """Algebraic facts about a node. The fold pass derives its rewrite rules from them
+    (`proc3d.ir.passes.fold`), so a new node states them here and nowhere else."""
+
+    commutative: bool = False  # f(a, b) == f(b, a): the rules hold with the two operands swapped
+    # (input, value): this input at this value gives back the other operand (a + 0 is a).
+    identity: tuple[str, Value | Literal["empty"]] | None = None
+    # (input, value, result): this input at this value makes the result that constant (a and false).
+    absorbs: tuple[str, Value, Value] | None = None
+    involution: bool = False  # f(f(x)) is x
+    identity_at_defaults: bool = False  # every input but the first at its default gives back the first
+    empty_if: tuple[str, ...] = ()  # an empty geometry in any of these inputs makes the result empty
+    when: tuple[str, str | bool] | None = None  # (option, choice): these facts hold only for that choice
+
+
 class Bound(Protocol):
     """A node's operands by input name (`NodeDef.bind`)."""
 
@@ -126,6 +146,7 @@ class NodeDef:
     blender: Blender | None = None
     fold: Fold | None = None  # pure function of constant operand values (in input order)
     lowering: Lowering | None = None  # for nodes with no single Blender node
+    traits: tuple[Traits, ...] = ()  # algebraic facts, for the fold pass
     variadic: bool = False  # the single input repeats: join(a, b, c, …)
     int_closed: bool = False  # all-Int operands give an Int result (math on counts)
     examples: tuple[str, ...] = field(default=())

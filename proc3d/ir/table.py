@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 from proc3d.ir import safe_math as sm
-from proc3d.ir.schema import Alias, Blender, Build, In, NodeDef, Opt, Sugar
+from proc3d.ir.schema import EMPTY_GEOMETRY, Alias, Blender, Build, In, NodeDef, Opt, Sugar, Traits
 from proc3d.ir.types import (
     ANY,
     BOOL,
@@ -258,6 +258,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         _same_as_first,
         "same as `geometry`",
         blender=Blender("GeometryNodeTransform", output="Geometry"),
+        traits=(Traits(identity_at_defaults=True, empty_if=("geometry",)),),
     ),
     NodeDef(
         "join",
@@ -295,6 +296,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         _instance,
         "instances of `instance`",
+        traits=(Traits(empty_if=("points", "instance")),),
         aliases=(Alias("instance_on_points"),),
         blender=Blender(
             "GeometryNodeInstanceOnPoints",
@@ -323,6 +325,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         MESH,
         blender=Blender("GeometryNodeExtrudeMesh", output="Mesh", props=(("mode", "FACES"),)),
+        traits=(Traits(empty_if=("mesh",)),),
     ),
     NodeDef(
         "fillet",
@@ -336,6 +339,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         CURVE,
         aliases=(Alias("fillet_curve"),),
+        traits=(Traits(empty_if=("curve",)),),
         blender=Blender(
             "GeometryNodeFilletCurve", output="Curve", props=(("mode", "POLY"),), menus=(("mode", "Mode", "Poly"),)
         ),
@@ -357,6 +361,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
             ),
         ),
         aliases=(Alias("fill_curve"),),
+        traits=(Traits(empty_if=("curve",)),),
         blender=Blender("GeometryNodeFillCurve", output="Mesh"),
     ),
     NodeDef(
@@ -370,6 +375,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
         MESH,
         blender=Blender("GeometryNodeCurveToMesh", output="Mesh"),
+        traits=(Traits(empty_if=("curve",)),),
     ),
     NodeDef(
         "boolean",
@@ -391,6 +397,11 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
             Alias("difference", (("operation", "difference"),)),
             Alias("intersect", (("operation", "intersect"),)),
         ),
+        traits=(
+            Traits(commutative=True, identity=("b", EMPTY_GEOMETRY), when=("operation", "union")),
+            Traits(identity=("b", EMPTY_GEOMETRY), empty_if=("a",), when=("operation", "difference")),
+            Traits(empty_if=("a", "b"), when=("operation", "intersect")),
+        ),
         blender=Blender(
             "GeometryNodeMeshBoolean",
             output="Mesh",
@@ -406,6 +417,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         _same_as_first,
         "same as `mesh`",
         blender=Blender("GeometryNodeFlipFaces", output="Mesh"),
+        traits=(Traits(involution=True, empty_if=("mesh",)),),
     ),
 )
 
@@ -472,6 +484,7 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         _same_as_first,
         "same as `geometry`",
         options=(Opt("axis", ("x", "y", "z"), "x"),),
+        traits=(Traits(empty_if=("geometry",)),),
         lowering=_lower_mirror,
     ),
     NodeDef(
@@ -485,6 +498,7 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         ),
         _realized_first,
         "`geometry`, realized",
+        traits=(Traits(empty_if=("geometry",)),),
         lowering=_lower_array,
     ),
 )
@@ -548,6 +562,7 @@ VALUE_NODES: tuple[NodeDef, ...] = (
         (In("a", BOOL, socket=0), In("b", BOOL, socket=1)),
         BOOL,
         fold=lambda a, b: bool(a and b),
+        traits=(Traits(commutative=True, identity=("b", True), absorbs=("b", False, False)),),
         blender=Blender("FunctionNodeBooleanMath", output="Boolean", props=(("operation", "AND"),)),
     ),
     NodeDef(
@@ -557,6 +572,7 @@ VALUE_NODES: tuple[NodeDef, ...] = (
         (In("a", BOOL, socket=0), In("b", BOOL, socket=1)),
         BOOL,
         fold=lambda a, b: bool(a or b),
+        traits=(Traits(commutative=True, identity=("b", False), absorbs=("b", True, True)),),
         blender=Blender("FunctionNodeBooleanMath", output="Boolean", props=(("operation", "OR"),)),
     ),
     NodeDef(
@@ -566,6 +582,7 @@ VALUE_NODES: tuple[NodeDef, ...] = (
         (In("a", BOOL, socket=0),),
         BOOL,
         fold=lambda a: not a,
+        traits=(Traits(involution=True),),
         blender=Blender("FunctionNodeBooleanMath", output="Boolean", props=(("operation", "NOT"),)),
     ),
     NodeDef(
@@ -691,6 +708,16 @@ MATH_ROWS: tuple[tuple[str, str, int, object, bool, str], ...] = (
 )
 
 
+# What each operation's fold rules follow from (`Traits`); the others have none.
+MATH_TRAITS: dict[str, Traits] = {
+    "add": Traits(commutative=True, identity=("b", 0)),
+    "subtract": Traits(identity=("b", 0)),
+    "multiply": Traits(commutative=True, identity=("b", 1)),
+    "divide": Traits(identity=("b", 1)),
+    "power": Traits(identity=("b", 1), absorbs=("b", 0, 1.0)),
+}
+
+
 def _int_fold(name: str, fold: object) -> object:
     # On Int operands the int-closed operations must give ints (and mod must not go through floats).
     if name == "mod":
@@ -709,6 +736,7 @@ def _math_node(name: str, op: str, arity: int, fold: object, int_closed: bool, d
         "int when every operand is an int" if int_closed else "float",
         overload=name,
         fold=_int_fold(name, fold),  # type: ignore[arg-type]
+        traits=(MATH_TRAITS[name],) if name in MATH_TRAITS else (),
         int_closed=int_closed,
         blender=Blender(
             "ShaderNodeMath",
@@ -746,6 +774,15 @@ VECTOR_ROWS: tuple[tuple[str, str, tuple[In, ...], ScalarType, object, str], ...
 )
 
 
+ZERO3, ONE3 = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
+VECTOR_TRAITS: dict[str, Traits] = {
+    "add": Traits(commutative=True, identity=("b", ZERO3)),
+    "subtract": Traits(identity=("b", ZERO3)),
+    "multiply": Traits(commutative=True, identity=("b", ONE3)),
+    "scale": Traits(identity=("s", 1.0)),
+}
+
+
 def _vector_node(name: str, op: str, inputs: tuple[In, ...], result: ScalarType, fold: object, doc: str) -> NodeDef:
     return NodeDef(
         f"vector.{name}",
@@ -755,6 +792,7 @@ def _vector_node(name: str, op: str, inputs: tuple[In, ...], result: ScalarType,
         result,
         overload=name,
         fold=fold,  # type: ignore[arg-type]
+        traits=(VECTOR_TRAITS[name],) if name in VECTOR_TRAITS else (),
         blender=Blender(
             "ShaderNodeVectorMath",
             output="Value" if result == FLOAT else "Vector",

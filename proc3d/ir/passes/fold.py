@@ -3,21 +3,25 @@
 Every node with a `fold` function in the node table folds when all its operands are constants
 (the values agree with Blender's safe math, `proc3d.ir.compute`); a result no Blender socket holds
 (inf, an int past 32 bits) is an error at its node (PCG034). The other rules are identities that
-hold for every input, one per line.
+hold for every input: those about one node come from the `traits` of its table entry (an identity
+element, an absorbing one, an involution, inputs that make an empty result); the ones written here
+relate two nodes (`(v.x, v.y, v.z)` is `v`) or are about how the lowering spells something.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable, Iterator
 
 from proc3d.diagnostics import Diagnostics
 from proc3d.ir.build import node, retyped
 from proc3d.ir.compute import UnrepresentableError, compute, diagnostic, operand_kinds
 from proc3d.ir.core import Op, Program, const, empty
 from proc3d.ir.rewrite import Pat, Rule, cst, graph_rewrite, var
-from proc3d.ir.table import NODES
+from proc3d.ir.schema import EMPTY_GEOMETRY, NodeDef, Traits
+from proc3d.ir.table import NODES, ONE3, ZERO3
 from proc3d.ir.types import FLOAT, INT, GeometryType, ScalarType
 
 NAME = "fold"
-ZERO3, ONE3 = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
 
 
 def fold_constants(op: Op) -> Op | None:
@@ -58,77 +62,85 @@ def _join(op: Op) -> Op | None:
     return parts[0] if len(parts) == 1 else node("join", parts)
 
 
-# Nodes that make nothing from nothing: the geometry input (by position) that, when empty, empties them.
-_EMPTY_IN = {
-    "transform": (0,),
-    "flip_faces": (0,),
-    "realize": (0,),
-    "instance": (0, 1),
-    "extrude": (0,),
-    "fillet": (0,),
-    "fill": (0,),
-    "curve_to_mesh": (0,),
-    "mirror": (0,),
-    "array": (0,),
-}
-
-
-def _empty_in(op: Op) -> Op | None:
-    # Typed by their input, these ops must not keep a stale geometry type once it folded to empty.
-    where = _EMPTY_IN.get(op.name)
-    if where and any(op.operands[i].name == "empty" for i in where):
-        return empty()
-    if op.name == "boolean" and op.operands[0].name == "empty":
-        return op.operands[1] if op.attr("operation") == "union" else empty()
-    if op.name == "boolean" and op.operands[1].name == "empty" and op.attr("operation") != "intersect":
-        return op.operands[0]
-    if op.name == "boolean" and op.operands[1].name == "empty":
-        return empty()
-    return None
-
-
 def _compose_translations(g: Op, t1: Op, t2: Op) -> Op:
     return node("transform", [g, node("vector.add", [t1, t2]), const(ZERO3), const(ONE3)])
+
+
+# ── rules derived from the table's traits ─────────────────────────────────────────────────────
+
+
+def _chosen(fn: Callable[..., Op | None], when: tuple[str, str | bool] | None) -> Callable[..., Op | None]:
+    if when is None:
+        return fn
+    option, choice = when
+    return lambda op, **caps: fn(op, **caps) if op.attr(option) == choice else None
+
+
+def _operand(value: object) -> Pat:
+    return Pat("empty") if value == EMPTY_GEOMETRY else cst(value)
+
+
+def _two(nd: NodeDef, name: str, at: Pat) -> tuple[Pat, ...]:
+    # The operand patterns of a two-input node with `at` in input `name` and `x` in the other.
+    assert len(nd.inputs) == 2, f"{nd.name}: identity and absorbing traits are for two-input nodes"
+    return tuple(at if i.name == name else var("x") for i in nd.inputs)
+
+
+def _empty_inputs(inputs: tuple[int, ...]) -> Callable[..., Op | None]:
+    # Typed by their input, these ops must not keep a stale geometry type once it folded to empty.
+    return lambda op: empty() if any(op.operands[i].name == "empty" for i in inputs) else None
+
+
+def _rules_of(nd: NodeDef, t: Traits) -> Iterator[tuple[str, Rule]]:
+    """(stage, rule) for each fact of `t`; value facts come before the hand-written geometry rules,
+    empty inputs last, as they were written before they were derived."""
+    tag = nd.name + (f"[{t.when[1]}]" if t.when else "")
+    if t.identity is not None:
+        name, value = t.identity
+        pat = Pat(nd.name, _two(nd, name, _operand(value)), name="op", commutative=t.commutative)
+        yield "value", Rule(f"{tag}-identity", pat, _chosen(lambda op, x: _same_type(x, op), t.when))
+    if t.absorbs is not None:
+        name, value, result = t.absorbs
+        pat = Pat(nd.name, _two(nd, name, cst(value)), name="op", commutative=t.commutative)
+        yield "value", Rule(f"{tag}-absorbs", pat, _chosen(lambda op, x, r=result: const(r, op.type), t.when))
+    if t.involution:
+        inner = Pat(nd.name, (Pat(nd.name, (var("x"),)),), name="op")
+        yield "value", Rule(f"{tag}-involution", inner, _chosen(lambda op, x: x, t.when))
+    if t.identity_at_defaults:
+        rest = tuple(_operand(i.default) for i in nd.inputs[1:])
+        pat = Pat(nd.name, (var("x"), *rest), name="op")
+        yield "geometry", Rule(f"{tag}-identity", pat, _chosen(lambda op, x: x, t.when))
+    if t.empty_if:
+        where = tuple(i for i, inp in enumerate(nd.inputs) if inp.name in t.empty_if)
+        assert len(where) == len(t.empty_if), f"{nd.name}: empty_if names an input it does not have"
+        yield "empty", Rule(f"{tag}-empty-input", Pat(nd.name, name="op"), _chosen(_empty_inputs(where), t.when))
+
+
+def _derived(stage: str) -> tuple[Rule, ...]:
+    return tuple(rule for nd in NODES.values() for t in nd.traits for s, rule in _rules_of(nd, t) if s == stage)
 
 
 # fmt: off
 RULES: tuple[Rule, ...] = (
     Rule("const-fold",         Pat(name="op"), fold_constants),
-    # arithmetic identities
-    Rule("add-zero",           Pat("math.add", (var("x"), cst(0)), name="op", commutative=True), lambda op, x: _same_type(x, op)),
-    Rule("subtract-zero",      Pat("math.subtract", (var("x"), cst(0)), name="op"), lambda op, x: _same_type(x, op)),
-    Rule("multiply-one",       Pat("math.multiply", (var("x"), cst(1)), name="op", commutative=True), lambda op, x: _same_type(x, op)),
-    Rule("divide-one",         Pat("math.divide", (var("x"), cst(1)), name="op"), lambda op, x: _same_type(x, op)),
-    Rule("power-one",          Pat("math.power", (var("x"), cst(1)), name="op"), lambda op, x: _same_type(x, op)),
-    Rule("power-zero",         Pat("math.power", (var("x"), cst(0))), lambda x: const(1.0)),
+    *_derived("value"),
+    # how `-x` lowers
     Rule("double-negation",    Pat("math.multiply", (Pat("math.multiply", (var("x"), cst(-1))), cst(-1))), lambda x: x),
-    # vector identities
-    Rule("vadd-zero",          Pat("vector.add", (var("v"), cst(ZERO3)), commutative=True), lambda v: v),
-    Rule("vsubtract-zero",     Pat("vector.subtract", (var("v"), cst(ZERO3))), lambda v: v),
-    Rule("vmultiply-one",      Pat("vector.multiply", (var("v"), cst(ONE3)), commutative=True), lambda v: v),
-    Rule("vscale-one",         Pat("vector.scale", (var("v"), cst(1.0))), lambda v: v),
     Rule("separate-combine",   Pat("separate_xyz", (Pat("combine_xyz", (var("x"), var("y"), var("z"))),), name="op"),
                                lambda op, x, y, z: {"x": x, "y": y, "z": z}[op.attr("axis")]),
     Rule("combine-separate",   Pat("combine_xyz", (Pat("separate_xyz", (var("v"),), name="a"),
                                                    Pat("separate_xyz", (var("v"),), name="b"),
                                                    Pat("separate_xyz", (var("v"),), name="c"))),
                                lambda v, a, b, c: v if (a.attr("axis"), b.attr("axis"), c.attr("axis")) == ("x", "y", "z") else None),
-    # logic
-    Rule("not-not",            Pat("logic.not", (Pat("logic.not", (var("x"),)),)), lambda x: x),
-    Rule("and-true",           Pat("logic.and", (var("x"), cst(True)), commutative=True), lambda x: x),
-    Rule("and-false",          Pat("logic.and", (var("x"), cst(False, name="f")), commutative=True), lambda x, f: f),
-    Rule("or-false",           Pat("logic.or", (var("x"), cst(False)), commutative=True), lambda x: x),
-    Rule("or-true",            Pat("logic.or", (var("x"), cst(True, name="t")), commutative=True), lambda x, t: t),
     # geometry
     Rule("switch-const",       Pat("switch", (cst(name="c"), var("t"), var("f")), name="op"), _pick_branch),
     Rule("switch-same",        Pat("switch", (var("c"), var("x"), var("x")), name="op"), lambda op, c, x: _same_type(x, op)),
-    Rule("transform-identity", Pat("transform", (var("g"), cst(ZERO3), cst(ZERO3), cst(ONE3))), lambda g: g),
+    *_derived("geometry"),
     Rule("translate-translate", Pat("transform", (Pat("transform", (var("g"), var("t1"), cst(ZERO3), cst(ONE3))),
                                                  var("t2"), cst(ZERO3), cst(ONE3))), _compose_translations),
     Rule("join-trivial",       Pat("join", name="op"), _join),
     Rule("realize-nothing",    Pat("realize", (var("g"),)), lambda g: g if isinstance(g.type, GeometryType) and not g.type.has("instances") else None),
-    Rule("flip-flip",          Pat("flip_faces", (Pat("flip_faces", (var("g"),)),)), lambda g: g),
-    Rule("nothing-in",         Pat(name="op"), _empty_in),
+    *_derived("empty"),
 )
 # fmt: on
 
