@@ -7,8 +7,10 @@ import re
 
 from conftest import check, codes, lower
 
+from proc3d.ir import table
 from proc3d.ir.core import Op
 from proc3d.ir.text import print_program
+from proc3d.ir.types import VECTOR
 
 
 def named(src: str, name: str = "x") -> Op:
@@ -24,6 +26,18 @@ def test_T_R_S_lower_to_transform_with_radians():
     rot = x.operands[0]
     assert rot.name == "transform" and rot.operands[2].value[2] == math.radians(90)
     assert rot.operands[0].operands[1].value == (1.0, 2.0, 3.0)
+
+
+def test_each_shorthand_fills_one_vector_input_of_its_node():
+    # What the lowering reads of a shorthand's entry: the rest of the node keeps its defaults.
+    for sugar in table.SUGAR:
+        node = table.NODES[sugar.expands_to]
+        into = node.input(sugar.into)
+        assert into is not None and into.type == VECTOR, sugar.name
+        assert node.input(sugar.inputs[0].name) is not None, sugar.name  # the geometry, by name
+        rest = [i for i in node.inputs if i.name not in (sugar.into, sugar.inputs[0].name)]
+        assert all(not i.required for i in rest), sugar.name
+    assert [s.name for s in table.SUGAR if table.NODES[s.expands_to].input(s.into).angle] == ["R"]
 
 
 def test_S_per_axis_and_keywords():

@@ -24,7 +24,6 @@ from proc3d.lang import ast
 _ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "mod", "**": "power"}
 _DEG = math.pi / 180.0
 S = TypeVar("S", bound=ast.Stmt)
-_SUGAR_SLOT = {"T": ("move", "translation"), "R": ("rotate", "rotation"), "S": ("scale", "scale")}
 _NODE_NAMES = NameIndex([*table.FUNCTIONS, *table.SUGARS])
 
 
@@ -671,16 +670,8 @@ class Lowerer:
                 assert got.op is not None
                 ops.append(got.op)
                 exprs.append(got.expr)
-            elif inp.default is not None:
-                ops.append(
-                    const(
-                        inp.default,
-                        inp.type if isinstance(inp.type, ScalarType) and inp.type != ANY else None,
-                    )
-                )
-                exprs.append(None)
-            elif inp.optional_geometry:
-                ops.append(empty())
+            elif (default := _left_out(inp)) is not None:
+                ops.append(default)
                 exprs.append(None)
             else:
                 self.error(
@@ -720,12 +711,12 @@ class Lowerer:
     def _sugar(
         self, sugar: Sugar, e: ast.Call, args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]
     ) -> Op | None:
-        if sugar.name == "S" and len(args) == 3 and not kwargs:
+        if sugar.uniform and len(args) == 3 and not kwargs:
             self.error(
                 "PCG016",
-                "S takes one uniform factor or three factors",
+                f"{sugar.name} takes one uniform factor or three factors",
                 e.span,
-                "write S(g, s) or S(g, x, y, z)",
+                f"write {sugar.name}(g, s) or {sugar.name}(g, x, y, z)",
             )
             return None
         bound = self._bind(sugar.name, sugar.inputs, sugar.options, e, args, kwargs, False, {})
@@ -736,16 +727,18 @@ class Lowerer:
         if checked is None:
             return None
         geometry, x, y, z = checked
-        if sugar.name == "S" and len(args) == 2 and not kwargs:
-            y = z = x  # S(g, s): uniform
-        vec = self.vector_of(x, y, z, e.span)
-        zero, one = const((0.0, 0.0, 0.0)), const((1.0, 1.0, 1.0))
-        if sugar.name == "R":
-            vec = self._radians(vec, e.span)
-        slot = {"T": 0, "R": 1, "S": 2}[sugar.name]
-        trs = [zero, zero, one]
-        trs[slot] = vec
-        return self._node(table.NODES[sugar.expands_to], [geometry, *trs], {}, e.span)
+        if sugar.uniform and len(args) == 2 and not kwargs:
+            y = z = x  # S(g, s): one factor for every axis
+        # The node it expands to, called with the vector by name: fitting it to `into` turns
+        # degrees into radians when that input is an angle; the other inputs take their defaults.
+        node = table.NODES[sugar.expands_to]
+        given = {sugar.inputs[0].name: geometry, sugar.into: self.vector_of(x, y, z, e.span)}
+        operands: list[Op] = []
+        for inp in node.inputs:
+            op = given[inp.name] if inp.name in given else _left_out(inp)
+            assert op is not None, (sugar.name, inp.name)  # tests/test_lower.py holds the entries to this
+            operands.append(op)
+        return self._typed_node(node, operands, {}, e, [None] * len(operands))
 
     def vector_of(self, x: Op, y: Op, z: Op, span: Span) -> Op:
         if x.is_const and y.is_const and z.is_const:
@@ -812,9 +805,9 @@ class Lowerer:
             hint = mistakes.node_hint(_pcg_name(fname)) if isinstance(op.type, GeometryType) else None
             if want == FLOAT and op.type == VECTOR:
                 hint = "pick a component with .x, .y or .z"
-                if fname in _SUGAR_SLOT:
-                    verb, slot = _SUGAR_SLOT[fname]
-                    hint += f"; to {verb} by a vector use transform(g, {slot}=v)"
+                sugar = table.SUGARS.get(fname)
+                if sugar is not None:
+                    hint += f"; to {sugar.verb} by a vector use {sugar.expands_to}(g, {sugar.into}=v)"
             elif op.type == BOOL and want in (FLOAT, INT, VECTOR):
                 hint = f"a bool is not a number: for '{inp.name}' choose a value with switch(condition, a, b)"
             elif want == BOOL and op.type in (FLOAT, INT):
@@ -879,6 +872,14 @@ class Lowerer:
         op = Op.make(node.name, ops, all_attrs, t)
         self.spans.setdefault(op, span)
         return op
+
+
+def _left_out(inp: In) -> Op | None:
+    """The operand of an input the call leaves out: its default, nothing for an optional geometry,
+    or None when it is required."""
+    if inp.default is not None:
+        return const(inp.default, inp.type if isinstance(inp.type, ScalarType) and inp.type != ANY else None)
+    return empty() if inp.optional_geometry else None
 
 
 def _needs_int(value: Op, users: dict[Op, list[tuple[Op, int]]]) -> bool:

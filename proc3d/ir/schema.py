@@ -187,10 +187,17 @@ class NodeDef:
 
 @dataclass(frozen=True)
 class Sugar:
-    """A surface shorthand that expands to a node with other arguments (T, R, S → transform)."""
+    """A surface shorthand that expands to a node with other arguments (T, R, S → transform).
+
+    Its numbers (x, y, z) fill one vector input of that node, `into`, as if given by name there:
+    that input's own traits apply (an `angle` input takes degrees), the other inputs keep their
+    defaults."""
 
     name: str
     doc: str
     inputs: tuple[In, ...]
     expands_to: str
+    into: str  # the input of `expands_to` that (x, y, z) fill
+    verb: str  # what it does, for hints: "to move by a vector use transform(g, translation=v)"
+    uniform: bool = False  # one number is all three axes: S(g, s)
     options: tuple[Opt, ...] = ()

@@ -812,18 +812,25 @@ SUGAR: tuple[Sugar, ...] = (
         "`T(g, x, y, z)` translates: transform(g, translation=(x, y, z)).",
         (In("geometry", GEOMETRY), In("x", FLOAT, 0.0), In("y", FLOAT, 0.0), In("z", FLOAT, 0.0)),
         "transform",
+        into="translation",
+        verb="move",
     ),
     Sugar(
         "R",
         "`R(g, x, y, z)` rotates by Euler XYZ angles in degrees: transform(g, rotation=(x, y, z)).",
         (In("geometry", GEOMETRY), In("x", FLOAT, 0.0), In("y", FLOAT, 0.0), In("z", FLOAT, 0.0)),
         "transform",
+        into="rotation",
+        verb="rotate",
     ),
     Sugar(
         "S",
         "`S(g, s)` scales uniformly; `S(g, x, y, z)` per axis (a left-out axis keeps 1).",
         (In("geometry", GEOMETRY), In("x", FLOAT, 1.0), In("y", FLOAT, 1.0), In("z", FLOAT, 1.0)),
         "transform",
+        into="scale",
+        verb="scale",
+        uniform=True,
     ),
 )
 SUGARS: dict[str, Sugar] = {s.name: s for s in SUGAR}
