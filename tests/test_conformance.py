@@ -47,6 +47,11 @@ NODE_CASES = [
     "curve_to_mesh(rectangle(width=3, height=1))",
     "curve_to_mesh(curve_circle(radius=2, resolution=9))",
     "curve_to_mesh(curve_line(start=(1, 2, 3), end=(-1, 0, 2)))",
+    "curve_to_mesh(arc())",
+    "curve_to_mesh(arc(radius=2, start_angle=30, sweep_angle=-120, resolution=5))",
+    "curve_to_mesh(arc(resolution=7, connect_center=true, invert=true))",
+    "fill(arc(radius=0.5, sweep_angle=90, resolution=6, connect_center=true))",
+    "curve_to_mesh(arc(radius=0.5, start_angle=-45, sweep_angle=400, resolution=2), curve_circle(0.1, 5))",
     "cube() |> T(1, 2, 3) |> R(30, 45, 60) |> S(1, 2, 3)",
     "transform(uv_sphere(segments=6, rings=4), translation=(1, 0, 0), rotation=(10, 20, 30), scale=(2, 1, 0.5))",
     "join(cube(), uv_sphere(segments=4, rings=3), grid())",
@@ -128,6 +133,8 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
     ("in w = 1.0 [-2, 2]\nout fill(rectangle(width=2, height=w))", [{"w": -0.5}]),
     ("in n = 8 [-2, 20]\nout curve_to_mesh(curve_circle(resolution=n))", [{"n": 2}, {"n": 0}, {"n": -1}]),
     ("in r = 1.0 [-2, 2]\nout curve_to_mesh(curve_circle(radius=r, resolution=6))", [{"r": -0.5}]),
+    ("in n = 8 [-2, 20]\nout curve_to_mesh(arc(resolution=n))", [{"n": 2}, {"n": 1}, {"n": -1}]),
+    ("in a = 90.0 [-400, 400]\nout curve_to_mesh(arc(sweep_angle=a, resolution=6))", [{"a": -400.0}]),
     (
         "in c = 2 [-2, 8]\nin r = 0.3 [-1, 1]\n"
         "out curve_to_mesh(fillet(rectangle(width=2, height=1), radius=r, count=c))",

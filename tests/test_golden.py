@@ -47,8 +47,14 @@ def test_the_corpus_holds_what_it_must():
 
 
 def test_every_node_is_used_at_least_twice():
+    # every_node.pcg is pinned: a node added later is used twice in its own golden, node_NAME.pcg
+    # (docs/contributing.md), so adding a node changes no other program's snapshots.
     every = lower_source(Source((GOLDEN / "every_node.pcg").read_text(), "every_node.pcg"))
     used = Counter(op.name for op in every.body)
+    for own in GOLDEN.glob("node_*.pcg"):
+        name = own.stem.removeprefix("node_")
+        assert name in NODES, f"{own.name} names no node"
+        used[name] += Counter(op.name for op in lower_source(Source(own.read_text(), own.name)).body)[name]
     assert sorted(n for n in NODES if used[n] < 2) == []
 
 

@@ -42,7 +42,7 @@ def operand_for(t: object, name: str) -> Op:
 EXPECTED = {
     "cube": "mesh", "cylinder": "mesh", "cone": "mesh", "uv_sphere": "mesh", "ico_sphere": "mesh",
     "grid": "mesh", "circle": "mesh", "line": "mesh", "rectangle": "curve", "curve_circle": "curve",
-    "curve_line": "curve", "transform": "mesh", "join": "mesh", "switch": "mesh",
+    "curve_line": "curve", "arc": "curve", "transform": "mesh", "join": "mesh", "switch": "mesh",
     "instance": "instances<mesh>", "realize": "mesh", "extrude": "mesh", "fillet": "curve", "fill": "mesh",
     "curve_to_mesh": "mesh", "boolean": "mesh", "flip_faces": "mesh", "torus": "mesh", "mirror": "mesh",
     "array": "mesh", "combine_xyz": "vector", "separate_xyz": "float", "compare": "bool",

@@ -168,6 +168,11 @@ def _curve_circle(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return prim.curve_circle(a.radius, a.resolution)
 
 
+@kernel("arc", size=lambda a: Size(a.resolution + 1))
+def _arc(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.arc(a.radius, a.start_angle, a.sweep_angle, a.resolution, a.connect_center, a.invert)
+
+
 @kernel("curve_line", size=lambda a: Size(2))
 def _curve_line(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return prim.curve_line(a.start, a.end)

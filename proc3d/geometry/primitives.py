@@ -270,6 +270,18 @@ def curve_circle(radius: float, resolution: int) -> GeometrySet:
     return GeometrySet(curves=Curves((Spline(_ring(resolution, radius, 0.0), True),)))
 
 
+def arc(radius: float, start: float, sweep: float, resolution: int, connect_center: bool, invert: bool) -> GeometrySet:
+    """Blender's Arc in Radius mode: `resolution` points from `start` over `sweep` (radians); the
+    centre, when connected, is one more point and closes the curve."""
+    if invert:
+        sweep = -(2 * math.pi - sweep)
+    theta = np.arange(resolution) * (sweep / (resolution - 1)) + start
+    pts = np.stack([radius * np.cos(theta), radius * np.sin(theta), np.zeros(resolution)], axis=1)
+    if connect_center:
+        pts = np.concatenate([pts, np.zeros((1, 3))])
+    return GeometrySet(curves=Curves((Spline(pts, connect_center),)))
+
+
 def curve_line(start: Vec, end: Vec) -> GeometrySet:
     return GeometrySet(curves=Curves((Spline(np.array([start, end], dtype=np.float64), False),)))
 

@@ -246,6 +246,21 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         blender=Blender("GeometryNodeCurvePrimitiveLine", output="Curve", props=(("mode", "POINTS"),)),
     ),
     NodeDef(
+        "arc",
+        "curve primitive",
+        "An open circular arc (a poly curve) in the XY plane, around the origin, counter-clockwise from `start_angle`.",
+        (
+            In("radius", FLOAT, 1.0, min=0, socket="Radius"),
+            In("start_angle", FLOAT, 0.0, socket="Start Angle", angle=True, doc="degrees, from +X"),
+            In("sweep_angle", FLOAT, 315.0, socket="Sweep Angle", angle=True, doc="degrees; negative is clockwise"),
+            In("resolution", INT, 16, min=2, max=256, socket="Resolution", doc="number of points", below="clamp"),
+            In("connect_center", BOOL, False, socket="Connect Center", doc="close it through the origin"),
+            In("invert", BOOL, False, socket="Invert Arc", doc="the other part of the circle instead"),
+        ),
+        CURVE,
+        blender=Blender("GeometryNodeCurveArc", output="Curve", props=(("mode", "RADIUS"),)),
+    ),
+    NodeDef(
         "transform",
         "geometry",
         "Scale, then rotate (Euler XYZ, degrees), then translate. `T`, `R` and `S` are its shorthands.",

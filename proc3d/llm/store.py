@@ -50,7 +50,7 @@ def golden_examples() -> list[Example]:
     out = []
     for folder in GOLDEN_DIRS:
         for path in sorted(folder.glob("*.pcg")):
-            if path.stem in NOT_EXAMPLES:
+            if path.stem in NOT_EXAMPLES or path.stem.startswith("node_"):  # a new node's own golden
                 continue
             text = path.read_text(encoding="utf-8")
             out.append(Example(path.stem, instruction_of(text, path.stem), text, str(path)))

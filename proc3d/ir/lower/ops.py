@@ -54,6 +54,10 @@ class OpBuilder:
         return self.core("combine_xyz", [x, y, z], span)
 
     def radians(self, v: Op, span: Span) -> Op:
+        if v.type != VECTOR:  # a single angle (arc's start_angle)
+            if v.is_const:
+                return const(float(v.value) * _DEG)  # type: ignore[arg-type]
+            return self.core("math.multiply", [v, const(_DEG)], span)
         if v.is_const:
             return const(tuple(c * _DEG for c in v.value))  # type: ignore[union-attr,arg-type]
         return self.core("vector.scale", [v, const(_DEG)], span)
