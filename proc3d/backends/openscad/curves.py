@@ -1,0 +1,173 @@
+"""Curves, the points an instance goes on, and flat faces to extrude: data in OpenSCAD.
+
+A curve is a list of splines `[points, cyclic]`, computed by the helper library's functions, with
+what is statically known of it (`CurveInfo`): enough to refuse a sweep or an extrusion OpenSCAD
+cannot make."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from proc3d.backends.openscad.expressions import Expr, ExpressionWriter, is_const
+from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
+from proc3d.ir.core import Op, Program
+from proc3d.ir.types import GeometryType
+
+
+@dataclass(frozen=True)
+class CurveInfo:
+    """What is statically known of a curve value: its spline kinds (segment: a straight two-point
+    open spline; ring: a circle about the Z axis; closed: any other cyclic spline; other) and
+    whether it lies flat in a plane z = const (every transform on it turns only about Z)."""
+
+    kinds: frozenset[str]
+    flat: bool
+
+    def __or__(self, other: CurveInfo) -> CurveInfo:
+        return CurveInfo(self.kinds | other.kinds, self.flat and other.flat)
+
+
+NO_CURVE = CurveInfo(frozenset(), True)
+CURVE = GeometryType(frozenset({"curve"}))
+
+
+def _turns_about_z_only(rotation: Op) -> bool:
+    if rotation.is_const:
+        r = rotation.value
+        return isinstance(r, tuple) and r[0] == 0 and r[1] == 0
+    if rotation.name == "vector.scale":
+        rotation = rotation.operands[0]
+    return rotation.name == "combine_xyz" and all(is_const(o, 0.0) for o in rotation.operands[:2])
+
+
+class CurveWriter(ExpressionWriter):
+    """Curves, points and flat faces as OpenSCAD lists, on top of the value expressions."""
+
+    def __init__(self, program: Program) -> None:
+        super().__init__(program)
+        self.curves: dict[Op, tuple[Expr, CurveInfo]] = {}
+
+    def curve(self, op: Op) -> tuple[Expr, CurveInfo]:
+        """A curve as a list of splines [points, cyclic], and what is known of it; a named curve is
+        a variable of the Hidden section."""
+        if op in self.curves:
+            return self.curves[op]
+        e, info = self._curve(op)
+        named = self.program.names.get(op)
+        if (named or self.uses[op] > 1) and op.type == CURVE and op.name != "empty":
+            name = self.values(named or f"c{self.order.get(op, len(self.var_name))}")
+            self.var_name[op], self.var_rhs[op] = name, e.text
+            e = Expr(name, True)
+        self.curves[op] = (e, info)
+        return e, info
+
+    def _curve(self, op: Op) -> tuple[Expr, CurveInfo]:
+        n, a = op.name, op.operands
+        if n == "empty":
+            return Expr("[]", True), NO_CURVE
+        if n == "rectangle":
+            self.use("pcg_rectangle")
+            return Expr(f"[pcg_rectangle({self.ranged(op, 0)}, {self.ranged(op, 1)})]", True), CurveInfo(
+                frozenset({"closed"}), True
+            )
+        if n == "curve_circle":
+            self.use("pcg_ring")
+            return Expr(f"[[pcg_ring({self.arg(a[0])}, {self.ranged(op, 1)}), true]]", True), CurveInfo(
+                frozenset({"ring"}), True
+            )
+        if n == "curve_line":
+            return Expr(f"[[[{self.arg(a[0])}, {self.arg(a[1])}], false]]", True), CurveInfo(
+                frozenset({"segment"}), False
+            )
+        if n == "fillet":
+            inner, info = self.curve(a[0])
+            self.use("pcg_fillet_curve")
+            args = ", ".join([inner.text, *(self.arg(o) for o in a[1:])])
+            kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
+            fillet = f"pcg_fillet_curve({args})"
+            if not self.stays_above(a[2], 1):  # with no segment, Blender leaves the corners as they are
+                fillet = f"({self.operand(a[2])} >= 1 ? {fillet} : {inner.text})"
+            return Expr(fillet, True), CurveInfo(kinds, info.flat)
+        return self._structural(op, self.curve, "curve")
+
+    def _structural(self, op: Op, part: Callable[[Op], tuple[Expr, CurveInfo]], role: str) -> tuple[Expr, CurveInfo]:
+        """transform, join, switch, realize and flip_faces, shared by curves and flat faces."""
+        n, a = op.name, op.operands
+        if n in ("realize", "flip_faces"):
+            inner, info = part(a[0])
+            if n == "flip_faces" and role == "faces":  # the faces turn over: extrusion goes the other way
+                self.use("pcg_reverse_curve")
+                return Expr(f"pcg_reverse_curve({inner.text})", True), info
+            return inner, info
+        if n == "transform":
+            inner, info = part(a[0])
+            self.use("pcg_transform_curve")
+            flat = info.flat and _turns_about_z_only(a[2])
+            kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
+            args = f"{inner.text}, {self.arg(a[1])}, {self.degrees(a[2])}, {self.arg(a[3])}"
+            return Expr(f"pcg_transform_curve({args})", True), CurveInfo(kinds, flat)
+        if n == "join":
+            parts = [part(o) for o in a]
+            info = NO_CURVE
+            for _, i in parts:
+                info = info | i
+            if len(parts) == 1:
+                return parts[0][0], info
+            return Expr(f"concat({', '.join(p.text for p, _ in parts)})", True), info
+        if n == "switch" and isinstance(op.type, GeometryType):
+            (on, i1), (off, i2) = part(a[1]), part(a[2])
+            return Expr(f"{self.operand(a[0])} ? {on.text} : {off.text}", False), i1 | i2
+        raise UnsupportedError(op, f"'{n}' as a {role}", HINTS.get(role, ""))
+
+    def faces(self, op: Op) -> tuple[Expr, CurveInfo]:
+        """Flat faces to extrude, as the outlines of their polygons (a curve)."""
+        n, a = op.name, op.operands
+        if n == "fill":
+            return self.curve(a[0])
+        if n == "grid":
+            self.use("pcg_rectangle")
+            return Expr(f"[pcg_rectangle({self.arg(a[0])}, {self.arg(a[1])})]", True), CurveInfo(
+                frozenset({"closed"}), True
+            )
+        if n == "circle":
+            if op.attr("fill") == "none":
+                return Expr("[]", True), NO_CURVE
+            self.use("pcg_ring")
+            return Expr(f"[[pcg_ring({self.arg(a[0])}, {self.arg(a[1])}), true]]", True), CurveInfo(
+                frozenset({"ring"}), True
+            )
+        if n == "empty":
+            return Expr("[]", True), NO_CURVE
+        return self._structural(op, self.faces, "faces")
+
+    def points(self, op: Op) -> str:
+        """The points an instance goes on: mesh vertices and curve points."""
+        n, a = op.name, op.operands
+        if isinstance(op.type, GeometryType) and op.type.kinds == frozenset({"curve"}):
+            self.use("pcg_points")
+            return f"pcg_points({self.curve(op)[0].text})"
+        if n == "line":
+            self.use("pcg_line_points")
+            return f"pcg_line_points({', '.join(self.arg(o) for o in a)})"
+        if n == "grid":
+            self.use("pcg_grid_points")
+            return f"pcg_grid_points({', '.join(self.arg(o) for o in a)})"
+        if n == "circle":
+            self.use("pcg_ring")
+            ring = f"pcg_ring({self.arg(a[0])}, {self.arg(a[1])})"
+            return f"concat({ring}, [[0, 0, 0]])" if op.attr("fill") == "triangles" else ring
+        if n == "empty":
+            return "[]"
+        if n in ("realize", "flip_faces"):
+            return self.points(a[0])
+        if n == "transform":
+            self.use("pcg_transform_points")
+            return (
+                f"pcg_transform_points({self.points(a[0])}, {self.arg(a[1])}, {self.degrees(a[2])}, {self.arg(a[3])})"
+            )
+        if n == "join":
+            return f"concat({', '.join(self.points(o) for o in a)})"
+        if n == "switch":
+            return f"{self.operand(a[0])} ? {self.points(a[1])} : {self.points(a[2])}"
+        raise UnsupportedError(op, f"the points of '{n}' for instancing", HINTS["points"])

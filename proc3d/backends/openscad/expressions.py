@@ -1,0 +1,302 @@
+"""Value nodes (numbers, vectors, booleans) as OpenSCAD expressions.
+
+A value used more than once, or named in the program, becomes a variable of the Hidden section
+(`var_name`, `var_rhs`); the inputs of a result that jumps (a floor, a comparison) are rounded to
+float32 as Blender holds them (the package docstring)."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from proc3d.backends.openscad.names import CONSTANTS, KEYWORDS, Namer
+from proc3d.backends.openscad.refusals import UnsupportedError
+from proc3d.ir import ranges
+from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.table import NODES
+from proc3d.ir.types import VECTOR, GeometryType
+
+# ── literals ─────────────────────────────────────────────────────────────────────────────────
+
+
+def number(v: float | int) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if v == int(v) and abs(v) < 1e15:
+        return str(int(v)) if v != 0 or math.copysign(1, v) > 0 else "0"
+    return repr(float(v))
+
+
+def literal(v: Value) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(number(c) for c in v) + "]"
+    return number(v)
+
+
+def degrees_literal(v: tuple[float, float, float]) -> str:
+    # 12 significant digits: radians(72) converted back reads 72, not 72.00000000000001.
+    x, y, z = (float(f"{math.degrees(c):.12g}") for c in v)
+    return literal((x, y, z))
+
+
+def _f32_literal(v: Value) -> str:
+    from proc3d.ir.safe_math import f32
+
+    if isinstance(v, tuple):
+        return "[" + ", ".join(number(f32(c)) for c in v) + "]"
+    return number(f32(v)) if isinstance(v, float) else literal(v)
+
+
+# ── expressions ──────────────────────────────────────────────────────────────────────────────
+
+DEG2RAD = math.pi / 180
+# Results that jump: their inputs are rounded to float32 as Blender holds them (the package docstring).
+DISCONTINUOUS = frozenset(
+    [
+        "math.floor",
+        "math.ceil",
+        "math.round",
+        "math.trunc",
+        "math.fract",
+        "math.mod",
+        "math.sign",
+        "int",
+        "compare",
+        "vector.floor",
+        "vector.ceil",
+        "vector.fract",
+        "vector.mod",
+    ]
+)
+INFIX = {
+    "math.add": "+",
+    "math.subtract": "-",
+    "math.multiply": "*",
+    "vector.add": "+",
+    "vector.subtract": "-",
+    "vector.scale": "*",
+    "vector.dot": "*",  # OpenSCAD's vector * vector is the dot product
+    "logic.and": "&&",
+    "logic.or": "||",
+}
+CALLS = {
+    "math.power": "pcg_pow",
+    "math.mod": "pcg_mod",
+    "math.min": "min",
+    "math.max": "max",
+    "math.log": "pcg_log",
+    "math.abs": "abs",
+    "math.sqrt": "pcg_sqrt",
+    "math.exp": "exp",
+    "math.sign": "sign",
+    "math.floor": "floor",
+    "math.ceil": "ceil",
+    "math.trunc": "pcg_trunc",
+    "math.fract": "pcg_fract",
+    "vector.multiply": "pcg_vmul",
+    "vector.divide": "pcg_vdiv",
+    "vector.mod": "pcg_vmod",
+    "vector.min": "pcg_vmin",
+    "vector.max": "pcg_vmax",
+    "vector.cross": "cross",
+    "vector.length": "norm",
+    "vector.normalize": "pcg_normalize",
+}
+COMPONENTWISE = {
+    "vector.abs": "abs({})",
+    "vector.floor": "floor({})",
+    "vector.ceil": "ceil({})",
+    "vector.fract": "pcg_fract({})",
+}
+TRIG = {"sin", "cos", "tan"}
+INVERSE_TRIG = {"math.asin": "asin", "math.acos": "acos"}
+INT_MODES = {"truncate": "pcg_trunc({})", "round": "floor({} + 0.5)", "floor": "floor({})", "ceil": "ceil({})"}
+
+
+@dataclass(frozen=True)
+class Expr:
+    text: str
+    atomic: bool  # a name, literal, call or index: needs no parentheses as an operand
+
+
+def is_const(op: Op, value: Value) -> bool:
+    return op.is_const and op.value == value
+
+
+class ExpressionWriter:
+    """The values of one program as OpenSCAD expressions, and the helpers they use."""
+
+    def __init__(self, program: Program) -> None:
+        self.program = program
+        self.live = program.live()
+        self.order = {op: i for i, op in enumerate(self.live)}
+        self.uses = Counter(o for op in self.live for o in op.operands)
+        self.helpers: set[str] = set()
+        self.values = Namer(KEYWORDS | CONSTANTS)
+        self.param_names = {p.name: self.values(p.name) for p in program.params}
+        self.var_name: dict[Op, str] = {}
+        self.var_rhs: dict[Op, str] = {}
+        self.cache: dict[Op, Expr] = {}
+        self.f32 = self._f32_cone()
+
+    def _f32_cone(self) -> set[Op]:
+        cone: set[Op] = set()
+        stack = [o for op in self.live if op.name in DISCONTINUOUS for o in op.operands]
+        while stack:
+            op = stack.pop()
+            if op in cone or isinstance(op.type, GeometryType) or op.type.name not in ("float", "vector"):
+                continue
+            cone.add(op)
+            stack += op.operands
+        return cone
+
+    def use(self, *names: str) -> None:
+        self.helpers.update(names)
+
+    def arg(self, op: Op) -> str:
+        return self.expr(op).text
+
+    # -- inputs computed outside their range: as Blender treats them (proc3d.ir.ranges) --------
+
+    def ranged(self, op: Op, i: int) -> str:
+        """Operand `i` of `op`, clamped where Blender clamps a value computed below its minimum
+        (a curve circle's resolution, a rectangle's width). Constants were settled at compile time."""
+        nd, operand = NODES[op.name], op.operands[i]
+        inp = nd.inputs[i]
+        if inp.below != "clamp" or inp.min is None or self.stays_above(operand, inp.min):
+            return self.arg(operand)
+        return f"max({self.arg(operand)}, {number(inp.min)})"
+
+    def stays_above(self, operand: Op, low: float) -> bool:
+        """Can `operand` never fall below `low`: a constant, or a parameter whose range says so."""
+        if operand.is_const:
+            return True
+        spec = self.program.param(str(operand.attr("name"))) if operand.name == "param" else None
+        return spec is not None and spec.min is not None and spec.min >= low
+
+    def guard(self, op: Op) -> str:
+        """The condition for a primitive to make anything: Blender makes nothing when a count
+        computed at run time falls below its minimum (a cylinder with fewer than 3 vertices)."""
+        nd = NODES.get(op.name)
+        if nd is None:
+            return ""
+        conds = []
+        for i in ranges.ranged_inputs(nd, dict(op.attrs)):
+            inp, operand = nd.inputs[i], op.operands[i]
+            if inp.below != "empty" or inp.min is None:
+                continue
+            # One vertex along an axis makes Blender's cube flat: a surface, which no solid shows.
+            low = 2 if op.name == "cube" else inp.min
+            if not self.stays_above(operand, low):
+                conds.append(f"{self.operand(operand)} >= {number(low)}")
+        return " && ".join(conds)
+
+    def operand(self, op: Op) -> str:
+        e = self.expr(op)
+        return e.text if e.atomic else f"({e.text})"
+
+    def expr(self, op: Op) -> Expr:
+        if op in self.cache:
+            return self.cache[op]
+        e = self._expr(op)
+        if op in self.f32 and not op.is_const:
+            fn = "pcg_f32v" if op.type == VECTOR else "pcg_f32"
+            self.use(fn)
+            e = Expr(f"{fn}({e.text})", True)
+        if op.name not in ("const", "param") and (op in self.program.names or self.uses[op] > 1):
+            name = self.values(self.program.names.get(op) or f"v{self.order.get(op, len(self.var_name))}")
+            self.var_name[op], self.var_rhs[op] = name, e.text
+            e = Expr(name, True)
+        self.cache[op] = e
+        return e
+
+    def _expr(self, op: Op) -> Expr:
+        n, a = op.name, op.operands
+        if op.is_const:
+            return Expr(_f32_literal(op.value) if op in self.f32 else literal(op.value), True)
+        if n == "param":
+            return Expr(self.param_names[str(op.attr("name"))], True)
+        if n == "math.multiply" and a[1].is_const and a[1].value == -1:  # how `-x` lowers
+            return Expr(f"-{self.operand(a[0])}", False)
+        if n in INFIX:
+            return Expr(f"{self.operand(a[0])} {INFIX[n]} {self.operand(a[1])}", False)
+        if n == "math.divide":
+            if a[1].is_const and a[1].value != 0:
+                return Expr(f"{self.operand(a[0])} / {self.operand(a[1])}", False)
+            self.use("pcg_div")
+            return self.call("pcg_div", a)
+        if n in CALLS:
+            name = CALLS[n]
+            if name.startswith("pcg_"):
+                self.use(name)
+            return self.call(name, a)
+        if n == "math.round":
+            return Expr(f"floor({self.operand(a[0])} + 0.5)", True)
+        family, _, fn = n.partition(".")
+        if fn in TRIG and family == "math":
+            return Expr(f"{fn}({self.degrees(a[0])})", True)
+        if fn in TRIG and family == "vector":
+            return Expr(f"[for (pcg_c = {self.arg(a[0])}) {fn}(pcg_c * 180 / PI)]", True)
+        if n in COMPONENTWISE:
+            if "pcg_fract" in COMPONENTWISE[n]:
+                self.use("pcg_fract")
+            return Expr(f"[for (pcg_c = {self.arg(a[0])}) {COMPONENTWISE[n].format('pcg_c')}]", True)
+        if n in INVERSE_TRIG:
+            return Expr(f"{INVERSE_TRIG[n]}(max(-1, min(1, {self.arg(a[0])}))) * PI / 180", False)
+        if n == "math.atan":
+            return Expr(f"atan({self.arg(a[0])}) * PI / 180", False)
+        if n == "math.atan2":
+            return Expr(f"atan2({self.arg(a[0])}, {self.arg(a[1])}) * PI / 180", False)
+        if n == "math.radians":
+            return Expr(f"{self.operand(a[0])} * PI / 180", False)
+        if n == "math.degrees":
+            return Expr(f"{self.operand(a[0])} * 180 / PI", False)
+        if n == "vector.distance":
+            return Expr(f"norm({self.operand(a[0])} - {self.operand(a[1])})", True)
+        if n == "compare":
+            operation = str(op.attr("operation"))
+            x, y = self.operand(a[0]), self.operand(a[1])
+            if operation in ("==", "!="):  # Blender's epsilon of 0.001
+                return Expr(f"abs({x} - {y}) {'<=' if operation == '==' else '>'} 0.001", False)
+            return Expr(f"{x} {operation} {y}", False)
+        if n == "logic.not":
+            return Expr(f"!{self.operand(a[0])}", True)
+        if n == "map_range":
+            self.use("pcg_map_range")
+            args = ", ".join([*(self.arg(o) for o in a), "true" if op.attr("clamp") else "false"])
+            return Expr(f"pcg_map_range({args})", True)
+        if n == "clamp":
+            return Expr(f"min(max({self.arg(a[0])}, {self.arg(a[1])}), {self.arg(a[2])})", True)
+        if n in ("lerp", "vector.lerp"):
+            x, y = self.operand(a[0]), self.operand(a[1])
+            return Expr(f"{x} + ({y} - {x}) * min(max({self.arg(a[2])}, 0), 1)", False)
+        if n == "int":
+            mode = INT_MODES[str(op.attr("mode"))]
+            if "pcg_trunc" in mode:
+                self.use("pcg_trunc")
+            return Expr(mode.format(self.arg(a[0])), True)
+        if n == "combine_xyz":
+            return Expr("[" + ", ".join(self.arg(o) for o in a) + "]", True)
+        if n == "separate_xyz":
+            return Expr(f"{self.operand(a[0])}[{'xyz'.index(str(op.attr('axis')))}]", True)
+        if n == "switch":
+            return Expr(f"{self.operand(a[0])} ? {self.operand(a[1])} : {self.operand(a[2])}", False)
+        raise UnsupportedError(op, f"'{n}'", "no OpenSCAD expression for this node yet")
+
+    def call(self, name: str, operands: Iterable[Op]) -> Expr:
+        return Expr(f"{name}({', '.join(self.arg(o) for o in operands)})", True)
+
+    def degrees(self, op: Op) -> str:
+        """An angle (or Euler vector) in radians, written in degrees for OpenSCAD."""
+        if op.is_const:
+            v = op.value
+            return degrees_literal(v) if isinstance(v, tuple) else number(float(f"{math.degrees(float(v)):.12g}"))
+        if op.name == "math.radians":
+            return self.arg(op.operands[0])
+        if op.name == "vector.scale" and op.operands[1].is_const and op.operands[1].value == DEG2RAD:
+            return self.arg(op.operands[0])
+        return f"{self.operand(op)} * 180 / PI"

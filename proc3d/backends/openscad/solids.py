@@ -1,0 +1,200 @@
+"""Solids as OpenSCAD statements: primitives, booleans, transforms, instancing, extrusions and
+sweeps, a module per named part. A node refused here is recorded (`errors`) and the walk goes on,
+so every refusal of the program is reported at once (refusals.py)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from proc3d.backends.openscad.curves import CurveWriter
+from proc3d.backends.openscad.expressions import is_const
+from proc3d.backends.openscad.names import BUILTIN_MODULES, KEYWORDS, Namer
+from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
+from proc3d.ir.core import Op, Program
+from proc3d.ir.types import GeometryType
+
+
+@dataclass(frozen=True)
+class Stmt:
+    """An OpenSCAD statement: `head;` alone, or `head` applied to children (an `if` may have an
+    `else`)."""
+
+    head: str
+    children: tuple[Stmt, ...] = ()
+    orelse: tuple[Stmt, ...] | None = None
+
+    def lines(self, pad: str = "") -> list[str]:
+        if not self.children and self.orelse is None:
+            return [pad + self.head]
+        inner = pad + "    "
+        if self.orelse is not None:
+            out = [f"{pad}{self.head} {{", *(x for c in self.children for x in c.lines(inner))]
+            return [*out, f"{pad}}} else {{", *(x for c in self.orelse for x in c.lines(inner)), f"{pad}}}"]
+        if len(self.children) == 1:
+            return [pad + self.head, *self.children[0].lines(inner)]
+        return [f"{pad}{self.head} {{", *(x for c in self.children for x in c.lines(inner)), f"{pad}}}"]
+
+
+def wrap(head: str, body: list[Stmt]) -> list[Stmt]:
+    return [Stmt(head, tuple(body))] if body else []
+
+
+class SolidWriter(CurveWriter):
+    """The solids of one program: statements, and the modules of its named parts."""
+
+    def __init__(self, program: Program) -> None:
+        super().__init__(program)
+        self.errors: dict[Op, UnsupportedError] = {}
+        self.modules = Namer(KEYWORDS | BUILTIN_MODULES)
+        self.module_name: dict[Op, str] = {}
+        self.module_body: dict[Op, list[Stmt]] = {}
+
+    def solid(self, op: Op) -> list[Stmt]:
+        """OpenSCAD statements for the faces of `op` (curves and loose edges have none)."""
+        if op in self.errors:
+            return []
+        t = op.type
+        if not isinstance(t, GeometryType) or not (t.kinds & {"mesh", "instances"}):
+            return []
+        try:
+            name = self.program.names.get(op)
+            if name and op is not self.program.output:
+                return [Stmt(f"{self.module(op, name)}();")]
+            return self._solid(op)
+        except UnsupportedError as err:
+            self.errors.setdefault(err.op, err)
+            return []
+
+    def module(self, op: Op, name: str) -> str:
+        if op not in self.module_name:
+            self.module_name[op] = self.modules(name)
+            self.module_body[op] = []
+            self.module_body[op] = self._solid(op)
+        return self.module_name[op]
+
+    def _solid(self, op: Op) -> list[Stmt]:
+        n, a = op.name, op.operands
+        if n in ("empty", "line", "curve_to_mesh") and (n != "curve_to_mesh" or a[1].name == "empty"):
+            return []  # points and loose edges: no faces
+        if n in ("realize", "flip_faces"):
+            return self.solid(a[0])
+        if n == "join":
+            return [s for o in a for s in self.solid(o)]
+        if n == "switch":
+            on, off = self.solid(a[1]), self.solid(a[2])
+            if not on and not off:
+                return []
+            cond = self.arg(a[0])
+            if not off:
+                return wrap(f"if ({cond})", on)
+            if not on:
+                return wrap(f"if (!({cond}))", off)
+            return [Stmt(f"if ({cond})", tuple(on), tuple(off))]
+        if n == "transform":
+            body = self.solid(a[0])
+            prefix = self.placement(a[1], a[2], a[3])
+            return wrap(prefix, body) if prefix else body
+        if n == "instance":
+            body = self.solid(a[1])
+            if not body:
+                return []
+            self.use("pcg_instance")
+            pts = self.points(a[0])
+            return wrap(f"pcg_instance({pts}, {self.degrees(a[2])}, {self.arg(a[3])})", body)
+        if n == "mirror":
+            self.use("pcg_mirror")
+            axis = {"x": "[1, 0, 0]", "y": "[0, 1, 0]", "z": "[0, 0, 1]"}[str(op.attr("axis"))]
+            body = self.solid(a[0])
+            return wrap(f"pcg_mirror({axis})", body)
+        if n == "array":
+            self.use("pcg_array")
+            body = self.solid(a[0])
+            return wrap(f"pcg_array({self.arg(a[1])}, {self.arg(a[2])})", body)
+        guard = self.guard(op)
+        if guard:
+            return wrap(f"if ({guard})", self._primitive(op))
+        return self._primitive(op)
+
+    def _primitive(self, op: Op) -> list[Stmt]:
+        n, a = op.name, op.operands
+        if n == "cube":
+            if any(o.is_const and o.value == 1 for o in a[1:]):
+                raise UnsupportedError(op, "'cube' with one vertex along an axis: a flat surface", HINTS["surface"])
+            return [Stmt(f"cube({self.arg(a[0])}, center = true);")]
+        if n in ("cylinder", "cone") and op.attr("fill") == "none":
+            raise UnsupportedError(op, f"'{n}' with fill=\"none\": an open tube has no volume", HINTS["surface"])
+        if n == "cylinder":
+            r, h, fn = (self.arg(o) for o in a[:3])
+            return [Stmt(f"cylinder(r = {r}, h = {h}, center = true, $fn = {fn});")]
+        if n == "cone":
+            r1, r2, h, fn = (self.arg(o) for o in a[:4])
+            return [Stmt(f"cylinder(h = {h}, r1 = {r1}, r2 = {r2}, $fn = {fn});")]  # Blender's cone stands on z = 0
+        if n == "uv_sphere":
+            self.use("pcg_uv_sphere")
+            return [Stmt(f"pcg_uv_sphere({', '.join(self.arg(o) for o in a)});")]
+        if n == "torus":
+            self.use("pcg_torus")
+            return [Stmt(f"pcg_torus({', '.join(self.ranged(op, i) for i in range(len(a)))});")]
+        if n == "ico_sphere":
+            return self.ico_sphere(op)
+        if n == "extrude":
+            faces, info = self.faces(a[0])
+            if not info.flat:
+                raise UnsupportedError(op, "'extrude' of faces that are not flat in the XY plane", HINTS["flat"])
+            self.use("pcg_extrude")
+            return [Stmt(f"pcg_extrude({faces.text}, {self.arg(a[1])});")]
+        if n == "boolean":
+            keyword = {"union": "union", "difference": "difference", "intersect": "intersection"}
+            parts = [self.solid(a[0]), self.solid(a[1])]
+            children = [s for p in parts for s in (p if len(p) == 1 else wrap("union()", p))]
+            return [Stmt(f"{keyword[str(op.attr('operation'))]}()", tuple(children))]
+        if n == "curve_to_mesh":
+            return self.sweep(op)
+        if n in ("grid", "circle", "fill"):
+            raise UnsupportedError(op, f"'{n}': a flat surface has no volume", HINTS["surface"])
+        raise UnsupportedError(op, f"'{n}'", "")
+
+    def placement(self, t: Op, r: Op, s: Op) -> str:
+        parts = []
+        if not is_const(t, (0.0, 0.0, 0.0)):
+            parts.append(f"translate({self.arg(t)})")
+        if not is_const(r, (0.0, 0.0, 0.0)):
+            parts.append(f"rotate({self.degrees(r)})")
+        if not is_const(s, (1.0, 1.0, 1.0)):
+            parts.append(f"scale({self.arg(s)})")
+        return " ".join(parts)
+
+    def sweep(self, op: Op) -> list[Stmt]:
+        path_op, profile_op, caps = op.operands
+        path, pinfo = self.curve(path_op)
+        profile, qinfo = self.curve(profile_op)
+        if not (qinfo.kinds <= {"closed", "ring"} and qinfo.flat):
+            raise UnsupportedError(op, "'curve_to_mesh' with a profile that is not closed and flat", HINTS["sweep"])
+        if not pinfo.kinds <= {"segment", "ring"}:
+            raise UnsupportedError(
+                op, "'curve_to_mesh' along a path other than straight lines and circles", HINTS["sweep"]
+            )
+        if "segment" in pinfo.kinds and not is_const(caps, True):
+            raise UnsupportedError(
+                op, "'curve_to_mesh' without fill_caps: an open tube has no volume", HINTS["surface"]
+            )
+        self.use("pcg_sweep")
+        return [Stmt(f"pcg_sweep({path.text}, {profile.text});")]
+
+    def ico_sphere(self, op: Op) -> list[Stmt]:
+        radius, subdivisions = op.operands
+        if not subdivisions.is_const:
+            raise UnsupportedError(op, "'ico_sphere' whose subdivisions are not a constant", HINTS["ico"])
+        from proc3d.geometry.primitives import ico_sphere
+
+        mesh = ico_sphere(1.0, int(subdivisions.value)).mesh  # type: ignore[arg-type]
+        assert mesh is not None
+        pts = ", ".join("[" + ", ".join(f"{c:.9g}" for c in p) + "]" for p in mesh.vertices.tolist())
+        faces, start = [], 0
+        for size in mesh.face_sizes.tolist():  # OpenSCAD wants faces clockwise seen from outside
+            faces.append("[" + ", ".join(str(i) for i in reversed(mesh.corners[start : start + size].tolist())) + "]")
+            start += size
+        baked = Stmt(f"polyhedron(points = [{pts}], faces = [{', '.join(faces)}]);")
+        return [
+            Stmt(f"scale({self.arg(radius)})  // Blender's icosphere at subdivisions {subdivisions.value}", (baked,))
+        ]
