@@ -23,6 +23,7 @@ rotation and scale are the same for every instance, as `instance` makes them.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,6 +37,7 @@ from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
 from proc3d.geometry.evaluate import Evaluator, Invalid
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.table import NODES
 from proc3d.ir.types import GeometryType
 
 _TYPES = {"float": "double", "int": "int", "bool": "bool", "vector": "double3"}
@@ -126,16 +128,11 @@ class _Builder:
 
     def _variant_params(self) -> set[str]:
         # A bool parameter becomes a variant set when every use of it is a switch's condition.
-        uses: dict[str, list[tuple[Op, int]]] = {}
-        for op in self.program.live():
-            for k, o in enumerate(op.operands):
-                if o.name == "param":
-                    uses.setdefault(str(o.attr("name")), []).append((op, k))
-        return {
-            name
-            for name, where in uses.items()
-            if self.params[name].type.name == "bool" and all(op.name == "switch" and k == 0 for op, k in where)
-        }
+        live = self.program.live()
+        uses = Counter(str(o.attr("name")) for op in live for o in op.operands if o.name == "param")
+        conditions = [NODES["switch"].bind(op).condition for op in live if op.name == "switch"]
+        as_condition = Counter(str(c.attr("name")) for c in conditions if c.name == "param")
+        return {name for name, n in uses.items() if self.params[name].type.name == "bool" and as_condition[name] == n}
 
     def name(self, op: Op) -> str:
         named = self.program.names.get(op)
@@ -159,20 +156,22 @@ class _Builder:
         if op.name == "empty":
             return []
         if op.name == "realize":
-            return self.tree(op.operands[0])
+            return self.tree(NODES["realize"].bind(op).geometry)
         if op.name == "join":
-            return [p for o in op.operands for p in self.tree(o)]
+            return [p for o in NODES["join"].bind(op).geometry for p in self.tree(o)]
         if op.name == "transform":
-            t, r, s = (self.values[o] for o in op.operands[1:])
+            placed = NODES["transform"].bind(op)
+            t, r, s = (self.values[o] for o in (placed.translation, placed.rotation, placed.scale))
             ops = [
                 f"double3 xformOp:translate = {_value(t)}",
                 f"float3 xformOp:rotateXYZ = {_value((math.degrees(r[0]), math.degrees(r[1]), math.degrees(r[2])))}",
                 f"float3 xformOp:scale = {_value(s)}",
                 'uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]',
             ]
-            return [Prim("Xform", self.name(op), ops, self.tree(op.operands[0]))]
+            return [Prim("Xform", self.name(op), ops, self.tree(placed.geometry))]
         if op.name == "switch" and isinstance(op.type, GeometryType):
-            cond, on, off = op.operands
+            switch = NODES["switch"].bind(op)
+            cond, on, off = switch.condition, switch.on_true, switch.on_false
             if cond.name == "param" and str(cond.attr("name")) in self.variant_params:
                 pname = str(cond.attr("name"))
                 selection = "on" if self.values[cond] else "off"
@@ -197,10 +196,10 @@ class _Builder:
     def _gprim(self, op: Op) -> Prim | None:
         """A native gprim where one has the primitive's exact shape; its PCG resolution rides along
         as `pcg:` attributes, so a tool can tessellate it as Blender does (the tests do)."""
-        a = [self.values[o] for o in op.operands]
+        a = NODES[op.name].bind([self.values[o] for o in op.operands])
         name = self.name(op)
-        if op.name == "cube" and a[1:] == [2, 2, 2]:
-            sx, sy, sz = a[0]
+        if op.name == "cube" and [a.vertices_x, a.vertices_y, a.vertices_z] == [2, 2, 2]:
+            sx, sy, sz = a.size
             return Prim(
                 "Cube",
                 name,
@@ -211,20 +210,21 @@ class _Builder:
                     'uniform token[] xformOpOrder = ["xformOp:scale"]',
                 ],
             )
-        flat_caps = op.attr("fill") == "ngon" and a[-2:] == [1, 1] if op.name in ("cylinder", "cone") else False
-        if op.name == "cylinder" and flat_caps and a[0] > 0:
-            r, h, n = a[0], a[1], a[2]
+        round_ = op.name in ("cylinder", "cone")
+        flat_caps = op.attr("fill") == "ngon" and [a.side_segments, a.fill_segments] == [1, 1] if round_ else False
+        if op.name == "cylinder" and flat_caps and a.radius > 0:
+            r, h, n = a.radius, a.depth, a.vertices
             return Prim("Cylinder", name, self._round(r, h, n))
-        if op.name == "cone" and flat_caps and a[1] == 0 and a[0] > 0:
-            r, h, n = a[0], a[2], a[3]
+        if op.name == "cone" and flat_caps and a.radius_top == 0 and a.radius_bottom > 0:
+            r, h, n = a.radius_bottom, a.depth, a.vertices
             # USD's cone is centred with its apex up; Blender's stands on z = 0.
             lift = [
                 f"double3 xformOp:translate = (0.0, 0.0, {h / 2!r})",
                 'uniform token[] xformOpOrder = ["xformOp:translate"]',
             ]
             return Prim("Cone", name, self._round(r, h, n) + lift)
-        if op.name == "uv_sphere" and a[0] > 0:
-            r, seg, rings = a
+        if op.name == "uv_sphere" and a.radius > 0:
+            r, seg, rings = a.radius, a.segments, a.rings
             return Prim(
                 "Sphere",
                 name,
@@ -248,7 +248,8 @@ class _Builder:
         ]
 
     def _instancer(self, op: Op) -> Prim:
-        _, inst_op, rot_op, scale_op = op.operands
+        placed = NODES["instance"].bind(op)
+        inst_op, rot_op, scale_op = placed.instance, placed.rotation, placed.scale
         instances = self.geometry(op).instances
         positions = instances[0].transforms[:, :3, 3] if instances else np.zeros((0, 3))
         n = len(positions)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from proc3d.backends.openscad.expressions import Expr, ExpressionWriter, is_const
+from proc3d.backends.openscad.expressions import Expr, ExpressionWriter, inputs, is_const
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
 from proc3d.ir.core import Op, Program
 from proc3d.ir.types import GeometryType
@@ -37,8 +37,18 @@ def _turns_about_z_only(rotation: Op) -> bool:
         r = rotation.value
         return isinstance(r, tuple) and r[0] == 0 and r[1] == 0
     if rotation.name == "vector.scale":
-        rotation = rotation.operands[0]
-    return rotation.name == "combine_xyz" and all(is_const(o, 0.0) for o in rotation.operands[:2])
+        rotation = inputs(rotation).a
+    if rotation.name != "combine_xyz":
+        return False
+    xyz = inputs(rotation)
+    return is_const(xyz.x, 0.0) and is_const(xyz.y, 0.0)
+
+
+def passed_on(op: Op) -> Op:
+    """The geometry that a realize or flip_faces passes on (their inputs have different names)."""
+    a = inputs(op)
+    geometry: Op = a.mesh if op.name == "flip_faces" else a.geometry
+    return geometry
 
 
 class CurveWriter(ExpressionWriter):
@@ -63,52 +73,52 @@ class CurveWriter(ExpressionWriter):
         return e, info
 
     def _curve(self, op: Op) -> tuple[Expr, CurveInfo]:
-        n, a = op.name, op.operands
+        n, a = op.name, inputs(op)
         if n == "empty":
             return Expr("[]", True), NO_CURVE
         if n == "rectangle":
             self.use("pcg_rectangle")
-            return Expr(f"[pcg_rectangle({self.ranged(op, 0)}, {self.ranged(op, 1)})]", True), CurveInfo(
+            return Expr(f"[pcg_rectangle({self.ranged(op, 'width')}, {self.ranged(op, 'height')})]", True), CurveInfo(
                 frozenset({"closed"}), True
             )
         if n == "curve_circle":
             self.use("pcg_ring")
-            return Expr(f"[[pcg_ring({self.arg(a[0])}, {self.ranged(op, 1)}), true]]", True), CurveInfo(
+            return Expr(f"[[pcg_ring({self.arg(a.radius)}, {self.ranged(op, 'resolution')}), true]]", True), CurveInfo(
                 frozenset({"ring"}), True
             )
         if n == "curve_line":
-            return Expr(f"[[[{self.arg(a[0])}, {self.arg(a[1])}], false]]", True), CurveInfo(
+            return Expr(f"[[[{self.arg(a.start)}, {self.arg(a.end)}], false]]", True), CurveInfo(
                 frozenset({"segment"}), False
             )
         if n == "fillet":
-            inner, info = self.curve(a[0])
+            inner, info = self.curve(a.curve)
             self.use("pcg_fillet_curve")
-            args = ", ".join([inner.text, *(self.arg(o) for o in a[1:])])
+            args = ", ".join([inner.text, *(self.arg(o) for o in (a.radius, a.count, a.limit_radius))])
             kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
             fillet = f"pcg_fillet_curve({args})"
-            if not self.stays_above(a[2], 1):  # with no segment, Blender leaves the corners as they are
-                fillet = f"({self.operand(a[2])} >= 1 ? {fillet} : {inner.text})"
+            if not self.stays_above(a.count, 1):  # with no segment, Blender leaves the corners as they are
+                fillet = f"({self.operand(a.count)} >= 1 ? {fillet} : {inner.text})"
             return Expr(fillet, True), CurveInfo(kinds, info.flat)
         return self._structural(op, self.curve, "curve")
 
     def _structural(self, op: Op, part: Callable[[Op], tuple[Expr, CurveInfo]], role: str) -> tuple[Expr, CurveInfo]:
         """transform, join, switch, realize and flip_faces, shared by curves and flat faces."""
-        n, a = op.name, op.operands
+        n, a = op.name, inputs(op)
         if n in ("realize", "flip_faces"):
-            inner, info = part(a[0])
+            inner, info = part(passed_on(op))
             if n == "flip_faces" and role == "faces":  # the faces turn over: extrusion goes the other way
                 self.use("pcg_reverse_curve")
                 return Expr(f"pcg_reverse_curve({inner.text})", True), info
             return inner, info
         if n == "transform":
-            inner, info = part(a[0])
+            inner, info = part(a.geometry)
             self.use("pcg_transform_curve")
-            flat = info.flat and _turns_about_z_only(a[2])
+            flat = info.flat and _turns_about_z_only(a.rotation)
             kinds = frozenset("closed" if k == "ring" else k for k in info.kinds)
-            args = f"{inner.text}, {self.arg(a[1])}, {self.degrees(a[2])}, {self.arg(a[3])}"
+            args = f"{inner.text}, {self.arg(a.translation)}, {self.degrees(a.rotation)}, {self.arg(a.scale)}"
             return Expr(f"pcg_transform_curve({args})", True), CurveInfo(kinds, flat)
         if n == "join":
-            parts = [part(o) for o in a]
+            parts = [part(o) for o in a.geometry]
             info = NO_CURVE
             for _, i in parts:
                 info = info | i
@@ -116,25 +126,25 @@ class CurveWriter(ExpressionWriter):
                 return parts[0][0], info
             return Expr(f"concat({', '.join(p.text for p, _ in parts)})", True), info
         if n == "switch" and isinstance(op.type, GeometryType):
-            (on, i1), (off, i2) = part(a[1]), part(a[2])
-            return Expr(f"{self.operand(a[0])} ? {on.text} : {off.text}", False), i1 | i2
+            (on, i1), (off, i2) = part(a.on_true), part(a.on_false)
+            return Expr(f"{self.operand(a.condition)} ? {on.text} : {off.text}", False), i1 | i2
         raise UnsupportedError(op, f"'{n}' as a {role}", HINTS.get(role, ""))
 
     def faces(self, op: Op) -> tuple[Expr, CurveInfo]:
         """Flat faces to extrude, as the outlines of their polygons (a curve)."""
-        n, a = op.name, op.operands
+        n, a = op.name, inputs(op)
         if n == "fill":
-            return self.curve(a[0])
+            return self.curve(a.curve)
         if n == "grid":
             self.use("pcg_rectangle")
-            return Expr(f"[pcg_rectangle({self.arg(a[0])}, {self.arg(a[1])})]", True), CurveInfo(
+            return Expr(f"[pcg_rectangle({self.arg(a.size_x)}, {self.arg(a.size_y)})]", True), CurveInfo(
                 frozenset({"closed"}), True
             )
         if n == "circle":
             if op.attr("fill") == "none":
                 return Expr("[]", True), NO_CURVE
             self.use("pcg_ring")
-            return Expr(f"[[pcg_ring({self.arg(a[0])}, {self.arg(a[1])}), true]]", True), CurveInfo(
+            return Expr(f"[[pcg_ring({self.arg(a.radius)}, {self.arg(a.vertices)}), true]]", True), CurveInfo(
                 frozenset({"ring"}), True
             )
         if n == "empty":
@@ -143,31 +153,33 @@ class CurveWriter(ExpressionWriter):
 
     def points(self, op: Op) -> str:
         """The points an instance goes on: mesh vertices and curve points."""
-        n, a = op.name, op.operands
+        n, a = op.name, inputs(op)
         if isinstance(op.type, GeometryType) and op.type.kinds == frozenset({"curve"}):
             self.use("pcg_points")
             return f"pcg_points({self.curve(op)[0].text})"
         if n == "line":
             self.use("pcg_line_points")
-            return f"pcg_line_points({', '.join(self.arg(o) for o in a)})"
+            return f"pcg_line_points({', '.join(self.arg(o) for o in (a.count, a.start, a.offset))})"
         if n == "grid":
             self.use("pcg_grid_points")
-            return f"pcg_grid_points({', '.join(self.arg(o) for o in a)})"
+            sizes_and_counts = (a.size_x, a.size_y, a.vertices_x, a.vertices_y)
+            return f"pcg_grid_points({', '.join(self.arg(o) for o in sizes_and_counts)})"
         if n == "circle":
             self.use("pcg_ring")
-            ring = f"pcg_ring({self.arg(a[0])}, {self.arg(a[1])})"
+            ring = f"pcg_ring({self.arg(a.radius)}, {self.arg(a.vertices)})"
             return f"concat({ring}, [[0, 0, 0]])" if op.attr("fill") == "triangles" else ring
         if n == "empty":
             return "[]"
         if n in ("realize", "flip_faces"):
-            return self.points(a[0])
+            return self.points(passed_on(op))
         if n == "transform":
             self.use("pcg_transform_points")
             return (
-                f"pcg_transform_points({self.points(a[0])}, {self.arg(a[1])}, {self.degrees(a[2])}, {self.arg(a[3])})"
+                f"pcg_transform_points({self.points(a.geometry)}, {self.arg(a.translation)}, "
+                f"{self.degrees(a.rotation)}, {self.arg(a.scale)})"
             )
         if n == "join":
-            return f"concat({', '.join(self.points(o) for o in a)})"
+            return f"concat({', '.join(self.points(o) for o in a.geometry)})"
         if n == "switch":
-            return f"{self.operand(a[0])} ? {self.points(a[1])} : {self.points(a[2])}"
+            return f"{self.operand(a.condition)} ? {self.points(a.on_true)} : {self.points(a.on_false)}"
         raise UnsupportedError(op, f"the points of '{n}' for instancing", HINTS["points"])

@@ -10,11 +10,13 @@ import math
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
 from proc3d.backends.openscad.names import CONSTANTS, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import UnsupportedError
 from proc3d.ir import ranges
 from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.schema import Bound
 from proc3d.ir.table import NODES
 from proc3d.ir.types import VECTOR, GeometryType
 
@@ -78,7 +80,6 @@ INFIX = {
     "math.multiply": "*",
     "vector.add": "+",
     "vector.subtract": "-",
-    "vector.scale": "*",
     "vector.dot": "*",  # OpenSCAD's vector * vector is the dot product
     "logic.and": "&&",
     "logic.or": "||",
@@ -114,6 +115,7 @@ COMPONENTWISE = {
 }
 TRIG = {"sin", "cos", "tan"}
 INVERSE_TRIG = {"math.asin": "asin", "math.acos": "acos"}
+NO_EXPRESSION = "no OpenSCAD expression for this node yet"
 INT_MODES = {"truncate": "pcg_trunc({})", "round": "floor({} + 0.5)", "floor": "floor({})", "ceil": "ceil({})"}
 
 
@@ -125,6 +127,16 @@ class Expr:
 
 def is_const(op: Op, value: Value) -> bool:
     return op.is_const and op.value == value
+
+
+def inputs(op: Op) -> Bound:
+    """The operands of `op` by input name, through its table entry. A builtin (a constant, a
+    parameter, `empty`) has none."""
+    nd = NODES.get(op.name)
+    return nd.bind(op) if nd is not None else NO_INPUTS
+
+
+NO_INPUTS = cast(Bound, ())
 
 
 class ExpressionWriter:
@@ -162,11 +174,11 @@ class ExpressionWriter:
 
     # -- inputs computed outside their range: as Blender treats them (proc3d.ir.ranges) --------
 
-    def ranged(self, op: Op, i: int) -> str:
-        """Operand `i` of `op`, clamped where Blender clamps a value computed below its minimum
+    def ranged(self, op: Op, name: str) -> str:
+        """Input `name` of `op`, clamped where Blender clamps a value computed below its minimum
         (a curve circle's resolution, a rectangle's width). Constants were settled at compile time."""
-        nd, operand = NODES[op.name], op.operands[i]
-        inp = nd.inputs[i]
+        operand, inp = getattr(inputs(op), name), NODES[op.name].input(name)
+        assert inp is not None
         if inp.below != "clamp" or inp.min is None or self.stays_above(operand, inp.min):
             return self.arg(operand)
         return f"max({self.arg(operand)}, {number(inp.min)})"
@@ -184,9 +196,10 @@ class ExpressionWriter:
         nd = NODES.get(op.name)
         if nd is None:
             return ""
-        conds = []
+        conds, bound = [], nd.bind(op)
         for i in ranges.ranged_inputs(nd, dict(op.attrs)):
-            inp, operand = nd.inputs[i], op.operands[i]
+            inp = nd.inputs[i]
+            operand = getattr(bound, inp.name)
             if inp.below != "empty" or inp.min is None:
                 continue
             # One vertex along an axis makes Blender's cube flat: a surface, which no solid shows.
@@ -215,77 +228,81 @@ class ExpressionWriter:
         return e
 
     def _expr(self, op: Op) -> Expr:
-        n, a = op.name, op.operands
+        n = op.name
         if op.is_const:
             return Expr(_f32_literal(op.value) if op in self.f32 else literal(op.value), True)
         if n == "param":
             return Expr(self.param_names[str(op.attr("name"))], True)
-        if n == "math.multiply" and a[1].is_const and a[1].value == -1:  # how `-x` lowers
-            return Expr(f"-{self.operand(a[0])}", False)
+        a = inputs(op)
+        if n == "math.multiply" and a.b.is_const and a.b.value == -1:  # how `-x` lowers
+            return Expr(f"-{self.operand(a.a)}", False)
+        if n == "vector.scale":
+            return Expr(f"{self.operand(a.a)} * {self.operand(a.s)}", False)
         if n in INFIX:
-            return Expr(f"{self.operand(a[0])} {INFIX[n]} {self.operand(a[1])}", False)
+            return Expr(f"{self.operand(a.a)} {INFIX[n]} {self.operand(a.b)}", False)
         if n == "math.divide":
-            if a[1].is_const and a[1].value != 0:
-                return Expr(f"{self.operand(a[0])} / {self.operand(a[1])}", False)
+            if a.b.is_const and a.b.value != 0:
+                return Expr(f"{self.operand(a.a)} / {self.operand(a.b)}", False)
             self.use("pcg_div")
-            return self.call("pcg_div", a)
+            return self.call("pcg_div", [a.a, a.b])
         if n in CALLS:
             name = CALLS[n]
             if name.startswith("pcg_"):
                 self.use(name)
-            return self.call(name, a)
+            return self.call(name, [a.a] if NODES[n].input("b") is None else [a.a, a.b])
         if n == "math.round":
-            return Expr(f"floor({self.operand(a[0])} + 0.5)", True)
+            return Expr(f"floor({self.operand(a.a)} + 0.5)", True)
         family, _, fn = n.partition(".")
         if fn in TRIG and family == "math":
-            return Expr(f"{fn}({self.degrees(a[0])})", True)
+            return Expr(f"{fn}({self.degrees(a.a)})", True)
         if fn in TRIG and family == "vector":
-            return Expr(f"[for (pcg_c = {self.arg(a[0])}) {fn}(pcg_c * 180 / PI)]", True)
+            return Expr(f"[for (pcg_c = {self.arg(a.a)}) {fn}(pcg_c * 180 / PI)]", True)
         if n in COMPONENTWISE:
             if "pcg_fract" in COMPONENTWISE[n]:
                 self.use("pcg_fract")
-            return Expr(f"[for (pcg_c = {self.arg(a[0])}) {COMPONENTWISE[n].format('pcg_c')}]", True)
+            return Expr(f"[for (pcg_c = {self.arg(a.a)}) {COMPONENTWISE[n].format('pcg_c')}]", True)
         if n in INVERSE_TRIG:
-            return Expr(f"{INVERSE_TRIG[n]}(max(-1, min(1, {self.arg(a[0])}))) * PI / 180", False)
+            return Expr(f"{INVERSE_TRIG[n]}(max(-1, min(1, {self.arg(a.a)}))) * PI / 180", False)
         if n == "math.atan":
-            return Expr(f"atan({self.arg(a[0])}) * PI / 180", False)
+            return Expr(f"atan({self.arg(a.a)}) * PI / 180", False)
         if n == "math.atan2":
-            return Expr(f"atan2({self.arg(a[0])}, {self.arg(a[1])}) * PI / 180", False)
+            return Expr(f"atan2({self.arg(a.a)}, {self.arg(a.b)}) * PI / 180", False)
         if n == "math.radians":
-            return Expr(f"{self.operand(a[0])} * PI / 180", False)
+            return Expr(f"{self.operand(a.a)} * PI / 180", False)
         if n == "math.degrees":
-            return Expr(f"{self.operand(a[0])} * 180 / PI", False)
+            return Expr(f"{self.operand(a.a)} * 180 / PI", False)
         if n == "vector.distance":
-            return Expr(f"norm({self.operand(a[0])} - {self.operand(a[1])})", True)
+            return Expr(f"norm({self.operand(a.a)} - {self.operand(a.b)})", True)
         if n == "compare":
             operation = str(op.attr("operation"))
-            x, y = self.operand(a[0]), self.operand(a[1])
+            x, y = self.operand(a.a), self.operand(a.b)
             if operation in ("==", "!="):  # Blender's epsilon of 0.001
                 return Expr(f"abs({x} - {y}) {'<=' if operation == '==' else '>'} 0.001", False)
             return Expr(f"{x} {operation} {y}", False)
         if n == "logic.not":
-            return Expr(f"!{self.operand(a[0])}", True)
+            return Expr(f"!{self.operand(a.a)}", True)
         if n == "map_range":
             self.use("pcg_map_range")
-            args = ", ".join([*(self.arg(o) for o in a), "true" if op.attr("clamp") else "false"])
+            operands = (a.value, a.from_min, a.from_max, a.to_min, a.to_max)
+            args = ", ".join([*(self.arg(o) for o in operands), "true" if op.attr("clamp") else "false"])
             return Expr(f"pcg_map_range({args})", True)
         if n == "clamp":
-            return Expr(f"min(max({self.arg(a[0])}, {self.arg(a[1])}), {self.arg(a[2])})", True)
+            return Expr(f"min(max({self.arg(a.value)}, {self.arg(a.min)}), {self.arg(a.max)})", True)
         if n in ("lerp", "vector.lerp"):
-            x, y = self.operand(a[0]), self.operand(a[1])
-            return Expr(f"{x} + ({y} - {x}) * min(max({self.arg(a[2])}, 0), 1)", False)
+            x, y = self.operand(a.a), self.operand(a.b)
+            return Expr(f"{x} + ({y} - {x}) * min(max({self.arg(a.t)}, 0), 1)", False)
         if n == "int":
             mode = INT_MODES[str(op.attr("mode"))]
             if "pcg_trunc" in mode:
                 self.use("pcg_trunc")
-            return Expr(mode.format(self.arg(a[0])), True)
+            return Expr(mode.format(self.arg(a.value)), True)
         if n == "combine_xyz":
-            return Expr("[" + ", ".join(self.arg(o) for o in a) + "]", True)
+            return Expr(f"[{self.arg(a.x)}, {self.arg(a.y)}, {self.arg(a.z)}]", True)
         if n == "separate_xyz":
-            return Expr(f"{self.operand(a[0])}[{'xyz'.index(str(op.attr('axis')))}]", True)
+            return Expr(f"{self.operand(a.vector)}[{'xyz'.index(str(op.attr('axis')))}]", True)
         if n == "switch":
-            return Expr(f"{self.operand(a[0])} ? {self.operand(a[1])} : {self.operand(a[2])}", False)
-        raise UnsupportedError(op, f"'{n}'", "no OpenSCAD expression for this node yet")
+            return Expr(f"{self.operand(a.condition)} ? {self.operand(a.on_true)} : {self.operand(a.on_false)}", False)
+        raise UnsupportedError(op, f"'{n}'", NO_EXPRESSION)
 
     def call(self, name: str, operands: Iterable[Op]) -> Expr:
         return Expr(f"{name}({', '.join(self.arg(o) for o in operands)})", True)
@@ -296,7 +313,9 @@ class ExpressionWriter:
             v = op.value
             return degrees_literal(v) if isinstance(v, tuple) else number(float(f"{math.degrees(float(v)):.12g}"))
         if op.name == "math.radians":
-            return self.arg(op.operands[0])
-        if op.name == "vector.scale" and op.operands[1].is_const and op.operands[1].value == DEG2RAD:
-            return self.arg(op.operands[0])
+            return self.arg(inputs(op).a)
+        if op.name == "vector.scale":
+            scaled = inputs(op)
+            if scaled.s.is_const and scaled.s.value == DEG2RAD:
+                return self.arg(scaled.a)
         return f"{self.operand(op)} * 180 / PI"

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from proc3d.backends.openscad.curves import CurveWriter
-from proc3d.backends.openscad.expressions import is_const
+from proc3d.backends.openscad.curves import CurveWriter, passed_on
+from proc3d.backends.openscad.expressions import inputs, is_const
 from proc3d.backends.openscad.names import BUILTIN_MODULES, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
 from proc3d.ir.core import Op, Program
@@ -73,79 +73,80 @@ class SolidWriter(CurveWriter):
         return self.module_name[op]
 
     def _solid(self, op: Op) -> list[Stmt]:
-        n, a = op.name, op.operands
-        if n in ("empty", "line", "curve_to_mesh") and (n != "curve_to_mesh" or a[1].name == "empty"):
+        n, a = op.name, inputs(op)
+        if n in ("empty", "line", "curve_to_mesh") and (n != "curve_to_mesh" or a.profile.name == "empty"):
             return []  # points and loose edges: no faces
         if n in ("realize", "flip_faces"):
-            return self.solid(a[0])
+            return self.solid(passed_on(op))
         if n == "join":
-            return [s for o in a for s in self.solid(o)]
+            return [s for o in a.geometry for s in self.solid(o)]
         if n == "switch":
-            on, off = self.solid(a[1]), self.solid(a[2])
+            on, off = self.solid(a.on_true), self.solid(a.on_false)
             if not on and not off:
                 return []
-            cond = self.arg(a[0])
+            cond = self.arg(a.condition)
             if not off:
                 return wrap(f"if ({cond})", on)
             if not on:
                 return wrap(f"if (!({cond}))", off)
             return [Stmt(f"if ({cond})", tuple(on), tuple(off))]
         if n == "transform":
-            body = self.solid(a[0])
-            prefix = self.placement(a[1], a[2], a[3])
+            body = self.solid(a.geometry)
+            prefix = self.placement(a.translation, a.rotation, a.scale)
             return wrap(prefix, body) if prefix else body
         if n == "instance":
-            body = self.solid(a[1])
+            body = self.solid(a.instance)
             if not body:
                 return []
             self.use("pcg_instance")
-            pts = self.points(a[0])
-            return wrap(f"pcg_instance({pts}, {self.degrees(a[2])}, {self.arg(a[3])})", body)
+            pts = self.points(a.points)
+            return wrap(f"pcg_instance({pts}, {self.degrees(a.rotation)}, {self.arg(a.scale)})", body)
         if n == "mirror":
             self.use("pcg_mirror")
             axis = {"x": "[1, 0, 0]", "y": "[0, 1, 0]", "z": "[0, 0, 1]"}[str(op.attr("axis"))]
-            body = self.solid(a[0])
+            body = self.solid(a.geometry)
             return wrap(f"pcg_mirror({axis})", body)
         if n == "array":
             self.use("pcg_array")
-            body = self.solid(a[0])
-            return wrap(f"pcg_array({self.arg(a[1])}, {self.arg(a[2])})", body)
+            body = self.solid(a.geometry)
+            return wrap(f"pcg_array({self.arg(a.count)}, {self.arg(a.offset)})", body)
         guard = self.guard(op)
         if guard:
             return wrap(f"if ({guard})", self._primitive(op))
         return self._primitive(op)
 
     def _primitive(self, op: Op) -> list[Stmt]:
-        n, a = op.name, op.operands
+        n, a = op.name, inputs(op)
         if n == "cube":
-            if any(o.is_const and o.value == 1 for o in a[1:]):
+            if any(o.is_const and o.value == 1 for o in (a.vertices_x, a.vertices_y, a.vertices_z)):
                 raise UnsupportedError(op, "'cube' with one vertex along an axis: a flat surface", HINTS["surface"])
-            return [Stmt(f"cube({self.arg(a[0])}, center = true);")]
+            return [Stmt(f"cube({self.arg(a.size)}, center = true);")]
         if n in ("cylinder", "cone") and op.attr("fill") == "none":
             raise UnsupportedError(op, f"'{n}' with fill=\"none\": an open tube has no volume", HINTS["surface"])
         if n == "cylinder":
-            r, h, fn = (self.arg(o) for o in a[:3])
+            r, h, fn = (self.arg(o) for o in (a.radius, a.depth, a.vertices))
             return [Stmt(f"cylinder(r = {r}, h = {h}, center = true, $fn = {fn});")]
         if n == "cone":
-            r1, r2, h, fn = (self.arg(o) for o in a[:4])
+            r1, r2, h, fn = (self.arg(o) for o in (a.radius_bottom, a.radius_top, a.depth, a.vertices))
             return [Stmt(f"cylinder(h = {h}, r1 = {r1}, r2 = {r2}, $fn = {fn});")]  # Blender's cone stands on z = 0
         if n == "uv_sphere":
             self.use("pcg_uv_sphere")
-            return [Stmt(f"pcg_uv_sphere({', '.join(self.arg(o) for o in a)});")]
+            return [Stmt(f"pcg_uv_sphere({', '.join(self.arg(o) for o in (a.radius, a.segments, a.rings))});")]
         if n == "torus":
             self.use("pcg_torus")
-            return [Stmt(f"pcg_torus({', '.join(self.ranged(op, i) for i in range(len(a)))});")]
+            sizes = ("major_radius", "minor_radius", "major_segments", "minor_segments")
+            return [Stmt(f"pcg_torus({', '.join(self.ranged(op, name) for name in sizes)});")]
         if n == "ico_sphere":
             return self.ico_sphere(op)
         if n == "extrude":
-            faces, info = self.faces(a[0])
+            faces, info = self.faces(a.mesh)
             if not info.flat:
                 raise UnsupportedError(op, "'extrude' of faces that are not flat in the XY plane", HINTS["flat"])
             self.use("pcg_extrude")
-            return [Stmt(f"pcg_extrude({faces.text}, {self.arg(a[1])});")]
+            return [Stmt(f"pcg_extrude({faces.text}, {self.arg(a.height)});")]
         if n == "boolean":
             keyword = {"union": "union", "difference": "difference", "intersect": "intersection"}
-            parts = [self.solid(a[0]), self.solid(a[1])]
+            parts = [self.solid(a.a), self.solid(a.b)]
             children = [s for p in parts for s in (p if len(p) == 1 else wrap("union()", p))]
             return [Stmt(f"{keyword[str(op.attr('operation'))]}()", tuple(children))]
         if n == "curve_to_mesh":
@@ -165,16 +166,16 @@ class SolidWriter(CurveWriter):
         return " ".join(parts)
 
     def sweep(self, op: Op) -> list[Stmt]:
-        path_op, profile_op, caps = op.operands
-        path, pinfo = self.curve(path_op)
-        profile, qinfo = self.curve(profile_op)
+        a = inputs(op)
+        path, pinfo = self.curve(a.curve)
+        profile, qinfo = self.curve(a.profile)
         if not (qinfo.kinds <= {"closed", "ring"} and qinfo.flat):
             raise UnsupportedError(op, "'curve_to_mesh' with a profile that is not closed and flat", HINTS["sweep"])
         if not pinfo.kinds <= {"segment", "ring"}:
             raise UnsupportedError(
                 op, "'curve_to_mesh' along a path other than straight lines and circles", HINTS["sweep"]
             )
-        if "segment" in pinfo.kinds and not is_const(caps, True):
+        if "segment" in pinfo.kinds and not is_const(a.fill_caps, True):
             raise UnsupportedError(
                 op, "'curve_to_mesh' without fill_caps: an open tube has no volume", HINTS["surface"]
             )
@@ -182,7 +183,9 @@ class SolidWriter(CurveWriter):
         return [Stmt(f"pcg_sweep({path.text}, {profile.text});")]
 
     def ico_sphere(self, op: Op) -> list[Stmt]:
-        radius, subdivisions = op.operands
+        a = inputs(op)
+        radius: Op = a.radius
+        subdivisions: Op = a.subdivisions
         if not subdivisions.is_const:
             raise UnsupportedError(op, "'ico_sphere' whose subdivisions are not a constant", HINTS["ico"])
         from proc3d.geometry.primitives import ico_sphere
