@@ -17,7 +17,6 @@ a raw string (`{{ x }}` with no filter) fails on its first render instead of wri
 from __future__ import annotations
 
 import functools
-import math
 import pathlib
 import re
 from collections.abc import Iterable, Sequence
@@ -25,6 +24,7 @@ from typing import Any
 
 import jinja2
 
+from proc3d import literals
 from proc3d.ir.core import Program
 
 TEMPLATES = pathlib.Path(__file__).resolve().parent.parent / "templates"
@@ -47,22 +47,7 @@ class Code(str):
 
 
 def py(value: Any) -> Code:
-    if value is None or isinstance(value, bool):
-        return Code(repr(value))
-    if isinstance(value, int):
-        return Code(str(value))
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return Code(f"float({str(value)!r})")
-        return Code(repr(value))
-    if isinstance(value, str):
-        return Code(repr(str(value)))
-    if isinstance(value, list):
-        return Code("[" + ", ".join(py(v) for v in value) + "]")
-    if isinstance(value, tuple):
-        inner = ", ".join(py(v) for v in value)
-        return Code(f"({inner},)" if len(value) == 1 else f"({inner})")
-    raise TypeError(f"no Python literal for {value!r}")
+    return Code(literals.python(value))
 
 
 def _unprintable(ch: str) -> bool:

@@ -36,23 +36,17 @@ from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
 from proc3d.geometry.evaluate import Evaluator, Invalid
 from proc3d.geometry.operations import realize
-from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.core import Op, Program
 from proc3d.ir.table import NODES
 from proc3d.ir.types import GeometryType
+from proc3d.literals import usd as _value
 
 _TYPES = {"float": "double", "int": "int", "bool": "bool", "vector": "double3"}
 
 
-def _value(v: Value) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, tuple):
-        return "(" + ", ".join(repr(float(c)) for c in v) + ")"
-    return repr(v)
-
-
 def _vec3(rows: np.ndarray[Any, Any]) -> str:
-    # repr of each float once, then one join: half the time of a format per row, for a million rows.
+    # repr of each float once (literals.shortest's text), then one join: half the time of a format
+    # per row, for a million rows.
     flat = list(map(repr, rows.astype(np.float32).astype(float).ravel().tolist()))
     return ", ".join([f"({x}, {y}, {z})" for x, y, z in zip(flat[0::3], flat[1::3], flat[2::3], strict=True)])
 
@@ -219,18 +213,19 @@ class _Builder:
             r, h, n = a.radius_bottom, a.depth, a.vertices
             # USD's cone is centred with its apex up; Blender's stands on z = 0.
             lift = [
-                f"double3 xformOp:translate = (0.0, 0.0, {h / 2!r})",
+                f"double3 xformOp:translate = (0.0, 0.0, {_value(h / 2)})",
                 'uniform token[] xformOpOrder = ["xformOp:translate"]',
             ]
             return Prim("Cone", name, self._round(r, h, n) + lift)
         if op.name == "uv_sphere" and a.radius > 0:
             r, seg, rings = a.radius, a.segments, a.rings
+            lo, hi = _value(-r), _value(r)
             return Prim(
                 "Sphere",
                 name,
                 [
-                    f"double radius = {r!r}",
-                    f"float3[] extent = [({-r!r}, {-r!r}, {-r!r}), ({r!r}, {r!r}, {r!r})]",
+                    f"double radius = {hi}",
+                    f"float3[] extent = [({lo}, {lo}, {lo}), ({hi}, {hi}, {hi})]",
                     f"custom int pcg:segments = {seg}",
                     f"custom int pcg:rings = {rings}",
                 ],
@@ -239,11 +234,12 @@ class _Builder:
 
     @staticmethod
     def _round(r: float, h: float, n: int) -> list[str]:
+        lo, hi, bottom, top = _value(-r), _value(r), _value(-h / 2), _value(h / 2)
         return [
             'uniform token axis = "Z"',
-            f"double radius = {r!r}",
-            f"double height = {h!r}",
-            f"float3[] extent = [({-r!r}, {-r!r}, {-h / 2!r}), ({r!r}, {r!r}, {h / 2!r})]",
+            f"double radius = {hi}",
+            f"double height = {_value(h)}",
+            f"float3[] extent = [({lo}, {lo}, {bottom}), ({hi}, {hi}, {top})]",
             f"custom int pcg:vertices = {n}",
         ]
 
@@ -259,7 +255,7 @@ class _Builder:
         proto = Prim("Xform", "proto", children=self.tree(inst_op))
         attrs = [
             f"point3f[] positions = [{_vec3(positions)}]",
-            f"quath[] orientations = [{', '.join([f'({w!r}, {x!r}, {y!r}, {z!r})'] * n)}]",
+            f"quath[] orientations = [{', '.join([f'({_value(w)}, {_value(x)}, {_value(y)}, {_value(z)})'] * n)}]",
             f"float3[] scales = [{', '.join([_value(scale)] * n)}]",
             f"int[] protoIndices = [{', '.join(['0'] * n)}]",
             "rel prototypes = <PROTO>",  # the path is filled in when the prim's place is known

@@ -11,7 +11,6 @@ parameter, read from `Program.params`) and `empty` (geometry with nothing in it)
 from __future__ import annotations
 
 import dataclasses
-import math
 import weakref
 from collections.abc import Container, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -19,6 +18,7 @@ from typing import Any, ClassVar
 
 from proc3d.diagnostics import Diagnostic, Source, Span
 from proc3d.ir.types import BOOL, EMPTY, FLOAT, INT, VECTOR, ScalarType, Type
+from proc3d.literals import pcg as format_value  # a value's PCG text, here for its many callers
 
 AttrValue = str | bool | int | float | tuple[float, float, float]
 Value = bool | int | float | tuple[float, float, float]
@@ -137,19 +137,6 @@ def coerce_value(value: Value, t: ScalarType) -> Value:
     assert not isinstance(value, bool)
     v = float(value)
     return (v, v, v)
-
-
-def format_value(value: Value) -> str:
-    """Canonical text of a value: the shortest repr that reads back exactly."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value) or math.isinf(value):
-            return repr(value)
-        return repr(value)
-    return "(" + ", ".join(format_value(v) for v in value) + ")"
 
 
 def format_option(choice: str | bool) -> str:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from proc3d import literals
 from proc3d.diagnostics import Diagnostic, Span
 from proc3d.ir.schema import In, NodeDef, Policy
 from proc3d.ir.types import FLOAT, INT, VECTOR
@@ -98,30 +99,23 @@ def warnings(node: NodeDef, settled: Settled, span: Span | None) -> list[Diagnos
     for inp, v, policy in settled.outside:
         below = _outside(v, inp)[0]
         bound = inp.min if below else inp.max
-        side = f"below its minimum {_num(bound)}" if below else f"above its maximum {_num(bound)}"
+        limit = literals.message(bound)
+        side = f"below its minimum {limit}" if below else f"above its maximum {limit}"
         effect = {
             "empty": f"the {name} is empty, as in Blender",
-            "clamp": f"Blender uses {_num(_clamp(v, inp))}",
+            "clamp": f"Blender uses {literals.message(_clamp(v, inp))}",
             "unchanged": f"the {name} leaves its input unchanged, as in Blender",
             "raw": "Blender computes with it as it is",
         }[policy]
         out.append(
             Diagnostic(
                 CODE,
-                f"{name}: {inp.name} = {_num(v)} is {side}; {effect}",
+                f"{name}: {inp.name} = {literals.message(v)} is {side}; {effect}",
                 span,
-                f"keep the expression that computes {inp.name} at {_num(bound)} or "
+                f"keep the expression that computes {inp.name} at {limit} or "
                 + ("more" if below else "less")
                 + " for every parameter value (narrow the parameters' ranges, or clamp it)",
                 severity="warning",
             )
         )
     return out
-
-
-def _num(v: object) -> str:
-    if isinstance(v, tuple):
-        return "(" + ", ".join(_num(x) for x in v) + ")"
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)

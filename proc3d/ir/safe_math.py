@@ -10,6 +10,8 @@ import math
 import struct
 from collections.abc import Callable
 
+from proc3d import literals
+
 Vec = tuple[float, float, float]
 
 
@@ -176,7 +178,7 @@ def describe(v: object) -> str:
         return f"{v:.3e}".replace("e+", "e")
     if isinstance(v, tuple):
         return "(" + ", ".join(describe(c) for c in v) + ")"
-    return f"{v:.6g}" if isinstance(v, float) else str(v)
+    return literals.message(v)
 
 
 _F32 = struct.Struct("f")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from proc3d.backends.openscad.expressions import literal, number
+from proc3d import literals
 from proc3d.backends.templating import comment
 from proc3d.ir.core import ParamSpec, Program
 
@@ -22,7 +22,7 @@ def step(spec: ParamSpec) -> str:
     values += list(spec.default) if isinstance(spec.default, tuple) else [float(spec.default)]
     while s > 1e-6 and any(abs(v / s - round(v / s)) > 1e-6 for v in values):
         s /= 10
-    return number(float(f"{s:.0e}"))
+    return literals.openscad(float(f"{s:.0e}"))
 
 
 def customizer(program: Program, names: dict[str, str]) -> list[str]:
@@ -35,8 +35,8 @@ def customizer(program: Program, names: dict[str, str]) -> list[str]:
         lines += [f"/* [{title}] */", ""]
         for p in params:
             about = p.display_label + (f": {p.description}" if p.description else "")
-            line = f"{names[p.name]} = {literal(p.default)};"
+            line = f"{names[p.name]} = {literals.openscad(p.default)};"
             if p.min is not None and p.max is not None and p.type.name != "bool":
-                line += f" // [{number(p.min)}:{step(p)}:{number(p.max)}]"
+                line += f" // [{literals.openscad(p.min)}:{step(p)}:{literals.openscad(p.max)}]"
             lines += [f"// {comment(about)}", line, ""]
     return lines

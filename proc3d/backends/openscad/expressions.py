@@ -12,6 +12,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import cast
 
+from proc3d import literals
 from proc3d.backends.openscad.names import CONSTANTS, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import UnsupportedError
 from proc3d.ir import ranges
@@ -23,34 +24,19 @@ from proc3d.ir.types import VECTOR, GeometryType
 # ── literals ─────────────────────────────────────────────────────────────────────────────────
 
 
-def number(v: float | int) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if v == int(v) and abs(v) < 1e15:
-        return str(int(v)) if v != 0 or math.copysign(1, v) > 0 else "0"
-    return repr(float(v))
-
-
-def literal(v: Value) -> str:
-    if isinstance(v, tuple):
-        return "[" + ", ".join(number(c) for c in v) + "]"
-    return number(v)
-
-
 def degrees_literal(v: tuple[float, float, float]) -> str:
     # 12 significant digits: radians(72) converted back reads 72, not 72.00000000000001.
     x, y, z = (float(f"{math.degrees(c):.12g}") for c in v)
-    return literal((x, y, z))
+    return literals.openscad((x, y, z))
 
 
 def _f32_literal(v: Value) -> str:
-    from proc3d.ir.safe_math import f32
+    """A constant as Blender holds it, in float32."""
+    from proc3d.ir.safe_math import f32, f32x3
 
     if isinstance(v, tuple):
-        return "[" + ", ".join(number(f32(c)) for c in v) + "]"
-    return number(f32(v)) if isinstance(v, float) else literal(v)
+        return literals.openscad(f32x3(v))
+    return literals.openscad(f32(v) if isinstance(v, float) else v)
 
 
 # ── expressions ──────────────────────────────────────────────────────────────────────────────
@@ -181,7 +167,7 @@ class ExpressionWriter:
         assert inp is not None
         if inp.below != "clamp" or inp.min is None or self.stays_above(operand, inp.min):
             return self.arg(operand)
-        return f"max({self.arg(operand)}, {number(inp.min)})"
+        return f"max({self.arg(operand)}, {literals.openscad(inp.min)})"
 
     def stays_above(self, operand: Op, low: float) -> bool:
         """Can `operand` never fall below `low`: a constant, or a parameter whose range says so."""
@@ -205,7 +191,7 @@ class ExpressionWriter:
             # One vertex along an axis makes Blender's cube flat: a surface, which no solid shows.
             low = 2 if op.name == "cube" else inp.min
             if not self.stays_above(operand, low):
-                conds.append(f"{self.operand(operand)} >= {number(low)}")
+                conds.append(f"{self.operand(operand)} >= {literals.openscad(low)}")
         return " && ".join(conds)
 
     def operand(self, op: Op) -> str:
@@ -230,7 +216,7 @@ class ExpressionWriter:
     def _expr(self, op: Op) -> Expr:
         n = op.name
         if op.is_const:
-            return Expr(_f32_literal(op.value) if op in self.f32 else literal(op.value), True)
+            return Expr(_f32_literal(op.value) if op in self.f32 else literals.openscad(op.value), True)
         if n == "param":
             return Expr(self.param_names[str(op.attr("name"))], True)
         a = inputs(op)
@@ -311,7 +297,11 @@ class ExpressionWriter:
         """An angle (or Euler vector) in radians, written in degrees for OpenSCAD."""
         if op.is_const:
             v = op.value
-            return degrees_literal(v) if isinstance(v, tuple) else number(float(f"{math.degrees(float(v)):.12g}"))
+            return (
+                degrees_literal(v)
+                if isinstance(v, tuple)
+                else literals.openscad(float(f"{math.degrees(float(v)):.12g}"))
+            )
         if op.name == "math.radians":
             return self.arg(inputs(op).a)
         if op.name == "vector.scale":

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from proc3d import literals
 from proc3d.diagnostics import Diagnostics, Source, Span, merged
 from proc3d.ir.build import result_type
 from proc3d.ir.core import Op, ParamSpec, Program, format_value
@@ -113,10 +114,10 @@ def _check_op(
             v = operand.value
             worst = _outside(v, inp.min, inp.max)
             if worst is not None:
-                v = worst
+                shown = literals.message(worst)  # what Blender would hold (float32), to 6 digits
                 diags.error(
                     "PCG032",
-                    f"{nd.overload or nd.name}: {inp.name}={_show(v)} is outside [{_b(inp.min)}, {_b(inp.max)}]",
+                    f"{nd.overload or nd.name}: {inp.name}={shown} is outside [{_b(inp.min)}, {_b(inp.max)}]",
                     span,
                     f"use a value in the range{f'; the minimum is {_b(inp.min)}' if inp.min is not None else ''}",
                 )
@@ -134,11 +135,6 @@ def _outside(v: object, lo: float | None, hi: float | None) -> float | None:
         if (lo is not None and x < lo) or (hi is not None and x > hi):
             return float(x) if isinstance(v, tuple) else x
     return None
-
-
-def _show(v: float) -> str:
-    # Messages show what Blender would hold (float32) to 6 digits: -0.1, not -0.10000000894069672.
-    return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def _b(v: float | None) -> str:
