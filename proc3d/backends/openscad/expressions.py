@@ -115,14 +115,14 @@ def is_const(op: Op, value: Value) -> bool:
     return op.is_const and op.value == value
 
 
+NO_INPUTS = cast(Bound, ())  # what a builtin binds: it has no operands
+
+
 def inputs(op: Op) -> Bound:
     """The operands of `op` by input name, through its table entry. A builtin (a constant, a
     parameter, `empty`) has none."""
     nd = NODES.get(op.name)
     return nd.bind(op) if nd is not None else NO_INPUTS
-
-
-NO_INPUTS = cast(Bound, ())
 
 
 class ExpressionWriter:
