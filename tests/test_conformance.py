@@ -51,6 +51,8 @@ NODE_CASES = [
     "curve_to_mesh(arc(radius=2, start_angle=30, sweep_angle=-120, resolution=5))",
     "curve_to_mesh(arc(resolution=7, connect_center=true, invert=true))",
     "fill(arc(radius=0.5, sweep_angle=90, resolution=6, connect_center=true))",
+    "fill(arc(sweep_angle=200, resolution=8)) |> extrude(0.2)",
+    "instance(arc(radius=2, sweep_angle=120, resolution=4), cube(size=0.1))",
     "curve_to_mesh(arc(radius=0.5, start_angle=-45, sweep_angle=400, resolution=2), curve_circle(0.1, 5))",
     "cube() |> T(1, 2, 3) |> R(30, 45, 60) |> S(1, 2, 3)",
     "transform(uv_sphere(segments=6, rings=4), translation=(1, 0, 0), rotation=(10, 20, 30), scale=(2, 1, 0.5))",

@@ -18,7 +18,8 @@ from proc3d.ir.types import GeometryType
 @dataclass(frozen=True)
 class CurveInfo:
     """What is statically known of a curve value: its spline kinds (segment: a straight two-point
-    open spline; ring: a circle about the Z axis; closed: any other cyclic spline; other) and
+    open spline; ring: a circle about the Z axis; closed: any other cyclic spline; other: an open
+    arc, say) and
     whether it lies flat in a plane z = const (every transform on it turns only about Z)."""
 
     kinds: frozenset[str]
@@ -86,6 +87,15 @@ class CurveWriter(ExpressionWriter):
             return Expr(f"[[pcg_ring({self.arg(a.radius)}, {self.ranged(op, 'resolution')}), true]]", True), CurveInfo(
                 frozenset({"ring"}), True
             )
+        if n == "arc":
+            self.use("pcg_arc")
+            angles = f"{self.degrees(a.start_angle)}, {self.degrees(a.sweep_angle)}"
+            args = f"{self.arg(a.radius)}, {angles}, {self.ranged(op, 'resolution')}, {self.arg(a.connect_center)}"
+            center = a.connect_center  # with its centre the arc is closed; a parameter may make either
+            shut = (
+                {"closed"} if is_const(center, True) else {"other"} if is_const(center, False) else {"closed", "other"}
+            )
+            return Expr(f"[pcg_arc({args}, {self.arg(a.invert)})]", True), CurveInfo(frozenset(shut), True)
         if n == "curve_line":
             return Expr(f"[[[{self.arg(a.start)}, {self.arg(a.end)}], false]]", True), CurveInfo(
                 frozenset({"segment"}), False

@@ -308,4 +308,8 @@ class ExpressionWriter:
             scaled = inputs(op)
             if scaled.s.is_const and scaled.s.value == DEG2RAD:
                 return self.arg(scaled.a)
+        if op.name == "math.multiply":  # a single angle in degrees, as the lowering converts it
+            times = inputs(op)
+            if times.b.is_const and times.b.value == DEG2RAD:
+                return self.arg(times.a)
         return f"{self.operand(op)} * 180 / PI"

@@ -65,6 +65,14 @@ function pcg_round_even(y) = let(f = floor(y), d = y - f) d > 0.5 || (d == 0.5 &
 //@ pcg_f32v: pcg_f32
 function pcg_f32v(v) = [for (c = v) pcg_f32(c)];
 
+//@ pcg_arc:
+// Blender's Arc (Radius mode) as a spline: n points from `start` over `sweep` degrees (the rest of
+// the circle when inverted); with its centre, one more point and closed.
+function pcg_arc(r, start, sweep, n, center, invert) =
+    let(s = invert ? sweep - 360 : sweep,
+        pts = [for (i = [0 : n - 1]) let(t = start + i * s / (n - 1)) [r * cos(t), r * sin(t), 0]])
+    [center ? concat(pts, [[0, 0, 0]]) : pts, center];
+
 //@ pcg_rotate:
 // Blender's Euler XYZ rotation (X, then Y, then Z) of a point, in degrees, as rotate() does.
 function pcg_rotate(r, p) =
