@@ -249,13 +249,11 @@ class _ToAst(Transformer[Token, Any]):
         (a,) = _vals(c)
         return ast.UnaryOp("not", a, span=_span(c))
 
-    def compare(self, c: list[Any]) -> ast.BinOp:
-        a, op, b = _vals(c)
-        return ast.BinOp(str(op), a, b, span=_span(c))
-
     def binop(self, c: list[Any]) -> ast.BinOp:
         a, op, b = _vals(c)
         return ast.BinOp(str(op), a, b, span=_span(c))
+
+    compare = binop  # `a < b` is a binary operation like `a + b`; the grammar only ranks it lower
 
     def pow(self, c: list[Any]) -> ast.BinOp:
         a, b = _vals(c)

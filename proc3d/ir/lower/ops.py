@@ -63,9 +63,12 @@ class OpBuilder:
         return self.core("vector.scale", [v, const(_DEG)], span)
 
 
+# What to say when a node's result rule refuses its operand types, where the generic line is not enough.
+_TYPE_HINTS = {
+    "switch": "give both branches the same type: two shapes, or two numbers",
+    "join": "join takes shapes only",
+}
+
+
 def _type_hint(node: NodeDef) -> str:
-    if node.name == "switch":
-        return "give both branches the same type: two shapes, or two numbers"
-    if node.name == "join":
-        return "join takes shapes only"
-    return f"docs/nodes.md lists what {node.overload or node.name} takes"
+    return _TYPE_HINTS.get(node.name, f"docs/nodes.md lists what {node.overload or node.name} takes")
