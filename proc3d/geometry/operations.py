@@ -147,27 +147,34 @@ def fill(geo: GeometrySet, mode: str) -> GeometrySet:
     """One n-gon per cyclic spline (mode "ngons"); Blender's n-gon starts at the second point.
 
     Triangle mode fans from that point, which covers the same area as Blender's constrained
-    Delaunay triangulation for convex outlines but not with the same triangles."""
+    Delaunay triangulation for convex outlines but not with the same triangles. Either way the faces
+    look up (+Z), as Blender's do, whichever way the outline runs: a clockwise one (a mirrored
+    rectangle, an arc with a negative sweep) is filled in reverse."""
     if geo.curves is None:
         return GeometrySet()
     splines = [s for s in geo.curves.splines if len(s.points) >= 3]
-    empty = [_no_area(s.points) for s in splines]
-    flat = [s for s, no in zip(splines, empty, strict=True) if not no]
+    areas = [_twice_area(s.points) for s in splines]
+    empty = [_no_area(s.points, a) for s, a in zip(splines, areas, strict=True)]
+    flat = [(s, a < 0) for s, a, no in zip(splines, areas, empty, strict=True) if not no]
     wires = [_collapsed(s.points) for s, no in zip(splines, empty, strict=True) if no]
     if not flat and not wires:
         return GeometrySet()
     meshes = []
     if flat:
-        sizes, corners, parts = _fill_topology(tuple(len(s.points) for s in flat), mode)
-        meshes.append(Mesh(np.concatenate([s.points for s in flat]), sizes, corners, face_part=parts))
+        sizes, corners, parts = _fill_topology(tuple((len(s.points), cw) for s, cw in flat), mode)
+        meshes.append(Mesh(np.concatenate([s.points for s, _ in flat]), sizes, corners, face_part=parts))
     return GeometrySet(mesh=join_meshes([*meshes, *wires]))
 
 
-def _no_area(points: F64) -> bool:
-    """An outline that encloses nothing in XY (a rectangle of height 0, a circle of radius 0)."""
+def _twice_area(points: F64) -> float:
+    """Twice the signed area the outline encloses in XY: negative when it runs clockwise."""
     # The shoelace formula with slices, not np.roll: fill runs on every live edit of an outline.
     x, y = points[:, 0], points[:, 1]
-    twice = float(x[:-1] @ y[1:] - x[1:] @ y[:-1]) + float(x[-1] * y[0] - x[0] * y[-1])
+    return float(x[:-1] @ y[1:] - x[1:] @ y[:-1]) + float(x[-1] * y[0] - x[0] * y[-1])
+
+
+def _no_area(points: F64, twice: float) -> bool:
+    """An outline that encloses nothing in XY (a rectangle of height 0, a circle of radius 0)."""
     xy = points[:, :2]
     extent = float((xy.max(axis=0) - xy.min(axis=0)).max())
     return abs(twice) / 2 <= 1e-9 * max(extent * extent, 1e-30)
@@ -189,11 +196,14 @@ def _collapsed(points: F64) -> Mesh:
 
 
 @bounded_cache()
-def _fill_topology(lengths: tuple[int, ...], mode: str) -> tuple[I64, I64, I64]:
+def _fill_topology(outlines: tuple[tuple[int, bool], ...], mode: str) -> tuple[I64, I64, I64]:
+    """Faces for outlines of the given (length, clockwise), their points in order."""
     faces: list[list[int]] = []
     offset = 0
-    for n in lengths:
+    for n, clockwise in outlines:
         ring = [offset + (i + 1) % n for i in range(n)]
+        if clockwise:  # the same first corner, the other way round
+            ring = ring[:1] + ring[:0:-1]
         if mode == "ngons":
             faces.append(ring)
         else:
