@@ -54,12 +54,19 @@ def check(source: str, filename: str = "<input>") -> Program:
 
 
 def compile(
-    source: str, target: str, params: Mapping[str, object] | None = None, filename: str = "<input>"
+    source: str,
+    target: str,
+    params: Mapping[str, object] | None = None,
+    filename: str = "<input>",
+    unsupported: str = "error",
 ) -> str | bytes:
-    """Compile PCG text to a target's output. `params` override parameter values (checked)."""
+    """Compile PCG text to a target's output. `params` override parameter values (checked).
+    `unsupported` says what a node the target cannot express does: "error" (PCG340, the default),
+    "warn" (baked into a mesh where its inputs are constant, with a PCG340 warning; still an
+    error where it depends on a parameter) or "ignore" (the same, without the warning)."""
     from proc3d.driver import compile as _compile
 
-    return _compile(source, target, params, filename)
+    return _compile(source, target, params, filename, unsupported)
 
 
 def load(path: str, vertex_limit: int | None = None, face_limit: int | None = None) -> Model:

@@ -119,12 +119,18 @@ def cmd_compile(argv: Sequence[str]) -> int:
     p.add_argument("-o", "--output", help="output file (default: standard output)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter")
     p.add_argument(
+        "--unsupported",
+        choices=("error", "warn", "ignore"),
+        default="error",
+        help="a node the target cannot express: error (PCG340, the default); warn: bake it into a mesh where its "
+        "inputs are constant, with a warning; ignore: the same, silently (a node depending on a parameter stays "
+        "an error)",
+    )
+    p.add_argument(
         "--blend", metavar="OUT.blend", help="with --target blender: also run the script in Blender, save a .blend"
     )
     args = p.parse_args(argv)
     sets = _parse_sets(args.set, p)
-    if args.blend and args.target != "blender":
-        p.error("--blend goes with --target blender")
 
     def run() -> int:
         from proc3d import backends
@@ -137,22 +143,24 @@ def cmd_compile(argv: Sequence[str]) -> int:
                 assert tgt is not None
                 print(f"{name:10} {tgt.description}")
             return 0
-        source = read_source(args.file)
         target = backends.for_output(args.target, args.output)  # `-o x.glb`: the glb target
         tgt = backends.get(target)
+        blend = tgt.writers.get(".blend") if tgt is not None and args.blend else None
+        if args.blend and tgt is not None and blend is None:
+            makers = [t for _, t, ext, _ in backends.output_forms() if ext == ".blend"]
+            p.error(f"--blend goes with --target {' or '.join(makers)}")
+        source = read_source(args.file)
         if tgt is None:
             raise unknown_target(target, source)
-        program, out = compile_program(source, target, sets)
+        program, out = compile_program(source, target, sets, unsupported=args.unsupported)
         _print_warnings(program.warnings, source)
-        writer = backends.writer_for(tgt, args.output)  # `-o x.usdz`: the usd target's other forms
+        writer = backends.writer_for(tgt, args.output)  # `-o x.usdz`, `-o x.blend`: the target's other forms
         if writer is not None and args.output:
             writer(program, out, args.output)
         elif args.output or not args.blend:
             write_output(args.output or "-", out)  # `-o -`, or no -o: standard output
-        if args.blend:
-            from proc3d.render import save_blend
-
-            save_blend(program, str(out), args.blend)
+        if blend is not None:
+            blend(program, out, args.blend)  # `--blend x.blend`: as `-o x.blend`, beside the script
             print(f"wrote {_shown(args.blend)}", file=sys.stderr)
         return 0
 

@@ -7,6 +7,7 @@ import gc
 from collections.abc import Iterator, Mapping
 
 from proc3d import backends
+from proc3d.backends import support
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError, Source, Span, merged, too_deep
 from proc3d.ir import compute, ranges
 from proc3d.ir.core import Program
@@ -154,15 +155,25 @@ def unknown_target(name: str, source: Source | None) -> PCGError:
 
 
 def compile_program(
-    source: Source, target: str, params: Mapping[str, object] | None = None, after: str | None = None
+    source: Source,
+    target: str,
+    params: Mapping[str, object] | None = None,
+    after: str | None = None,
+    unsupported: str = "error",
 ) -> tuple[Program, str | bytes]:
+    """`unsupported` is what a node the target cannot express does (proc3d.backends.support):
+    "error" (PCG340), "warn" (baked where its inputs are constant, with a warning) or "ignore"."""
     if backends.get(target) is None:
         raise unknown_target(target, source)
-    return compile_lowered(lower_source(source), target, params, after)
+    return compile_lowered(lower_source(source), target, params, after, unsupported)
 
 
 def compile_lowered(
-    program: Program, target: str, params: Mapping[str, object] | None = None, after: str | None = None
+    program: Program,
+    target: str,
+    params: Mapping[str, object] | None = None,
+    after: str | None = None,
+    unsupported: str = "error",
 ) -> tuple[Program, str | bytes]:
     """compile_program from a program lower_source made: Programs are immutable, so one lowering
     serves every target."""
@@ -177,6 +188,8 @@ def compile_lowered(
     )
     with gc_paused(), nesting_guard(program):
         program = run_pipeline(program, opts)
+        if after is None:
+            program = support.check(tgt, program, unsupported)  # one PCG340 per refused node
     if tgt.sliders:
         program = program.with_(warnings=program.warnings + tuple(_unbounded_sliders(program, target)))
     with nesting_guard(program):
@@ -198,9 +211,13 @@ def _unbounded_sliders(program: Program, target: str) -> list[Diagnostic]:
 
 
 def compile(
-    text: str, target: str, params: Mapping[str, object] | None = None, filename: str = "<input>"
+    text: str,
+    target: str,
+    params: Mapping[str, object] | None = None,
+    filename: str = "<input>",
+    unsupported: str = "error",
 ) -> str | bytes:
-    return compile_program(Source(text, filename), target, params)[1]
+    return compile_program(Source(text, filename), target, params, unsupported=unsupported)[1]
 
 
 __all__ = [

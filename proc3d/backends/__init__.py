@@ -1,14 +1,26 @@
 """Compile targets. Each target is one module, loaded only when it is asked for (import time matters:
-`pcgc --help` must not pull in bpy, pxr or trimesh)."""
+`pcgc --help` must not pull in bpy, pxr or trimesh).
+
+The contract (docs/contributing.md, "Adding a target"): a `Target` names its output, says which
+nodes it expresses itself (`native`), which it cannot express at all (`supports`, checked before
+emitting by `proc3d.backends.support`, one PCG340 per refused node) and which other files its
+writers make (`writers`, by extension). Built-in targets are listed in `_MODULES`; a third-party
+package adds one through the `proc3d.targets` entry-point group (name = "module:ATTRIBUTE").
+"""
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-from proc3d.ir.core import Program
+from proc3d.ir.core import Op, Program
+
+if TYPE_CHECKING:
+    from importlib.metadata import EntryPoint
+
+ENTRY_POINTS = "proc3d.targets"  # the entry-point group third-party targets register in
 
 
 class Emitter(Protocol):
@@ -20,6 +32,19 @@ class Writer(Protocol):
     (`.usdc`, `.usdz`), whole or not at all."""
 
     def __call__(self, program: Program, output: str | bytes, path: str, /) -> None: ...
+
+
+@dataclass(frozen=True)
+class Reason:
+    """Why a target cannot express a node: `why` completes "target T cannot express 'node': …";
+    `hint` says what to write instead."""
+
+    why: str
+    hint: str = ""
+
+
+def supports_everything(op: Op) -> Reason | None:
+    return None
 
 
 @dataclass(frozen=True)
@@ -35,6 +60,12 @@ class Target:
     writers: Mapping[str, Writer] = field(default_factory=dict)
     # ... or that another target writes (`--target gltf -o x.glb` is the glb target).
     retarget: Mapping[str, str] = field(default_factory=dict)
+    # Whether the target expresses a node of the legalized program: None, or why not. It sees the
+    # op with its operands (an op carries them), never the program: what it answers is the node's.
+    supports: Callable[[Op], Reason | None] = supports_everything
+    # The emitter writes a `baked` op (proc3d.backends.support.baked_mesh: a constant mesh), so a
+    # refused node whose inputs are all constant can be baked (`unsupported="warn"`).
+    holds_baked: bool = False
 
 
 # name -> (module, attribute holding its Target)
@@ -53,7 +84,7 @@ _MODULES: dict[str, tuple[str, str]] = {
 
 
 def available() -> list[str]:
-    return sorted(_MODULES)
+    return sorted(_MODULES.keys() | _plugins().keys())
 
 
 def for_output(name: str, path: str | None) -> str:
@@ -91,7 +122,32 @@ def _extension(path: str) -> str:
 def get(name: str) -> Target | None:
     entry = _MODULES.get(name)
     if entry is None:
-        return None
+        plugin = _plugins().get(name)
+        return None if plugin is None else _load_plugin(name, plugin)
     module, attr = entry
     target: Target = getattr(importlib.import_module(module), attr)
+    return target
+
+
+def _plugins() -> dict[str, EntryPoint]:
+    """Targets other packages register (`[project.entry-points."proc3d.targets"]`); a built-in's
+    name stays the built-in's. Read on each call: cheap, and a test can install a distribution."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINTS) if ep.name not in _MODULES}
+
+
+def _load_plugin(name: str, plugin: EntryPoint) -> Target:
+    # Another package's code: whatever goes wrong loading it is a diagnostic, not a traceback.
+    from proc3d.diagnostics import Diagnostic, PCGError
+
+    try:
+        target = plugin.load()
+        why = "" if isinstance(target, Target) and target.name == name else f"is not a Target named '{name}'"
+    except Exception as err:  # an import error, or anything its module raises
+        why = f"does not load: {type(err).__name__}: {err}"
+    if why:
+        hint = f'the package registering it in [project.entry-points."{ENTRY_POINTS}"] must fix {plugin.value}'
+        raise PCGError([Diagnostic("PCG300", f"target '{name}' ({plugin.value}) {why}", None, hint)])
+    assert isinstance(target, Target)
     return target

@@ -12,7 +12,7 @@ import pathlib
 from typing import Any
 
 from proc3d.backends import Target
-from proc3d.backends.blender_graph import blender_graph
+from proc3d.backends.blender_graph import blender_graph, supports
 from proc3d.backends.templating import Code, generated_by, render
 from proc3d.ir.core import Program
 
@@ -56,6 +56,14 @@ def emit(program: Program) -> str:
     )
 
 
+def write_blend(program: Program, output: str | bytes, path: str, /) -> None:
+    """`-o x.blend`: the script run in Blender (the bpy wheel's environment), saved as a .blend
+    holding the object with its Geometry Nodes modifier; whole or not at all (PCG310 says why)."""
+    from proc3d.render import save_blend  # runs Blender in a subprocess: only when asked
+
+    save_blend(program, str(output), path)
+
+
 TARGET = Target(
     name="blender",
     description="Blender Python building a Geometry Nodes group; parameters are modifier inputs",
@@ -64,4 +72,6 @@ TARGET = Target(
     native=frozenset(),
     emit=emit,
     sliders=True,
+    supports=supports,
+    writers={".blend": write_blend},  # the extension asks for the script run and saved by Blender
 )

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from proc3d.ir.core import Op, Program, Value
+from proc3d.backends import Reason
+from proc3d.backends.generator import Generator
+from proc3d.backends.support import Expresses, check
+from proc3d.ir.core import BUILTINS, Op, Program, Value
 from proc3d.ir.passes import PipelineOptions, run_pipeline
 from proc3d.ir.table import NODES
 from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType
@@ -51,21 +54,42 @@ def output_socket(op: Op) -> str | int:
     return nd.blender.output
 
 
-def blender_graph(program: Program) -> dict[str, Any]:
-    """The graph of a program; nodes without a single Blender node are legalized away first."""
-    program = run_pipeline(program, PipelineOptions(native=frozenset()))
-    ids: dict[Op, str] = {}
-    nodes: list[dict[str, Any]] = []
-    depth: dict[Op, int] = {}
-    column_height: dict[int, float] = {}
-    for op in program.body:
-        if op.name in ("const", "param", "empty"):
-            depth[op] = 0
-            continue
+def supports(op: Op) -> Reason | None:
+    """What the blender and infinigen targets express: every node with its own Blender node (the
+    legalized program has nothing else: a node without one is lowered to nodes with one)."""
+    if op.name in BUILTINS or NODES[op.name].blender is not None:
+        return None
+    return Reason("it has no Blender node, and no lowering to nodes that have one")
+
+
+BLENDER_NODES = Expresses("blender", supports)
+
+
+class GraphBuilder(Generator[None]):
+    """One node entry per op, read off the table; `node_<name>` where a node says more than that."""
+
+    def __init__(self, program: Program) -> None:
+        super().__init__(program)
+        self.ids: dict[Op, str] = {}
+        self.nodes: list[dict[str, Any]] = []
+        self.depth: dict[Op, int] = {}
+        self.column_height: dict[int, float] = {}
+
+    def node_const(self, op: Op) -> None:
+        self.depth[op] = 0  # an input value, a group input or nothing: no node of its own
+
+    node_param = node_empty = node_const
+
+    def node_switch(self, op: Op) -> None:
+        self.default(op)
+        self.nodes[-1]["props"].append({"prop": "input_type", "value": _switch_type(op)})
+
+    def default(self, op: Op) -> None:
         nd = NODES[op.name]
         bl = nd.blender
-        assert bl is not None, f"{op.name} has no Blender node; legalize should have lowered it"
-        ids[op] = f"n{len(nodes)}"
+        assert bl is not None, op.name  # supports() refused it before
+        ids, depth, column_height = self.ids, self.depth, self.column_height
+        ids[op] = f"n{len(self.nodes)}"
         # Layout: a column per depth (longest path from an input), stacked by estimated height.
         depth[op] = 1 + max((depth[o] for o in op.operands), default=0)
         col = depth[op]
@@ -83,8 +107,6 @@ def blender_graph(program: Program) -> dict[str, Any]:
                 if opt.menu is not None:
                     entry.update(menu=opt.menu[0], label=opt.menu_label(choice))
                 props.append(entry)
-        if op.name == "switch":
-            props.append({"prop": "input_type", "value": _switch_type(op)})
         inputs: list[dict[str, Any]] = [{"socket": s, "value": _json_value(v), "fixed": True} for s, v in bl.fixed]
         declared = [nd.inputs[0]] * len(op.operands) if nd.variadic else list(nd.inputs)
         hidden = {name for option, values, name in bl.hidden if op.attr(option) in values}
@@ -105,17 +127,26 @@ def blender_graph(program: Program) -> dict[str, Any]:
                 if nd.variadic or any(target == socket for _, _, _, target in bl.reroute):
                     entry["multi"] = True  # several links into one multi-input socket
                 inputs.append(entry)
-        nodes.append(
+        self.nodes.append(
             {
                 "id": ids[op],
                 "idname": bl.idname,
-                "label": program.names.get(op, ""),
+                "label": self.program.names.get(op, ""),
                 "props": props,
                 "inputs": inputs,
                 "location": location,
                 "size": (_NODE_WIDTH, height),
             }
         )
+
+
+def blender_graph(program: Program) -> dict[str, Any]:
+    """The graph of a program; nodes without a single Blender node are legalized away first."""
+    program = run_pipeline(program, PipelineOptions(native=frozenset()))
+    program = check(BLENDER_NODES, program)  # PCG340 for what has no Blender node (render comes here too)
+    builder = GraphBuilder(program)
+    builder.run()
+    ids, nodes, column_height = builder.ids, builder.nodes, builder.column_height
     params = [
         {
             "name": p.name,

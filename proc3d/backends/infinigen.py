@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from proc3d.backends import Target
-from proc3d.backends.blender_graph import blender_graph
+from proc3d.backends.blender_graph import blender_graph, supports
 from proc3d.backends.templating import Code, generated_by, ident, py, render, unique_names
 from proc3d.ir.core import Program
 
@@ -125,4 +125,5 @@ TARGET = Target(
     native=frozenset(),
     emit=emit,
     sliders=True,
+    supports=supports,
 )
