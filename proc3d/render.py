@@ -7,6 +7,7 @@ pipeline renders for captioning). Blender runs from its cached environment, tool
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pathlib
@@ -89,6 +90,11 @@ def _blender_to_file(program: Program, args: Callable[[str], list[str]], out_pat
             d = Diagnostics(program.source)
             d.error("PCG310", f"Blender could not {what}: {err}", None, hint)
             raise PCGError(d.items, program.source) from None
+        finally:
+            # Saving over a file, Blender keeps the old one as NAME1 (its save_version backup):
+            # here that is only the empty temporary file, which must not be left beside the output.
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(tmp + "1")
         if run.returncode != 0 or not os.path.isfile(tmp) or not os.path.getsize(tmp):
             d = Diagnostics(program.source)
             tail = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["no output"]

@@ -258,3 +258,46 @@ def test_blend_file_and_running_twice(tmp_path, blender_python):
     )
     out = subprocess.run([blender_python, "-c", probe], capture_output=True, text=True, timeout=600, check=True)
     assert out.stdout.strip().splitlines()[-1] == "['table'] ['table'] 424"
+
+
+# ── the .blend writer ────────────────────────────────────────────────────────────────────────
+
+
+def test_dash_o_blend_writes_a_blend_with_the_object_and_its_modifier(tmp_path, blender_python):
+    # `-o x.blend` is the blender target's writer (backends/blender.py), not the CLI's: the script
+    # runs in Blender and the file is saved whole. Opened again, it holds the object, its Geometry
+    # Nodes modifier with the program's group, and the parameters as the modifier's inputs.
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "table.blend"
+    env = {**os.environ, "PROC3D_BLENDER_PYTHON": blender_python}
+    table = ROOT / "examples" / "table.pcg"
+    run = subprocess.run(
+        [sys.executable, "-m", "proc3d.cli", str(table), "--target", "blender", "-o", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert out.stat().st_size > 0 and [p.name for p in tmp_path.iterdir()] == ["table.blend"]
+    probe = (
+        "import bpy, json, sys\n"
+        "bpy.ops.wm.open_mainfile(filepath=sys.argv[1])\n"
+        "obj = bpy.data.objects['table']\n"
+        "mod = obj.modifiers['PCG']\n"
+        "group = mod.node_group\n"
+        "inputs = [i.name for i in group.interface.items_tree if getattr(i, 'in_out', '') == 'INPUT']\n"
+        "mesh = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()\n"
+        "print(json.dumps({'type': mod.type, 'group': group.name, 'inputs': inputs, 'verts': len(mesh.vertices)}))\n"
+    )
+    seen = subprocess.run(
+        [blender_python, "-c", probe, str(out)], capture_output=True, text=True, timeout=600, check=True
+    )
+    found = json.loads(seen.stdout.strip().splitlines()[-1])
+    prog = check_source(Source(table.read_text(), str(table)))
+    assert found["type"] == "NODES" and found["group"] == "table"
+    assert [p.name for p in prog.params] == [i for i in found["inputs"] if i != "Geometry"]
+    assert found["verts"] == len(evaluate(prog).vertices)
