@@ -403,7 +403,7 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry(
         "PCG340",
         "the target cannot express a node",
-        'OpenSCAD models solids: a surface without volume (a grid, an unextruded fill or filled circle, a cylinder or cone with fill="none", an open sweep), an extrusion of faces that are not flat in the XY plane, a sweep along anything but straight lines and circles about Z, instancing on the points of a solid, and an ico_sphere with non-constant subdivisions are refused, one diagnostic per node; nothing is written. docs/targets.md lists what each node becomes. Here the program is compiled with `--target openscad`, and a grid is a flat surface.',
+        'A target declares which nodes it cannot express, and one check before it emits refuses each of them the same way, whatever the target: one diagnostic per node, naming the node and the target, saying why, at the node; nothing is written. Only OpenSCAD refuses nodes today: it models solids, so a surface without volume (a grid, an unextruded fill or filled circle, a cylinder or cone with fill="none", an open sweep), an extrusion of faces that are not flat in the XY plane, a sweep along anything but straight lines and circles about Z, instancing on the points of a solid, and an ico_sphere with non-constant subdivisions are refused. With `--unsupported warn` (or `ignore`, silently) a refused node whose inputs are all constant is baked into a mesh instead, with a PCG340 warning; one that depends on a parameter stays an error, since baking would freeze its slider. docs/targets.md lists what each node becomes. Here the program is compiled with `--target openscad`, and a grid is a flat surface.',
         "in w = 1.0 [0.5, 2]\nout grid(size_x=w)\n",
         kind="openscad",
     ),
