@@ -55,15 +55,20 @@ TARGET = Target(
 """
 
 
+def distribution(folder: pathlib.Path, monkeypatch: pytest.MonkeyPatch, name: str, entry: str) -> None:
+    """An installed distribution (a .dist-info on sys.path) registering `entry` in proc3d.targets."""
+    info = folder / f"{name}-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n", encoding="utf-8")
+    (info / "entry_points.txt").write_text(f"[proc3d.targets]\n{entry}\n", encoding="utf-8")
+    monkeypatch.syspath_prepend(str(folder))
+
+
 @pytest.fixture
 def plugin(tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch) -> str:
-    """A distribution on sys.path registering the target `boxes` in the proc3d.targets group."""
+    """The target `boxes`, as a third-party package ships it."""
     (tmp_path / "boxes_target.py").write_text(PLUGIN, encoding="utf-8")
-    info = tmp_path / "boxes_target-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: boxes-target\nVersion: 1.0\n", encoding="utf-8")
-    (info / "entry_points.txt").write_text("[proc3d.targets]\nboxes = boxes_target:TARGET\n", encoding="utf-8")
-    monkeypatch.syspath_prepend(str(tmp_path))
+    distribution(tmp_path, monkeypatch, "boxes_target", "boxes = boxes_target:TARGET")
     return "boxes"
 
 
@@ -76,21 +81,13 @@ def test_a_third_party_target_is_found_through_its_entry_point_and_compiled_to(p
 
 
 def test_a_plugin_cannot_shadow_a_built_in_target(tmp_path, monkeypatch):
-    info = tmp_path / "evil-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: evil\nVersion: 1.0\n", encoding="utf-8")
-    (info / "entry_points.txt").write_text("[proc3d.targets]\nblender = nowhere:TARGET\n", encoding="utf-8")
-    monkeypatch.syspath_prepend(str(tmp_path))
+    distribution(tmp_path, monkeypatch, "evil", "blender = nowhere:TARGET")
     blender = backends.get("blender")
     assert blender is not None and blender.description.startswith("Blender Python")
 
 
 def test_a_broken_plugin_is_a_diagnostic(tmp_path, monkeypatch):
-    info = tmp_path / "broken-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken\nVersion: 1.0\n", encoding="utf-8")
-    (info / "entry_points.txt").write_text("[proc3d.targets]\nbroken = no_such_module:TARGET\n", encoding="utf-8")
-    monkeypatch.syspath_prepend(str(tmp_path))
+    distribution(tmp_path, monkeypatch, "broken", "broken = no_such_module:TARGET")
     with pytest.raises(PCGError) as err:
         proc3d.compile("out cube()\n", "broken")
     [d] = err.value.diagnostics
