@@ -208,3 +208,17 @@ def test_generator_dispatches_by_node_and_defaults_the_rest():
     got = list(Names(program).run().values())
     assert "box" in got and "cube" not in got and "transform" in got and "param" in got
     assert any(op.name == "vector.add" for op in program.body) and "plus" in got and "vector.add" not in got
+
+
+@pytest.mark.parametrize("name", ["obj", "gltf", "usd"])
+def test_a_node_the_evaluator_cannot_compute_is_the_mesh_targets_pcg340(name, monkeypatch):
+    # The mesh targets support what the reference evaluator computes: a node without a kernel is
+    # refused by the same check, at the node, before the evaluator runs (not PCG400 from inside it).
+    from proc3d.geometry.kernels import KERNELS
+
+    monkeypatch.delitem(KERNELS, "uv_sphere")
+    with pytest.raises(PCGError) as err:
+        proc3d.compile("a = cube()\nb = uv_sphere()\nout join(a, b)\n", name)
+    [d] = err.value.diagnostics
+    assert d.code == "PCG340" and d.span is not None and (d.span.line, d.span.col) == (2, 5)
+    assert d.message == f"target {name} cannot express 'uv_sphere': the reference evaluator cannot compute it"

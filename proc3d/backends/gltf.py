@@ -18,6 +18,7 @@ import numpy as np
 
 from proc3d import __version__
 from proc3d.backends import Target
+from proc3d.backends.support import evaluated
 from proc3d.geometry.data import I64, Mesh, triangulate
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Program
@@ -129,5 +130,6 @@ GLTF = Target(
     frozenset(),
     emit_gltf,
     retarget={".glb": "glb"},  # the extension picks glTF's binary form
+    supports=evaluated,
 )
-GLB = Target("glb", "binary glTF 2.0 (as gltf)", ".glb", True, frozenset(), emit_glb)
+GLB = Target("glb", "binary glTF 2.0 (as gltf)", ".glb", True, frozenset(), emit_glb, supports=evaluated)

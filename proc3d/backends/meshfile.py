@@ -8,6 +8,7 @@ for the convex faces the primitives, fills of convex outlines and sweeps make; a
 from __future__ import annotations
 
 from proc3d.backends import Target
+from proc3d.backends.support import evaluated
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Program
 from proc3d.optional import require
@@ -28,6 +29,7 @@ def _target(name: str, description: str) -> Target:
         baked=True,
         native=frozenset(),
         emit=lambda program: _export(program, name),
+        supports=evaluated,
     )
 
 

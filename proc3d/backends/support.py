@@ -52,6 +52,17 @@ class Expresses:
     holds_baked: bool = False
 
 
+def evaluated(op: Op) -> Reason | None:
+    """`supports` of the targets written from the reference evaluator's mesh (obj, stl, ply, gltf,
+    glb, usd): what the evaluator computes, which is every node once legalized."""
+    from proc3d.backends import Reason
+    from proc3d.geometry.evaluate import computes
+
+    if computes(op):
+        return None
+    return Reason("the reference evaluator cannot compute it", "the `ir` target still compiles the program")
+
+
 def refusals(target: Contract, program: Program) -> list[tuple[Op, Reason]]:
     """The live ops `target` cannot express, in program order, each with its reason."""
     found = []

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from proc3d.backends import Target
+from proc3d.backends.support import evaluated
 from proc3d.backends.templating import Code, generated_by, render, unique_names, usd_string
 from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
@@ -403,4 +404,5 @@ TARGET = Target(
     native=frozenset(),
     emit=emit,
     writers={".usdc": _binary, ".usdz": _binary},  # the extension picks the USD format
+    supports=evaluated,  # what it does not write as a gprim or an instancer is the evaluator's mesh
 )

@@ -31,14 +31,14 @@ from proc3d.geometry.data import EMPTY, Curves, GeometrySet, Instances, Mesh, No
 from proc3d.geometry.kernels import KERNELS, Kernel
 from proc3d.geometry.operations import realize
 from proc3d.ir import compute, ranges
-from proc3d.ir.core import Op, Program, Value
+from proc3d.ir.core import BUILTINS, Op, Program, Value
 from proc3d.ir.passes import dce, fold, legalize
 from proc3d.ir.safe_math import F32_MAX, as_socket
 from proc3d.ir.table import NODES
 from proc3d.ir.types import ScalarType
 from proc3d.optional import MissingLibraryError
 
-__all__ = ["DEFAULT_FACE_LIMIT", "DEFAULT_VERTEX_LIMIT", "Evaluator", "evaluate", "prepare"]
+__all__ = ["DEFAULT_FACE_LIMIT", "DEFAULT_VERTEX_LIMIT", "Evaluator", "computes", "evaluate", "prepare"]
 
 
 def prepare(program: Program) -> Program:
@@ -298,6 +298,14 @@ def label(geo: GeometrySet, name: str) -> GeometrySet:
         curves = Curves(tuple(s if s.part else replace(s, part=name) for s in curves.splines))
     inst = tuple(Instances(label(i.geometry, name), i.transforms) for i in geo.instances)
     return GeometrySet(mesh, curves, inst)
+
+
+def computes(op: Op) -> bool:
+    """Whether the evaluator computes an op of a legalized program: the inputs, a value node (its
+    fold), `switch`, or a geometry node with a kernel. What the targets made from its mesh support."""
+    if op.name in BUILTINS or op.name == "switch" or op.name in KERNELS:
+        return True
+    return op.name in NODES and NODES[op.name].fold is not None
 
 
 def evaluate(
