@@ -222,3 +222,26 @@ def test_a_node_the_evaluator_cannot_compute_is_the_mesh_targets_pcg340(name, mo
     [d] = err.value.diagnostics
     assert d.code == "PCG340" and d.span is not None and (d.span.line, d.span.col) == (2, 5)
     assert d.message == f"target {name} cannot express 'uv_sphere': the reference evaluator cannot compute it"
+
+
+def test_a_refused_node_inside_a_baked_one_is_baked_with_it(plugin):
+    # boxes refuses cylinders; this one the transform around one too: only the outer node is baked.
+    import dataclasses
+
+    from proc3d.backends import Reason
+
+    boxes = backends.get(plugin)
+    assert boxes is not None
+
+    def strict(op: Op) -> Reason | None:
+        return Reason("no moves") if op.name == "transform" else boxes.supports(op)
+
+    target = dataclasses.replace(boxes, supports=strict)
+    text = "c = cylinder(vertices=4)\nmoved = c |> T(0, 0, 1)\nout join(moved, cube())\n"
+    program = check_source(proc3d.diagnostics.Source(text, "x.pcg"))
+    with pytest.raises(PCGError) as err:
+        check(target, program, "error")
+    assert [d.span.line for d in err.value.diagnostics if d.span] == [1, 2]  # both, in program order
+    baked = check(target, program, "warn")
+    assert [op.attr("node") for op in baked.body if op.name == "baked"] == ["transform"]
+    assert [w.span.line for w in baked.warnings if w.span] == [2]

@@ -37,10 +37,11 @@ class Writer(Protocol):
 @dataclass(frozen=True)
 class Reason:
     """Why a target cannot express a node: `why` completes "target T cannot express 'node': …";
-    `hint` says what to write instead."""
+    `hint` says what to write instead; `bakeable`, whether the node's mesh baked would do."""
 
     why: str
     hint: str = ""
+    bakeable: bool = True  # False: its baked mesh would not express it either (a surface is no solid)
 
 
 def supports_everything(op: Op) -> Reason | None:

@@ -84,15 +84,15 @@ def check(target: Contract, program: Program, unsupported: str = "error") -> Pro
     errors: list[Diagnostic] = []
     warnings: list[Diagnostic] = []
     baked: dict[Op, Op] = {}
-    for op, reason in refused:
+    for op, reason in reversed(refused):  # users first: a node inside a baked subtree goes with it
         if any(op in toposort([b]) for b in baked):
-            continue  # inside a subtree already baked whole
+            continue
         message = f"target {target.name} cannot express '{op.name}': {reason.why}"
         span = span_of(program, op)
         if unsupported == "error":
             errors.append(Diagnostic("PCG340", message, span, reason.hint or None))
             continue
-        bake = _why_not_baked(target, op) or _bake(program, op)
+        bake = _why_not_baked(target, op, reason) or _bake(program, op)
         if isinstance(bake, str):
             errors.append(Diagnostic("PCG340", f"{message}; {bake}", span, reason.hint or None))
             continue
@@ -103,7 +103,7 @@ def check(target: Contract, program: Program, unsupported: str = "error") -> Pro
     if errors:
         raise PCGError(sorted(errors, key=_position), program.source)
     out = substitute(program, baked)
-    return out.with_(warnings=out.warnings + tuple(warnings))
+    return out.with_(warnings=out.warnings + tuple(sorted(warnings, key=_position)))
 
 
 def span_of(program: Program, op: Op) -> Span | None:
@@ -134,7 +134,7 @@ def _position(d: Diagnostic) -> tuple[int, int]:
     return (d.span.line, d.span.col) if d.span is not None else (0, 0)
 
 
-def _why_not_baked(target: Contract, op: Op) -> str:
+def _why_not_baked(target: Contract, op: Op, reason: Reason) -> str:
     params = sorted({str(o.attr("name")) for o in toposort([op]) if o.name == "param"})
     if params:
         names = ", ".join(f"'{p}'" for p in params)
@@ -142,6 +142,8 @@ def _why_not_baked(target: Contract, op: Op) -> str:
         return f"it depends on parameter{'s' if len(params) > 1 else ''} {names}, and baking it would freeze {sliders}"
     if not target.holds_baked:
         return f"target {target.name} cannot hold a baked mesh either"
+    if not reason.bakeable:
+        return "baking it into a mesh would not express it either"
     if not isinstance(op.type, GeometryType):
         return "only geometry can be baked, and it is a value"
     return ""
