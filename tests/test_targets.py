@@ -245,3 +245,27 @@ def test_a_refused_node_inside_a_baked_one_is_baked_with_it(plugin):
     baked = check(target, program, "warn")
     assert [op.attr("node") for op in baked.body if op.name == "baked"] == ["transform"]
     assert [w.span.line for w in baked.warnings if w.span] == [2]
+
+
+def test_a_refusal_that_depends_on_the_use_comes_from_supports_in():
+    # A grid is fine as points to instance on, but not as a part: only the program can tell.
+    from proc3d.backends import Reason
+    from proc3d.backends.support import Expresses
+
+    def parts_are_not_grids(program):
+        return {
+            o: Reason("a grid is a flat surface")
+            for op in program.live()
+            if op.name == "join"
+            for o in op.operands
+            if o.name == "grid"
+        }
+
+    contract = Expresses("solids", lambda op: None, parts_are_not_grids)
+    ok = check_source(proc3d.diagnostics.Source("out instance(grid(), cube(size=0.1))\n", "x.pcg"))
+    assert check(contract, ok) is ok
+    bad = check_source(proc3d.diagnostics.Source("g = grid()\nout join(cube(), g)\n", "x.pcg"))
+    with pytest.raises(PCGError) as err:
+        check(contract, bad)
+    [d] = err.value.diagnostics
+    assert d.message == "target solids cannot express 'grid': a grid is a flat surface" and d.span.line == 1

@@ -64,6 +64,9 @@ class Target:
     # Whether the target expresses a node of the legalized program: None, or why not. It sees the
     # op with its operands (an op carries them), never the program: what it answers is the node's.
     supports: Callable[[Op], Reason | None] = supports_everything
+    # What depends on how the program uses a node, not on the node alone (OpenSCAD: a grid is faces
+    # to extrude, but no solid): the refused ops of a whole program, with their reasons.
+    supports_in: Callable[[Program], Mapping[Op, Reason]] | None = None
     # The emitter writes a `baked` op (proc3d.backends.support.baked_mesh: a constant mesh), so a
     # refused node whose inputs are all constant can be baked (`unsupported="warn"`).
     holds_baked: bool = False

@@ -40,6 +40,8 @@ class Contract(Protocol):
     @property
     def supports(self) -> Callable[[Op], Reason | None]: ...
     @property
+    def supports_in(self) -> Callable[[Program], Mapping[Op, Reason]] | None: ...
+    @property
     def holds_baked(self) -> bool: ...
 
 
@@ -49,6 +51,7 @@ class Expresses:
 
     name: str
     supports: Callable[[Op], Reason | None]
+    supports_in: Callable[[Program], Mapping[Op, Reason]] | None = None
     holds_baked: bool = False
 
 
@@ -65,9 +68,10 @@ def evaluated(op: Op) -> Reason | None:
 
 def refusals(target: Contract, program: Program) -> list[tuple[Op, Reason]]:
     """The live ops `target` cannot express, in program order, each with its reason."""
+    in_context = target.supports_in(program) if target.supports_in is not None else {}
     found = []
     for op in program.live():
-        reason = None if op.name == BAKED else target.supports(op)
+        reason = None if op.name == BAKED else target.supports(op) or in_context.get(op)
         if reason is not None:
             found.append((op, reason))
     return found
