@@ -15,6 +15,7 @@ from proc3d.backends.generator import Generator
 from proc3d.backends.support import Expresses, check
 from proc3d.ir.core import BUILTINS, Op, Program, Value
 from proc3d.ir.passes import PipelineOptions, run_pipeline
+from proc3d.ir.schema import Blender, NodeDef
 from proc3d.ir.table import NODES
 from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType
 
@@ -88,25 +89,25 @@ class GraphBuilder(Generator[None]):
         nd = NODES[op.name]
         bl = nd.blender
         assert bl is not None, op.name  # supports() refused it before
-        ids, depth, column_height = self.ids, self.depth, self.column_height
-        ids[op] = f"n{len(self.nodes)}"
+        self.ids[op] = f"n{len(self.nodes)}"
         # Layout: a column per depth (longest path from an input), stacked by estimated height.
-        depth[op] = 1 + max((depth[o] for o in op.operands), default=0)
-        col = depth[op]
+        col = self.depth[op] = 1 + max((self.depth[o] for o in op.operands), default=0)
         height = _NODE_BASE_HEIGHT + _SOCKET_HEIGHT * (len(nd.inputs) + len(bl.fixed) + 2 + len(nd.options))
-        top = column_height.get(col, 0.0)
-        column_height[col] = top + height + _NODE_GAP
-        location = (col * _COLUMN_WIDTH, -top if top else 0.0)
-        props: list[dict[str, Any]] = [{"prop": k, "value": v} for k, v in bl.props]
-        for prop, menu, label in bl.menus:
-            next(p for p in props if p["prop"] == prop).update(menu=menu, label=label)
-        for opt in nd.options:
-            if opt.prop is not None:
-                choice = op.attr(opt.name)
-                entry: dict[str, Any] = {"prop": opt.prop, "value": opt.blender_value(choice)}
-                if opt.menu is not None:
-                    entry.update(menu=opt.menu[0], label=opt.menu_label(choice))
-                props.append(entry)
+        top = self.column_height.get(col, 0.0)
+        self.column_height[col] = top + height + _NODE_GAP
+        self.nodes.append(
+            {
+                "id": self.ids[op],
+                "idname": bl.idname,
+                "label": self.program.names.get(op, ""),
+                "props": _props(op, nd, bl),
+                "inputs": self.inputs(op, nd, bl),
+                "location": (col * _COLUMN_WIDTH, -top if top else 0.0),
+                "size": (_NODE_WIDTH, height),
+            }
+        )
+
+    def inputs(self, op: Op, nd: NodeDef, bl: Blender) -> list[dict[str, Any]]:
         inputs: list[dict[str, Any]] = [{"socket": s, "value": _json_value(v), "fixed": True} for s, v in bl.fixed]
         declared = [nd.inputs[0]] * len(op.operands) if nd.variadic else list(nd.inputs)
         hidden = {name for option, values, name in bl.hidden if op.attr(option) in values}
@@ -123,21 +124,25 @@ class GraphBuilder(Generator[None]):
             elif operand.name == "param":
                 inputs.append({"socket": socket, "param": operand.attr("name")})
             elif operand.name != "empty":
-                entry = {"socket": socket, "link": ids[operand], "output": output_socket(operand)}
+                entry = {"socket": socket, "link": self.ids[operand], "output": output_socket(operand)}
                 if nd.variadic or any(target == socket for _, _, _, target in bl.reroute):
                     entry["multi"] = True  # several links into one multi-input socket
                 inputs.append(entry)
-        self.nodes.append(
-            {
-                "id": ids[op],
-                "idname": bl.idname,
-                "label": self.program.names.get(op, ""),
-                "props": props,
-                "inputs": inputs,
-                "location": location,
-                "size": (_NODE_WIDTH, height),
-            }
-        )
+        return inputs
+
+
+def _props(op: Op, nd: NodeDef, bl: Blender) -> list[dict[str, Any]]:
+    props: list[dict[str, Any]] = [{"prop": k, "value": v} for k, v in bl.props]
+    for prop, menu, label in bl.menus:
+        next(p for p in props if p["prop"] == prop).update(menu=menu, label=label)
+    for opt in nd.options:
+        if opt.prop is not None:
+            choice = op.attr(opt.name)
+            entry: dict[str, Any] = {"prop": opt.prop, "value": opt.blender_value(choice)}
+            if opt.menu is not None:
+                entry.update(menu=opt.menu[0], label=opt.menu_label(choice))
+            props.append(entry)
+    return props
 
 
 def blender_graph(program: Program) -> dict[str, Any]:
