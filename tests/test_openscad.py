@@ -172,18 +172,65 @@ def test_a_sheet_is_refused_naming_the_node_and_no_file_is_written(tmp_path, cap
     [
         ("grid()", "'grid': a flat surface"),
         ("fill(rectangle())", "'fill': a flat surface"),
-        ("extrude(cube())", "'cube' as a faces"),
+        ("extrude(cube())", "'extrude': its faces come from 'cube', and OpenSCAD extrudes only fills"),
         ("curve_to_mesh(curve_line(), curve_circle())", "without fill_caps"),
         ("curve_to_mesh(rectangle(), curve_circle(), fill_caps=true)", "along a path other than"),
-        ("instance(cube(), cube())", "the points of 'cube'"),
-        ("extrude(fill(rectangle()) |> R(90, 0, 0))", "not flat in the XY plane"),
+        ("instance(cube(), cube())", "'instance': it instances on the points of 'cube'"),
+        ("extrude(fill(rectangle()) |> R(90, 0, 0))", "'extrude': its faces are not flat in the XY plane"),
+        (
+            "extrude(fill(realize(instance(line(), rectangle()))))",
+            "'extrude': a curve it takes comes from 'instance', which OpenSCAD cannot hold as a curve",
+        ),
     ],
 )
 def test_inexpressible_nodes_get_pcg340(expr, what):
+    # The node refused is the one OpenSCAD cannot write, and the diagnostic is at its own span: an
+    # extrude of a cube is the extrude's refusal (what it extrudes is no faces), not the cube's.
     with pytest.raises(PCGError) as err:
         compile_program(Source(f"out {expr}\n", "x.pcg"), "openscad")
-    assert [d.code for d in err.value.diagnostics] == ["PCG340"]
-    assert what in err.value.diagnostics[0].message
+    [d] = err.value.diagnostics
+    assert d.code == "PCG340" and d.message.startswith("target openscad cannot express '")
+    assert what in d.message
+    assert d.span is not None and d.span.col == 5  # `out ` is four characters: the outer node
+
+
+def test_warn_bakes_a_constant_refused_node_into_a_polyhedron_openscad_renders(tmp_path):
+    # Instancing on a sphere's points has no OpenSCAD form; with constant inputs it is baked: a
+    # polyhedron, beside the parametric rest, rendered by OpenSCAD as the evaluator computes it.
+    text = (
+        "in h = 0.5 [0.2, 1]\n"
+        "dots = instance(uv_sphere(segments=6, rings=3), cube(size=0.2))\n"
+        "out join(dots, cube(size=h) |> T(2, 0, 0))\n"
+    )
+    with pytest.raises(PCGError):
+        compile_program(Source(text, "dots.pcg"), "openscad")
+    program, out = compile_program(Source(text, "dots.pcg"), "openscad", unsupported="warn")
+    [w] = program.warnings
+    assert w.code == "PCG340" and w.severity == "warning" and w.span is not None and w.span.line == 2
+    assert "baked into a mesh at its constant inputs" in w.message
+    assert "polyhedron(" in str(out) and "h = 0.5; // [0.2:" in str(out)  # h is still a slider
+    scad = tmp_path / "dots.scad"
+    scad.write_text(str(out))
+    for values in ({}, {"h": 0.9}):
+        args = [a for k, v in values.items() for a in ("-D", f"{k}={v}")]
+        ours = solid(evaluate(check_source(Source(text, "dots.pcg")), values))
+        vertices, faces, _ = render(scad, *args)
+        assert_same_solid(ours, (vertices, faces), f"dots {values}")
+
+
+def test_warn_keeps_a_refusal_baking_would_not_fix_or_would_freeze():
+    with pytest.raises(PCGError) as err:  # a sheet baked is still a sheet
+        compile_program(Source("out grid()\n", "x.pcg"), "openscad", unsupported="warn")
+    assert err.value.diagnostics[0].message == (
+        "target openscad cannot express 'grid': a flat surface has no volume; "
+        "baking it into a mesh would not express it either"
+    )
+    text = "in n = 8 [3, 16]\nout instance(uv_sphere(segments=n, rings=3), cube(size=0.1))\n"
+    with pytest.raises(PCGError) as err:  # its points move with a slider
+        compile_program(Source(text, "x.pcg"), "openscad", unsupported="ignore")
+    assert err.value.diagnostics[0].message.endswith(
+        "it depends on parameter 'n', and baking it would freeze its slider"
+    )
 
 
 def test_parameter_overrides_are_checked():

@@ -15,10 +15,11 @@ the refused node's own span — whatever the target. The level decides what happ
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, TypeVar
+from typing import TYPE_CHECKING, NoReturn, Protocol, TypeVar
 
 from proc3d.diagnostics import Diagnostic, PCGError, Span
 from proc3d.ir.core import Op, Program, toposort
@@ -91,23 +92,35 @@ def check(target: Contract, program: Program, unsupported: str = "error") -> Pro
     for op, reason in reversed(refused):  # users first: a node inside a baked subtree goes with it
         if any(op in toposort([b]) for b in baked):
             continue
-        message = f"target {target.name} cannot express '{op.name}': {reason.why}"
-        span = span_of(program, op)
         if unsupported == "error":
-            errors.append(Diagnostic("PCG340", message, span, reason.hint or None))
+            errors.append(_refusal(target, program, op, reason))
             continue
         bake = _why_not_baked(target, op, reason) or _bake(program, op)
         if isinstance(bake, str):
-            errors.append(Diagnostic("PCG340", f"{message}; {bake}", span, reason.hint or None))
+            errors.append(_refusal(target, program, op, reason, bake))
             continue
         baked[op] = bake
         if unsupported == "warn":
-            note = "baked into a mesh at its constant inputs"
-            warnings.append(Diagnostic("PCG340", f"{message}; {note}", span, reason.hint or None, severity="warning"))
+            note = _refusal(target, program, op, reason, "baked into a mesh at its constant inputs")
+            warnings.append(dataclasses.replace(note, severity="warning"))
     if errors:
         raise PCGError(sorted(errors, key=_position), program.source)
     out = substitute(program, baked)
+    if refusals(target, out):  # what the baked mesh is used as may still be refused: never emit it
+        refuse(target, out)
     return out.with_(warnings=out.warnings + tuple(sorted(warnings, key=_position)))
+
+
+def refuse(target: Contract, program: Program) -> NoReturn:
+    """Raise the PCG340 errors of everything `target` refuses in `program` (which it does)."""
+    errors = [_refusal(target, program, op, reason) for op, reason in refusals(target, program)]
+    assert errors, "refuse() of a program the target supports"
+    raise PCGError(sorted(errors, key=_position), program.source)
+
+
+def _refusal(target: Contract, program: Program, op: Op, reason: Reason, more: str = "") -> Diagnostic:
+    message = f"target {target.name} cannot express '{op.name}': {reason.why}" + (f"; {more}" if more else "")
+    return Diagnostic("PCG340", message, span_of(program, op), reason.hint or None)
 
 
 def span_of(program: Program, op: Op) -> Span | None:

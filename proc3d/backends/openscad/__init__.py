@@ -31,27 +31,52 @@ comments, through `templating.comment` (line breaks and control characters escap
 Every line reaches the template as `Code`, built here from identifiers, numbers and comments.
 
 The modules, one job each: `expressions` (value nodes), `curves` (curves, points and flat faces),
-`solids` (statements and modules), `customizer` (the parameter declarations), `refusals` (PCG340),
+`solids` (statements and modules), `customizer` (the parameter declarations), `refusals` (what
+it cannot express, checked by proc3d.backends.support: PCG340),
 `names` (identifiers) and `helpers` (the helper library); this one drives them.
 """
 
 from __future__ import annotations
 
-from proc3d.backends import Target
+from collections.abc import Mapping
+
+from proc3d.backends import Reason, Target
 from proc3d.backends.openscad.customizer import customizer
 from proc3d.backends.openscad.helpers import helper_text
-from proc3d.backends.openscad.refusals import refused
-from proc3d.backends.openscad.solids import SolidWriter
+from proc3d.backends.openscad.solids import SolidWriter, Stmt
+from proc3d.backends.support import refuse
 from proc3d.backends.templating import Code, generated_by, render
-from proc3d.ir.core import Program
+from proc3d.ir.core import Op, Program
+
+
+def _written(program: Program) -> tuple[SolidWriter, str, list[Stmt]]:
+    """The program walked by the writer: what it refuses (`errors`), and the model when nothing.
+    The check before emitting and the emission walk the same program: the last walk is kept."""
+    global _last
+    last = _last
+    if last is not None and last[0] is program:
+        return last[1]
+    e = SolidWriter(program)
+    main = e.modules(program.name or "model")
+    walked = (e, main, e.solid(program.output))
+    _last = (program, walked)
+    return walked
+
+
+_last: tuple[Program, tuple[SolidWriter, str, list[Stmt]]] | None = None  # one program: no growth
+
+
+def supports_in(program: Program) -> Mapping[Op, Reason]:
+    """What OpenSCAD refuses depends on how a node is used (a grid is faces to extrude, but no
+    solid): the writer's walk finds it, every refusal of the program at once."""
+    e = _written(program)[0]
+    return {op: Reason(err.why, err.hint, err.bakeable) for op, err in e.errors.items()}
 
 
 def emit(program: Program) -> str:
-    e = SolidWriter(program)
-    main = e.modules(program.name or "model")
-    body = e.solid(program.output)
+    e, main, body = _written(program)
     if e.errors:
-        raise refused(program, e.errors, e.order)
+        refuse(TARGET, program)  # the driver checked already; emit() called alone refuses the same way
     defs = [f"{e.var_name[op]} = {e.var_rhs[op]};" for op in sorted(e.var_name, key=lambda o: e.order.get(o, -1))]
     modules = [(main, body)] + [(e.module_name[op], e.module_body[op]) for op in e.module_name]
     modules_text = [(name, [Code(line) for st in stmts for line in st.lines()]) for name, stmts in modules]
@@ -74,4 +99,6 @@ TARGET = Target(
     native=frozenset({"torus", "mirror", "array"}),
     emit=emit,
     sliders=True,
+    supports_in=supports_in,
+    holds_baked=True,  # a baked node is a polyhedron()
 )

@@ -138,7 +138,7 @@ class CurveWriter(ExpressionWriter):
         if n == "switch" and isinstance(op.type, GeometryType):
             (on, i1), (off, i2) = part(a.on_true), part(a.on_false)
             return Expr(f"{self.operand(a.condition)} ? {on.text} : {off.text}", False), i1 | i2
-        raise UnsupportedError(op, f"'{n}' as a {role}", HINTS.get(role, ""))
+        raise UnsupportedError(op, f"'{n}' as a {role}", HINTS.get(role, ""), role=role)
 
     def faces(self, op: Op) -> tuple[Expr, CurveInfo]:
         """Flat faces to extrude, as the outlines of their polygons (a curve)."""
@@ -192,4 +192,4 @@ class CurveWriter(ExpressionWriter):
             return f"concat({', '.join(self.points(o) for o in a.geometry)})"
         if n == "switch":
             return f"{self.operand(a.condition)} ? {self.points(a.on_true)} : {self.points(a.on_false)}"
-        raise UnsupportedError(op, f"the points of '{n}' for instancing", HINTS["points"])
+        raise UnsupportedError(op, f"the points of '{n}'", HINTS["points"], role="points")

@@ -288,7 +288,7 @@ class ExpressionWriter:
             return Expr(f"{self.operand(a.vector)}[{'xyz'.index(str(op.attr('axis')))}]", True)
         if n == "switch":
             return Expr(f"{self.operand(a.condition)} ? {self.operand(a.on_true)} : {self.operand(a.on_false)}", False)
-        raise UnsupportedError(op, f"'{n}'", NO_EXPRESSION)
+        raise UnsupportedError(op, "OpenSCAD has no expression for it yet", NO_EXPRESSION)
 
     def call(self, name: str, operands: Iterable[Op]) -> Expr:
         return Expr(f"{name}({', '.join(self.arg(o) for o in operands)})", True)

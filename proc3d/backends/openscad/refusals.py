@@ -1,20 +1,25 @@
-"""What OpenSCAD cannot express: the error a writer raises on a node it refuses, the hints those
-errors carry, and the PCG340 diagnostics they become (one per refused node; nothing is written)."""
+"""What OpenSCAD cannot express: the error a writer raises on a node it refuses and the hints those
+errors carry. The writer walks on after one, so `supports_in` (the target's contract, checked by
+proc3d.backends.support before it emits) gets every refusal of the program at once, each as the
+same PCG340 the other targets give."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
-from proc3d.diagnostics import Diagnostics, PCGError, Span
-from proc3d.ir.core import Op, Program
+from proc3d.ir.core import Op
 
 
 class UnsupportedError(Exception):
-    """A node the target cannot express; becomes PCG340."""
+    """A node the target cannot express: `why` completes "target openscad cannot express 'node': …".
+    `role` is set when an input cannot be the curve, faces or points its user needs: the refusal
+    is then the user's (`used_by`), the node that cannot be written."""
 
-    def __init__(self, op: Op, what: str, hint: str) -> None:
-        super().__init__(what)
-        self.op, self.what, self.hint = op, what, hint
+    def __init__(self, op: Op, why: str, hint: str, bakeable: bool = True, role: str = "") -> None:
+        super().__init__(why)
+        self.op, self.why, self.hint, self.bakeable, self.role = op, why, hint, bakeable, role
+
+    def used_by(self, user: Op) -> UnsupportedError:
+        why = ROLES[self.role].format(node=self.op.name)
+        return UnsupportedError(user, why, self.hint, bakeable=user.name != "extrude")
 
 
 HINTS = {
@@ -27,23 +32,9 @@ HINTS = {
     "ico": "write the subdivisions as a number; OpenSCAD bakes the icosphere into a polyhedron",
 }
 
-
-def refused(program: Program, errors: Mapping[Op, UnsupportedError], order: Mapping[Op, int]) -> PCGError:
-    """The PCG340 diagnostics of every refused node, in program order."""
-    d = Diagnostics(program.source)
-    for op, err in sorted(errors.items(), key=lambda kv: order.get(kv[0], 0)):
-        d.error("PCG340", f"target openscad cannot express {err.what}", _span(program, op), err.hint or None)
-    return PCGError(d.sorted(), program.source)
-
-
-def _span(program: Program, op: Op) -> Span | None:
-    # Ops made by lowering carry no span of their own: take the nearest written one below.
-    stack, seen = [op], set()
-    while stack:
-        o = stack.pop()
-        if o in program.spans:
-            return program.spans[o]
-        if o not in seen:
-            seen.add(o)
-            stack += o.operands
-    return program.spans.get(program.output)
+# Why a user of an input in each role is refused, the input's node named.
+ROLES = {
+    "curve": "a curve it takes comes from '{node}', which OpenSCAD cannot hold as a curve",
+    "faces": "its faces come from '{node}', and OpenSCAD extrudes only fills, grids and filled circles",
+    "points": "it instances on the points of '{node}', which OpenSCAD has only for lines, grids, circles and curves",
+}

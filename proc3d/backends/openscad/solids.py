@@ -4,12 +4,14 @@ so every refusal of the program is reported at once (refusals.py)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from proc3d.backends.openscad.curves import CurveWriter, passed_on
 from proc3d.backends.openscad.expressions import inputs, is_const
 from proc3d.backends.openscad.names import BUILTIN_MODULES, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
+from proc3d.backends.support import BAKED, baked_mesh
 from proc3d.ir.core import Op, Program
 from proc3d.ir.types import GeometryType
 
@@ -62,6 +64,8 @@ class SolidWriter(CurveWriter):
                 return [Stmt(f"{self.module(op, name)}();")]
             return self._solid(op)
         except UnsupportedError as err:
+            if err.role:  # an input that cannot be what this node needs: the node is refused
+                err = err.used_by(op)
             self.errors.setdefault(err.op, err)
             return []
 
@@ -73,6 +77,8 @@ class SolidWriter(CurveWriter):
         return self.module_name[op]
 
     def _solid(self, op: Op) -> list[Stmt]:
+        if op.name == BAKED:  # a node OpenSCAD cannot express, computed at its constant inputs
+            return [polyhedron(*baked_mesh(op))]
         n, a = op.name, inputs(op)
         if n in ("empty", "line", "curve_to_mesh") and (n != "curve_to_mesh" or a.profile.name == "empty"):
             return []  # points and loose edges: no faces
@@ -119,10 +125,12 @@ class SolidWriter(CurveWriter):
         n, a = op.name, inputs(op)
         if n == "cube":
             if any(o.is_const and o.value == 1 for o in (a.vertices_x, a.vertices_y, a.vertices_z)):
-                raise UnsupportedError(op, "'cube' with one vertex along an axis: a flat surface", HINTS["surface"])
+                why = "with one vertex along an axis it is a flat surface, which has no volume"
+                raise UnsupportedError(op, why, HINTS["surface"], bakeable=False)
             return [Stmt(f"cube({self.arg(a.size)}, center = true);")]
         if n in ("cylinder", "cone") and op.attr("fill") == "none":
-            raise UnsupportedError(op, f"'{n}' with fill=\"none\": an open tube has no volume", HINTS["surface"])
+            why = 'with fill="none" it is an open tube, which has no volume'
+            raise UnsupportedError(op, why, HINTS["surface"], bakeable=False)
         if n == "cylinder":
             r, h, fn = (self.arg(o) for o in (a.radius, a.depth, a.vertices))
             return [Stmt(f"cylinder(r = {r}, h = {h}, center = true, $fn = {fn});")]
@@ -141,7 +149,7 @@ class SolidWriter(CurveWriter):
         if n == "extrude":
             faces, info = self.faces(a.mesh)
             if not info.flat:
-                raise UnsupportedError(op, "'extrude' of faces that are not flat in the XY plane", HINTS["flat"])
+                raise UnsupportedError(op, "its faces are not flat in the XY plane", HINTS["flat"], bakeable=False)
             self.use("pcg_extrude")
             return [Stmt(f"pcg_extrude({faces.text}, {self.arg(a.height)});")]
         if n == "boolean":
@@ -152,8 +160,8 @@ class SolidWriter(CurveWriter):
         if n == "curve_to_mesh":
             return self.sweep(op)
         if n in ("grid", "circle", "fill"):
-            raise UnsupportedError(op, f"'{n}': a flat surface has no volume", HINTS["surface"])
-        raise UnsupportedError(op, f"'{n}'", "")
+            raise UnsupportedError(op, "a flat surface has no volume", HINTS["surface"], bakeable=False)
+        raise UnsupportedError(op, "OpenSCAD has no statement for it yet", "")
 
     def placement(self, t: Op, r: Op, s: Op) -> str:
         parts = []
@@ -170,15 +178,13 @@ class SolidWriter(CurveWriter):
         path, pinfo = self.curve(a.curve)
         profile, qinfo = self.curve(a.profile)
         if not (qinfo.kinds <= {"closed", "ring"} and qinfo.flat):
-            raise UnsupportedError(op, "'curve_to_mesh' with a profile that is not closed and flat", HINTS["sweep"])
+            raise UnsupportedError(op, "its profile is not a closed flat curve", HINTS["sweep"], bakeable=False)
         if not pinfo.kinds <= {"segment", "ring"}:
-            raise UnsupportedError(
-                op, "'curve_to_mesh' along a path other than straight lines and circles", HINTS["sweep"]
-            )
+            why = "it sweeps along a path other than straight lines and circles about Z"
+            raise UnsupportedError(op, why, HINTS["sweep"], bakeable=is_const(a.fill_caps, True))
         if "segment" in pinfo.kinds and not is_const(a.fill_caps, True):
-            raise UnsupportedError(
-                op, "'curve_to_mesh' without fill_caps: an open tube has no volume", HINTS["surface"]
-            )
+            why = "without fill_caps it is an open tube, which has no volume"
+            raise UnsupportedError(op, why, HINTS["surface"], bakeable=False)
         self.use("pcg_sweep")
         return [Stmt(f"pcg_sweep({path.text}, {profile.text});")]
 
@@ -187,17 +193,20 @@ class SolidWriter(CurveWriter):
         radius: Op = a.radius
         subdivisions: Op = a.subdivisions
         if not subdivisions.is_const:
-            raise UnsupportedError(op, "'ico_sphere' whose subdivisions are not a constant", HINTS["ico"])
+            raise UnsupportedError(op, "its subdivisions are not a constant", HINTS["ico"])
         from proc3d.geometry.primitives import ico_sphere
 
         mesh = ico_sphere(1.0, int(subdivisions.value)).mesh  # type: ignore[arg-type]
         assert mesh is not None
-        pts = ", ".join("[" + ", ".join(f"{c:.9g}" for c in p) + "]" for p in mesh.vertices.tolist())
-        faces, start = [], 0
-        for size in mesh.face_sizes.tolist():  # OpenSCAD wants faces clockwise seen from outside
-            faces.append("[" + ", ".join(str(i) for i in reversed(mesh.corners[start : start + size].tolist())) + "]")
-            start += size
-        baked = Stmt(f"polyhedron(points = [{pts}], faces = [{', '.join(faces)}]);")
+        baked = polyhedron(mesh.vertices.tolist(), [f.tolist() for f in mesh.faces])
         return [
             Stmt(f"scale({self.arg(radius)})  // Blender's icosphere at subdivisions {subdivisions.value}", (baked,))
         ]
+
+
+def polyhedron(vertices: Sequence[Sequence[float]], faces: Sequence[Sequence[int]]) -> Stmt:
+    """A mesh as OpenSCAD holds it: a baked icosphere, or a node baked at `unsupported="warn"`."""
+    pts = ", ".join("[" + ", ".join(f"{c:.9g}" for c in p) + "]" for p in vertices)
+    # Blender's faces are counter-clockwise seen from outside; OpenSCAD wants them clockwise.
+    loops = ", ".join("[" + ", ".join(str(i) for i in reversed(f)) + "]" for f in faces)
+    return Stmt(f"polyhedron(points = [{pts}], faces = [{loops}]);")
