@@ -18,8 +18,10 @@ What OpenSCAD cannot express is refused with PCG340, naming the node: surfaces w
 (a grid, a filled circle or curve that is not extruded, a cylinder or cone without caps, an open
 sweep), extrusions of anything but flat faces, sweeps along anything but straight segments and
 circles about Z, and an ico_sphere whose subdivisions are not a constant (with a constant it is
-baked into a `polyhedron()` scaled by the radius). A join is a union in OpenSCAD: overlapping
-parts merge, as a solid modeller must.
+baked into a `polyhedron()` scaled by the radius). Those refusals come out of the writer's walk
+(`supports_in`), through the check every target shares (proc3d.backends.support), which at
+`unsupported="warn"` hands over a constant refused node baked: a `polyhedron()` too. A join is a
+union in OpenSCAD: overlapping parts merge, as a solid modeller must.
 
 Numbers: Blender computes in float32, OpenSCAD in doubles. The values that feed a floor, ceil,
 round, modulo, int or comparison are rounded to float32 (`pcg_f32`) so a step count or a switch
