@@ -180,7 +180,7 @@ class SolidWriter(CurveWriter):
         if not (qinfo.kinds <= {"closed", "ring"} and qinfo.flat):
             raise UnsupportedError(op, "its profile is not a closed flat curve", HINTS["sweep"], bakeable=False)
         if not pinfo.kinds <= {"segment", "ring"}:
-            why = "it sweeps along a path other than straight lines and circles about Z"
+            why = "it sweeps along a path other than straight lines and circles"
             raise UnsupportedError(op, why, HINTS["sweep"], bakeable=is_const(a.fill_caps, True))
         if "segment" in pinfo.kinds and not is_const(a.fill_caps, True):
             why = "without fill_caps it is an open tube, which has no volume"
