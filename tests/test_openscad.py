@@ -29,9 +29,10 @@ from proc3d.driver import check_source, compile_program
 from proc3d.geometry.evaluate import evaluate
 from proc3d.ir.core import Value
 
-# The lamp's shade is a sheet (a cone without caps): OpenSCAD models solids, so it is refused.
-SHEETS = {"lamp"}
-SOLIDS = [p for p in EXAMPLES if p.stem not in SHEETS]
+# The lamp's shade is a sheet (a cone without caps): OpenSCAD models solids, so it is refused. The
+# mug's handle is a tube swept along an arc, and OpenSCAD's sweeps are straight lines and circles.
+REFUSED = {"lamp", "mug"}
+SOLIDS = [p for p in EXAMPLES if p.stem not in REFUSED]
 
 
 def openscad() -> str:
@@ -397,3 +398,18 @@ def test_derived_counts_out_of_range_match_the_evaluator(tmp_path, values):
     ov, ot, log = render(scad, *defines)
     assert "undefined operation" not in log, log
     assert_same_solid(reference(path, values), (ov, ot), f"derived {values}")
+
+
+def test_a_clockwise_outline_is_filled_facing_up(tmp_path):
+    # Blender's Fill Curve faces look up whichever way the outline runs, so the extrusion goes up;
+    # the helper reverses a clockwise outline only where it may run clockwise.
+    src = tmp_path / "cw.pcg"
+    src.write_text("in s = -1.0 [-2, 2]\nout fill(rectangle() |> S(s, 1, 1)) |> extrude(0.5)\n")
+    scad = emit(src, tmp_path)
+    assert "pcg_fill(" in scad.read_text()
+    for values in ({}, {"s": 1.5}):
+        defines = [a for k, v in values.items() for a in ("-D", f"{k}={scad_literal(v)}")]
+        assert_same_solid(reference(src, values), render(scad, *defines)[:2], f"cw {values}")
+    plain = tmp_path / "ccw.pcg"
+    plain.write_text("out fill(rectangle()) |> extrude(0.5)\n")
+    assert "pcg_fill" not in emit(plain, tmp_path).read_text()

@@ -45,6 +45,28 @@ def _turns_about_z_only(rotation: Op) -> bool:
     return is_const(xyz.x, 0.0) and is_const(xyz.y, 0.0)
 
 
+def runs_counter_clockwise(op: Op) -> bool:
+    """Does every spline of the curve `op` run counter-clockwise in XY, whatever the parameters? A
+    rectangle and a circle do; an arc with a negative or inverted sweep, or a mirror, does not."""
+    n, a = op.name, inputs(op)
+    if n in ("rectangle", "curve_circle", "empty"):
+        return True
+    if n == "arc":
+        return is_const(a.invert, False) and a.sweep_angle.is_const and float(a.sweep_angle.value) >= 0
+    if n == "fillet":
+        return runs_counter_clockwise(a.curve)
+    if n == "transform":
+        s = a.scale.value if a.scale.is_const else None
+        return isinstance(s, tuple) and s[0] * s[1] > 0 and runs_counter_clockwise(a.geometry)
+    if n == "join":
+        return all(runs_counter_clockwise(o) for o in a.geometry)
+    if n == "switch":
+        return runs_counter_clockwise(a.on_true) and runs_counter_clockwise(a.on_false)
+    if n in ("realize", "flip_faces"):
+        return runs_counter_clockwise(passed_on(op))
+    return False
+
+
 def passed_on(op: Op) -> Op:
     """The geometry that a realize or flip_faces passes on (their inputs have different names)."""
     a = inputs(op)
@@ -144,7 +166,11 @@ class CurveWriter(ExpressionWriter):
         """Flat faces to extrude, as the outlines of their polygons (a curve)."""
         n, a = op.name, inputs(op)
         if n == "fill":
-            return self.curve(a.curve)
+            outline, info = self.curve(a.curve)
+            if runs_counter_clockwise(a.curve):
+                return outline, info
+            self.use("pcg_fill")  # Blender's filled faces look up whichever way the outline runs
+            return Expr(f"pcg_fill({outline.text})", True), info
         if n == "grid":
             self.use("pcg_rectangle")
             return Expr(f"[pcg_rectangle({self.arg(a.size_x)}, {self.arg(a.size_y)})]", True), CurveInfo(

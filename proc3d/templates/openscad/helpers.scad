@@ -143,6 +143,10 @@ function pcg_sum(v, i = 0) = i >= len(v) ? 0 : v[i] + pcg_sum(v, i + 1);
 //@ pcg_xy:
 function pcg_xy(pts) = [for (p = pts) [p[0], p[1]]];
 
+//@ pcg_fill: pcg_signed_area
+// Blender's Fill Curve: every face looks up (+Z), so a clockwise outline is taken the other way.
+function pcg_fill(curve) = [for (sp = curve) pcg_signed_area(sp[0]) < 0 ? [[for (i = [len(sp[0]) - 1 : -1 : 0]) sp[0][i]], sp[1]] : sp];
+
 //@ pcg_extrude: pcg_signed_area pcg_xy
 // Blender's Extrude Mesh of flat faces in a plane z = const: each face moves along its normal
 // (+Z when counter-clockwise) by h. A curve's splines are the faces (Fill Curve).

@@ -33,7 +33,7 @@ module studs() {
 }
 
 module plate() {
-    pcg_extrude([pcg_arc(0.6, start, 120, 9, closed, true)], 0.1);
+    pcg_extrude(pcg_fill([pcg_arc(0.6, start, 120, 9, closed, true)]), 0.1);
 }
 
 // ── pcgc helpers: Blender's node semantics in OpenSCAD ──
@@ -53,6 +53,9 @@ module pcg_extrude(faces, h) {
         translate([0, 0, f[0][0][2] - (up ? 0 : abs(h))]) linear_extrude(abs(h)) polygon(pcg_xy(f[0]));
     }
 }
+
+// Blender's Fill Curve: every face looks up (+Z), so a clockwise outline is taken the other way.
+function pcg_fill(curve) = [for (sp = curve) pcg_signed_area(sp[0]) < 0 ? [[for (i = [len(sp[0]) - 1 : -1 : 0]) sp[0][i]], sp[1]] : sp];
 
 // Instance on Points: a copy on each point, rotated (degrees) and scaled.
 module pcg_instance(points, rotation, scale) {
