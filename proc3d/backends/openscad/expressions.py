@@ -101,6 +101,18 @@ COMPONENTWISE = {
 }
 TRIG = {"sin", "cos", "tan"}
 INVERSE_TRIG = {"math.asin": "asin", "math.acos": "acos"}
+# Nodes written by one template, and whether the result is atomic: `{x}` is input x as an operand
+# (in parentheses when it is not atomic), `{arg_x}` as a function argument.
+TEMPLATES: dict[str, tuple[str, bool]] = {
+    "vector.scale": ("{a} * {s}", False),
+    "math.round": ("floor({a} + 0.5)", True),
+    "math.atan": ("atan({arg_a}) * PI / 180", False),
+    "math.atan2": ("atan2({arg_a}, {arg_b}) * PI / 180", False),
+    "math.radians": ("{a} * PI / 180", False),
+    "math.degrees": ("{a} * 180 / PI", False),
+    "vector.distance": ("norm({a} - {b})", True),
+    "logic.not": ("!{a}", True),
+}
 NO_EXPRESSION = "no OpenSCAD expression for this node yet"
 INT_MODES = {"truncate": "pcg_trunc({})", "round": "floor({} + 0.5)", "floor": "floor({})", "ceil": "ceil({})"}
 
@@ -123,6 +135,20 @@ def inputs(op: Op) -> Bound:
     parameter, `empty`) has none."""
     nd = NODES.get(op.name)
     return nd.bind(op) if nd is not None else NO_INPUTS
+
+
+class _Written(dict[str, str]):
+    """A template's fields, each written when the template reaches it (writing names variables in
+    the order they are met, so the order must be the template's)."""
+
+    def __init__(self, writer: ExpressionWriter, operands: Bound) -> None:
+        super().__init__()
+        self.writer, self.operands = writer, operands
+
+    def __missing__(self, key: str) -> str:
+        if key.startswith("arg_"):
+            return self.writer.arg(getattr(self.operands, key.removeprefix("arg_")))
+        return self.writer.operand(getattr(self.operands, key))
 
 
 class ExpressionWriter:
@@ -222,8 +248,9 @@ class ExpressionWriter:
         a = inputs(op)
         if n == "math.multiply" and a.b.is_const and a.b.value == -1:  # how `-x` lowers
             return Expr(f"-{self.operand(a.a)}", False)
-        if n == "vector.scale":
-            return Expr(f"{self.operand(a.a)} * {self.operand(a.s)}", False)
+        if n in TEMPLATES:
+            text, atomic = TEMPLATES[n]
+            return Expr(text.format_map(_Written(self, a)), atomic)
         if n in INFIX:
             return Expr(f"{self.operand(a.a)} {INFIX[n]} {self.operand(a.b)}", False)
         if n == "math.divide":
@@ -236,8 +263,6 @@ class ExpressionWriter:
             if name.startswith("pcg_"):
                 self.use(name)
             return self.call(name, [a.a] if NODES[n].input("b") is None else [a.a, a.b])
-        if n == "math.round":
-            return Expr(f"floor({self.operand(a.a)} + 0.5)", True)
         family, _, fn = n.partition(".")
         if fn in TRIG and family == "math":
             return Expr(f"{fn}({self.degrees(a.a)})", True)
@@ -249,24 +274,12 @@ class ExpressionWriter:
             return Expr(f"[for (pcg_c = {self.arg(a.a)}) {COMPONENTWISE[n].format('pcg_c')}]", True)
         if n in INVERSE_TRIG:
             return Expr(f"{INVERSE_TRIG[n]}(max(-1, min(1, {self.arg(a.a)}))) * PI / 180", False)
-        if n == "math.atan":
-            return Expr(f"atan({self.arg(a.a)}) * PI / 180", False)
-        if n == "math.atan2":
-            return Expr(f"atan2({self.arg(a.a)}, {self.arg(a.b)}) * PI / 180", False)
-        if n == "math.radians":
-            return Expr(f"{self.operand(a.a)} * PI / 180", False)
-        if n == "math.degrees":
-            return Expr(f"{self.operand(a.a)} * 180 / PI", False)
-        if n == "vector.distance":
-            return Expr(f"norm({self.operand(a.a)} - {self.operand(a.b)})", True)
         if n == "compare":
             operation = str(op.attr("operation"))
             x, y = self.operand(a.a), self.operand(a.b)
             if operation in ("==", "!="):  # Blender's epsilon of 0.001
                 return Expr(f"abs({x} - {y}) {'<=' if operation == '==' else '>'} 0.001", False)
             return Expr(f"{x} {operation} {y}", False)
-        if n == "logic.not":
-            return Expr(f"!{self.operand(a.a)}", True)
         if n == "map_range":
             self.use("pcg_map_range")
             operands = (a.value, a.from_min, a.from_max, a.to_min, a.to_max)
