@@ -120,11 +120,14 @@ def solid(mesh: Mesh):
         starts = np.concatenate([[True], np.diff(values) > 1e-6])
         vertices[:, axis] = values[np.flatnonzero(starts)[np.cumsum(starts) - 1]][inverse]
     for tris in components(mesh):
+        # Closed first: the signed volume of an open piece (an extrusion's missing base) depends on
+        # where it is, and one far below the origin read as inside out.
+        tris = close_holes(tris)
         if triangle_volume(vertices, tris) < 0:  # inside out (flip_faces): a solid has no face direction
             tris = tris[:, ::-1]
         # Doubles: touching parts (a mattress on its frame) must meet exactly, or a sliver of
         # inner faces stays between them.
-        m = manifold3d.Mesh64(vert_properties=vertices, tri_verts=close_holes(tris).astype(np.uint64))
+        m = manifold3d.Mesh64(vert_properties=vertices, tri_verts=tris.astype(np.uint64))
         m.merge()
         pieces.append(manifold3d.Manifold(m))
     out = manifold3d.Manifold.batch_boolean(pieces, manifold3d.OpType.Add) if pieces else manifold3d.Manifold()

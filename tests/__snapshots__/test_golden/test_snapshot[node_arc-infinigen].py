@@ -11,7 +11,7 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 GROUP_NAME = 'node_arc'
 PARAMS = {
     'radius': {"socket": 'radius', "type": 'NodeSocketFloat', "default": 1.2, "min": 0.5, "max": 2.0, "description": 'Of the arc the studs stand on'},
-    'sweep': {"socket": 'sweep', "type": 'NodeSocketFloat', "default": 200.0, "min": 30.0, "max": 330.0, "description": "Degrees of the studs' arc"},
+    'sweep': {"socket": 'sweep', "type": 'NodeSocketFloat', "default": 200.0, "min": 30.0, "max": 330.0, "description": 'Degrees of the circle the studs leave out'},
     'start': {"socket": 'start', "type": 'NodeSocketFloat', "default": -30.0, "min": -90.0, "max": 90.0, "description": "Where the plate's arc starts, in degrees"},
     'closed': {"socket": 'closed', "type": 'NodeSocketBool', "default": True, "min": None, "max": None, "description": "The plate's outline closes through its centre"},
 }
@@ -65,7 +65,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Sweep Angle': _out(n0, 0),
             'Resolution': 12,
             'Connect Center': False,
-            'Invert Arc': False,
+            'Invert Arc': True,
         },
         attrs={ 'mode': 'RADIUS' },
     )
@@ -107,10 +107,10 @@ def geometry_nodes(nw: NodeWrangler):
         input_kwargs={
             'Radius': 0.6,
             'Start Angle': _out(n5, 0),
-            'Sweep Angle': 2.0943951023931953,
+            'Sweep Angle': -2.0943951023931953,
             'Resolution': 9,
             'Connect Center': group_input.outputs['closed'],
-            'Invert Arc': True,
+            'Invert Arc': False,
         },
         attrs={ 'mode': 'RADIUS' },
     )

@@ -7,7 +7,7 @@
 // Radius: Of the arc the studs stand on
 radius = 1.2; // [0.5:0.01:2]
 
-// Sweep: Degrees of the studs' arc
+// Sweep: Degrees of the circle the studs leave out
 sweep = 200; // [30:1:330]
 
 // Start: Where the plate's arc starts, in degrees
@@ -28,12 +28,12 @@ module node_arc() {
 }
 
 module studs() {
-    pcg_instance(pcg_points([pcg_arc(radius, 0, sweep, 12, false, false)]), [0, 0, 0], [1, 1, 1])
+    pcg_instance(pcg_points([pcg_arc(radius, 0, sweep, 12, false, true)]), [0, 0, 0], [1, 1, 1])
         cube([0.1, 0.1, 0.1], center = true);
 }
 
 module plate() {
-    pcg_extrude(pcg_fill([pcg_arc(0.6, start, 120, 9, closed, true)]), 0.1);
+    pcg_extrude(pcg_fill([pcg_arc(0.6, start, -120, 9, closed, false)]), 0.1);
 }
 
 // ── pcgc helpers: Blender's node semantics in OpenSCAD ──
