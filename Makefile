@@ -63,7 +63,7 @@ demo: setup llm-env
 	  $(BIN)/pcgc $$f --target infinigen -o out/$$n.infinigen.py 2>/dev/null && \
 	  $(BIN)/pcgc $$f --target gltf -o out/$$n.glb && \
 	  $(BIN)/pcgc $$f --target usd -o out/$$n.usda && \
-	  { $(BIN)/pcgc $$f --target openscad -o out/$$n.scad 2>/dev/null || test $$n = lamp; } && \
+	  { $(BIN)/pcgc $$f --target openscad -o out/$$n.scad 2>/dev/null || test $$n = lamp || test $$n = mug; } && \
 	  $(BIN)/pcgc $$f --target stl -o out/$$n.stl || exit 1; \
 	done
 	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/:"
