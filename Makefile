@@ -68,7 +68,7 @@ demo: setup llm-env
 	done
 	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/:"
 	@echo "      parameters (.params.json), IR (.pcgir), Blender scripts, Infinigen code, glTF (.glb), USD, OpenSCAD, STL"
-	@echo "      (lamp has no .scad: its shade is a sheet without thickness, which OpenSCAD cannot model)"
+	@echo "      (lamp and mug have no .scad: a shade without thickness, a handle swept along an arc)"
 	$(BIN)/pcgc params examples/table.pcg
 	@echo "demo: generating a program with the embedded tiny local model (offline):"
 	$(BIN)/pcgc generate "a table with four legs" -o out/generated_table.pcg --examples 1
