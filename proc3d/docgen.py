@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from proc3d.ir.core import format_option, format_value
 from proc3d.ir.ranges import EFFECT
 from proc3d.ir.schema import In, NodeDef, Opt
-from proc3d.ir.table import ALL, FUNCTIONS, SUGAR
+from proc3d.ir.table import ALL, CONSTANTS, FUNCTIONS, SUGAR
 
 if TYPE_CHECKING:
     from proc3d.errors import Entry
@@ -113,6 +113,8 @@ def nodes_md() -> str:
     ]
     for s in SUGAR:
         out += [f"- **`{s.name}`** — {s.doc}"]
+    out += ["", "## Constants", ""]
+    out += [f"- **`{name}`** = {value!r} — {doc}" for name, (value, doc) in CONSTANTS.items()]
     out += [""]
     for cat in _CATEGORIES:
         nodes = [n for n in ALL if n.category == cat]

@@ -230,3 +230,28 @@ def test_the_mistakes_table_agrees_with_the_node_table():
         assert name not in table.FUNCTIONS or name in ("scale", "add", "subtract"), name
         for called in re.findall(r"\b([A-Za-z_]\w*)\(", text):
             assert called in table.FUNCTIONS or called in table.SUGARS, (name, called)
+
+
+def test_pi_and_tau_are_constants_a_program_may_shadow():
+    prog = check("in n = 6.0 [3, 12]\nout cylinder(radius=tau / n, depth=pi)\n")
+    cyl = next(op for op in prog.body if op.name == "cylinder")
+    assert cyl.operands[1].is_const and cyl.operands[1].value == math.pi
+    divide = cyl.operands[0]
+    assert divide.name == "math.divide" and divide.operands[0].value == math.tau
+    # A program that defined pi before it existed keeps its own (no program changes meaning).
+    mine = check("pi = 3\nout cube(size=pi)\n")
+    assert next(op for op in mine.body if op.name == "cube").operands[0].value == (3.0, 3.0, 3.0)
+    assert codes("in tau = 1.0 [0, 2]\nout cube(size=tau)\n") == []
+
+
+def test_a_misspelt_constant_is_suggested():
+    from proc3d.diagnostics import PCGError, Source
+    from proc3d.driver import check_source
+
+    try:
+        check_source(Source("out cube(size=tua)\n", "t.pcg"))
+    except PCGError as err:
+        (d,) = err.diagnostics
+        assert d.code == "PCG010" and d.help == "did you mean 'tau'?"
+    else:
+        raise AssertionError("tua compiled")

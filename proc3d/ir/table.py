@@ -850,6 +850,15 @@ SUGAR: tuple[Sugar, ...] = (
 )
 SUGARS: dict[str, Sugar] = {s.name: s for s in SUGAR}
 
+# ── named constants ───────────────────────────────────────────────────────────────────────────
+
+# A program's own definition of one of these names shadows it, as Python's built-ins are shadowed,
+# so no program that defined `pi` before it existed changes meaning.
+CONSTANTS: dict[str, tuple[float, str]] = {
+    "pi": (math.pi, "π, half a turn in radians (use degrees for angles PCG takes: 180)"),
+    "tau": (math.tau, "τ = 2π, a full turn in radians"),
+}
+
 ALL: tuple[NodeDef, ...] = GEOMETRY_NODES + LOWERED_NODES + VALUE_NODES + MATH_NODES + VECTOR_NODES
 NODES: dict[str, NodeDef] = {n.name: n for n in ALL}
 assert len(NODES) == len(ALL), "two nodes share a name"

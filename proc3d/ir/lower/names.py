@@ -7,10 +7,11 @@ from collections.abc import Sequence
 
 from proc3d.diagnostics import Diagnostics, NameIndex, Span
 from proc3d.ir import mistakes, table
-from proc3d.ir.core import Op, toposort
+from proc3d.ir.core import Op, const, toposort
 from proc3d.lang import ast
 
 _NODE_NAMES = NameIndex([*table.FUNCTIONS, *table.SUGARS])
+_CONSTANT_NAMES = NameIndex(table.CONSTANTS)
 
 
 class Scope:
@@ -58,6 +59,8 @@ class Scope:
                 f"move the definition of '{e.id}' above this line",
             )
             return None
+        if e.id in table.CONSTANTS:  # only where the program does not define the name itself
+            return const(table.CONSTANTS[e.id][0])
         if e.id in table.FUNCTIONS or e.id in table.SUGARS:
             self.diags.error(
                 "PCG010",
@@ -66,7 +69,11 @@ class Scope:
                 f"call it: {e.id}(…)",
             )
             return None
-        hint = self._names().suggest(e.id, self.env) or "define it above with `name = …` or `in name = default`"
+        hint = (
+            self._names().suggest(e.id, self.env)
+            or _CONSTANT_NAMES.suggest(e.id)
+            or "define it above with `name = …` or `in name = default`"
+        )
         self.diags.error("PCG010", f"unknown name '{e.id}'", e.span, hint)
         return None
 
