@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from proc3d.ir.core import format_option, format_value
 from proc3d.ir.ranges import EFFECT
 from proc3d.ir.schema import In, NodeDef, Opt
-from proc3d.ir.table import ALL, CONSTANTS, FUNCTIONS, SUGAR
+from proc3d.ir.table import ALL, CONSTANTS, FIELD_INPUT_NODES, FUNCTIONS, SUGAR
 
 if TYPE_CHECKING:
     from proc3d.errors import Entry
@@ -26,6 +26,7 @@ _CATEGORIES = (
     "vector",
     "logic",
     "math",
+    "random",
 )
 
 
@@ -76,6 +77,8 @@ def _node_section(n: NodeDef) -> list[str]:
     lines += ["| input | type | default | range | notes |", "|---|---|---|---|---|"]
     for i in n.inputs:
         notes = [i.doc] if i.doc else []
+        if i.field:
+            notes.insert(0, "*per element* (takes a field)")
         if _outside(i):
             notes.append(_outside(i))
         if i.socket is not None:
@@ -115,6 +118,18 @@ def nodes_md() -> str:
         out += [f"- **`{s.name}`** — {s.doc}"]
     out += ["", "## Constants", ""]
     out += [f"- **`{name}`** = {value!r} — {doc}" for name, (value, doc) in CONSTANTS.items()]
+    out += [
+        "",
+        "## Field inputs",
+        "",
+        "Names, not calls: each is a value per element of the geometry that the node taking it",
+        'evaluates it on (docs/language.md, "Fields"). Only inputs marked *per element* below take a',
+        "field; a program's own definition of one of these names shadows it.",
+        "",
+    ]
+    for n in FIELD_INPUT_NODES:
+        blender = f" Blender: `{n.blender.idname}`." if n.blender is not None else ""
+        out += [f"- **`{n.name}`** ({n.result}) — {n.doc}{blender}"]
     out += [""]
     for cat in _CATEGORIES:
         nodes = [n for n in ALL if n.category == cat]

@@ -171,6 +171,12 @@ CATALOGUE: tuple[Entry, ...] = (
         "out cube(size=1e39)\n",
     ),
     Entry(
+        "PCG027",
+        "a field where one value is needed",
+        "A field (a value per element, computed from `index`, `position`, `normal` or `random_value`) given to an input that takes one value for the whole node: a primitive's size or count, an option, a transform, the condition of a switch between shapes. Only inputs that a node evaluates per element take a field (docs/nodes.md marks them *per element*: instance's rotation, scale and selection, set_position, delete's selection). Here a cylinder's vertex count from `index`.",
+        "out cylinder(vertices=index)\n",
+    ),
+    Entry(
         "PCG030",
         "default outside its range",
         "A parameter's default must lie in its [min, max]. Here 5.0 above a maximum of 4.",

@@ -152,8 +152,26 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
 ]
 
 
+# Fields (issue 16): evaluated per element by the consuming node, compared with Blender 5.0 here and
+# with Blender 4.2 in test_fields_match_blender_4_2 (same tolerances).
+FIELD_CASES = [
+    "instance(line(count=6, offset=(0, 0, 0.2)), cube(size=(1, 0.2, 0.05)), rotation=(0, 0, index * 25))",
+    "instance(grid(vertices_x=3, vertices_y=4), cone(vertices=4), scale=(1, 1, 1 + index * 0.5),"
+    " rotation=(index * 10, 0, 45))",
+    "instance(grid(vertices_x=4, vertices_y=3), cube(size=0.2), selection=index % 3 != 1)",
+    "instance(grid(vertices_x=4, vertices_y=4), cube(size=0.1), selection=position.x > 0, scale=position.y + 1)",
+    "instance(curve_circle(radius=2, resolution=8), cube(size=0.3), rotation=(0, 0, index * 45), scale=(2, 0.5, 1))",
+    "instance(join(line(count=3), rectangle()), cube(size=0.1), rotation=(0, 0, index * 30))",
+    "instance(cylinder(vertices=6, side_segments=2), cube(size=0.1), scale=normal.x + 1.5)",
+    "instance(line(count=5), cube(size=0.2), scale=switch(index > 2, 2.0, 0.5))",
+    "instance(line(count=5), cube(size=0.2), rotation=(0, 0, sin(index) * 90), scale=max(index * 0.3, 0.4))",
+]
+
+
 def _cases() -> list[tuple[str, Program, list[dict[str, Value]]]]:
     cases = []
+    for i, expr in enumerate(FIELD_CASES):
+        cases.append((f"field{i}: {expr}", check_source(Source(f"out {expr}\n", f"field{i}.pcg")), [{}]))
     for i, expr in enumerate(NODE_CASES):
         cases.append((f"node{i}: {expr}", check_source(Source(f"out {expr}\n", f"node{i}.pcg")), [{}]))
     for i, (text, settings) in enumerate(RANGE_CASES):
@@ -189,3 +207,31 @@ def test_matches_blender(index: int, blender_meshes: dict[tuple[int, int], objec
         assert not d.items
         ours = evaluate(prog, values)
         assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'}")
+
+
+FIELD_INDICES = [i for i, c in enumerate(CASES) if c[0].startswith("field")]
+
+
+@pytest.fixture(scope="session")
+def blender42_fields(tmp_path_factory: pytest.TempPathFactory, infinigen_python: str) -> dict[tuple[int, int], object]:
+    # Blender 4.2 (the bpy of the Infinigen environment), for the field cases only: they are the ones
+    # whose sockets (Rotation, diamond field sockets) changed between 4.2 and 5.0.
+    tmp = tmp_path_factory.mktemp("blender42")
+    jobs = [{"graph": blender_graph(CASES[i][1]), "settings": CASES[i][2]} for i in FIELD_INDICES]
+    (tmp / "jobs.json").write_text(json.dumps(jobs))
+    run_blender(infinigen_python, [str(tmp / "jobs.json"), str(tmp / "out")])
+    got = load_results(tmp / "out", [len(CASES[i][2]) for i in FIELD_INDICES])
+    return {(FIELD_INDICES[k], j): v for (k, j), v in got.items()}
+
+
+@pytest.mark.parametrize("index", FIELD_INDICES, ids=[CASES[i][0] for i in FIELD_INDICES])
+def test_fields_match_blender_4_2(index: int, blender42_fields: dict[tuple[int, int], object]):
+    name, prog, settings = CASES[index]
+    for j, setting in enumerate(settings):
+        theirs = blender42_fields[(index, j)]
+        assert not isinstance(theirs, str), f"Blender 4.2 failed on {name}:\n{theirs}"
+        assert isinstance(theirs, dict)
+        d = Diagnostics()
+        values = specialize.check_values(prog, setting, d)
+        ours = evaluate(prog, values)
+        assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'} (Blender 4.2)")

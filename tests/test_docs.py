@@ -25,7 +25,8 @@ def test_errors_md_is_current():
 def test_every_node_is_documented():
     text = nodes_md()
     for n in ALL:
-        assert f"— IR `{n.name}`" in text or f"### `{n.name}`" in text, n.name
+        documented = (f"— IR `{n.name}`", f"### `{n.name}`", f"- **`{n.name}`** ({n.result})")
+        assert any(d in text for d in documented), n.name
 
 
 def test_language_spec_exists_and_covers_the_basics():

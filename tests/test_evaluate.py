@@ -16,7 +16,12 @@ TABLE = str(ROOT / "examples" / "table.pcg")
 
 
 def test_every_geometry_node_has_a_kernel_or_a_lowering():
-    geometry = {n.name for n in NODES.values() if isinstance(n.result, GeometryType) or n.fold is None}
+    # Field inputs are values the evaluator makes itself (geometry/fields.py), per consuming node.
+    geometry = {
+        n.name
+        for n in NODES.values()
+        if (isinstance(n.result, GeometryType) or n.fold is None) and n.category != "field input"
+    }
     missing = {n for n in geometry if n not in KERNELS and NODES[n].lowering is None}
     assert missing == set()
     assert set(KERNELS) <= set(NODES)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import filecmp
 import os
+import re
 import subprocess
 import sys
 from collections import Counter
@@ -20,7 +21,7 @@ from syrupy.extensions.single_file import SingleFileSnapshotExtension, WriteMode
 
 from proc3d.diagnostics import Source
 from proc3d.driver import lower_source
-from proc3d.ir.table import NODES
+from proc3d.ir.table import FIELD_INPUTS, NODES
 
 PROGRAMS = corpus()
 GOLDEN = ROOT / "tests" / "golden"
@@ -55,6 +56,9 @@ def test_every_node_is_used_at_least_twice():
         name = own.stem.removeprefix("node_")
         assert name in NODES, f"{own.name} names no node"
         used[name] += Counter(op.name for op in lower_source(Source(own.read_text(), own.name)).body)[name]
+        if name in FIELD_INPUTS:  # one op however often it is named: count the uses in the code
+            code = "\n".join(line.split("#")[0] for line in own.read_text().splitlines())
+            used[name] += len(re.findall(rf"\b{name}\b", code)) - 1
     assert sorted(n for n in NODES if used[n] < 2) == []
 
 

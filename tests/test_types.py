@@ -48,6 +48,7 @@ EXPECTED = {
     "array": "mesh", "combine_xyz": "vector", "separate_xyz": "float", "compare": "bool",
     "logic.and": "bool", "logic.or": "bool", "logic.not": "bool", "map_range": "float", "clamp": "float",
     "lerp": "float", "vector.lerp": "vector", "int": "int",
+    "index": "int field", "position": "vector field", "normal": "vector field",
 }  # fmt: skip
 SCALAR_VECTOR_RESULTS = {"vector.dot", "vector.length", "vector.distance"}
 

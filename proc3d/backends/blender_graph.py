@@ -17,7 +17,7 @@ from proc3d.ir.core import BUILTINS, Op, Program, Value
 from proc3d.ir.passes import PipelineOptions, run_pipeline
 from proc3d.ir.schema import Blender, NodeDef
 from proc3d.ir.table import NODES
-from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType
+from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType, ScalarType, single
 
 # Layout in node-editor units: columns wide enough for a node, heights estimated from socket counts
 # (Blender draws about 22 units per socket row) with room to spare, so nodes never overlap.
@@ -38,7 +38,9 @@ _SOCKET_TYPES = {
 def _switch_type(op: Op) -> str:
     if isinstance(op.type, GeometryType):
         return "GEOMETRY"
-    return {FLOAT: "FLOAT", INT: "INT", BOOL: "BOOLEAN", VECTOR: "VECTOR"}[op.type]
+    t = single(op.type)
+    assert isinstance(t, ScalarType)
+    return {FLOAT: "FLOAT", INT: "INT", BOOL: "BOOLEAN", VECTOR: "VECTOR"}[t]
 
 
 def _json_value(v: Value) -> Any:

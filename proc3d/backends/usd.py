@@ -16,8 +16,8 @@ want the same name get `name_N` suffixes that no sibling wants (`templating.uniq
 by construction. Parameters are custom attributes `userProperties:NAME` holding the value, with
 label, description, default, min and max in their customData; every string goes through
 `templating.usd_string`.
-`-o x.usdc` / `-o x.usdz` converts the text with usd-core. Instance
-rotation and scale are the same for every instance, as `instance` makes them.
+`-o x.usdc` / `-o x.usdz` converts the text with usd-core. An instance's rotation and scale are
+per instance when `instance` takes them as fields (docs/language.md, "Fields").
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from proc3d.backends.templating import Code, generated_by, render, unique_names,
 from proc3d.diagnostics import Diagnostic, PCGError, Source
 from proc3d.geometry.data import EMPTY, GeometrySet, Mesh
 from proc3d.geometry.evaluate import Evaluator, Invalid
+from proc3d.geometry.fields import Field
 from proc3d.geometry.operations import realize
 from proc3d.ir.core import Op, Program
 from proc3d.ir.table import NODES
@@ -87,6 +88,36 @@ def _quaternion(r: tuple[float, float, float]) -> tuple[float, float, float, flo
         cz * sy * cx + sz * cy * sx,
         sz * cy * cx - cz * sy * sx,
     )
+
+
+def _quath(q: tuple[float, float, float, float]) -> str:
+    return f"({', '.join(_value(c) for c in q)})"
+
+
+def _orientation_and_scale(m: Any) -> tuple[tuple[float, float, float, float], tuple[float, float, float]]:
+    """(w, x, y, z) and scale of an instance transform T·R·S (R a rotation, S diagonal), as a
+    PointInstancer holds them; a mirroring scale keeps its sign on X."""
+    a = np.asarray(m, dtype=np.float64)[:3, :3]
+    s = np.linalg.norm(a, axis=0)
+    if np.linalg.det(a) < 0:
+        s[0] = -s[0]
+    r = a / np.where(s == 0, 1.0, s)[None, :]
+    tr = r[0, 0] + r[1, 1] + r[2, 2]
+    # Shepperd's method: the largest of the four candidates keeps the square root well conditioned.
+    if tr > 0:
+        k = 2.0 * math.sqrt(1.0 + tr)
+        q = (k / 4, (r[2, 1] - r[1, 2]) / k, (r[0, 2] - r[2, 0]) / k, (r[1, 0] - r[0, 1]) / k)
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        k = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        q = ((r[2, 1] - r[1, 2]) / k, k / 4, (r[0, 1] + r[1, 0]) / k, (r[0, 2] + r[2, 0]) / k)
+    elif r[1, 1] > r[2, 2]:
+        k = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        q = ((r[0, 2] - r[2, 0]) / k, (r[0, 1] + r[1, 0]) / k, k / 4, (r[1, 2] + r[2, 1]) / k)
+    else:
+        k = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        q = ((r[1, 0] - r[0, 1]) / k, (r[0, 2] + r[2, 0]) / k, (r[1, 2] + r[2, 1]) / k, k / 4)
+    w, x, y, z = (float(c) for c in q)
+    return (w, x, y, z), (float(s[0]), float(s[1]), float(s[2]))
 
 
 class _Reached(Mapping[Op, Any]):
@@ -250,14 +281,18 @@ class _Builder:
         instances = self.geometry(op).instances
         positions = instances[0].transforms[:, :3, 3] if instances else np.zeros((0, 3))
         n = len(positions)
-        w, x, y, z = _quaternion(self.values[rot_op])
-        scale = self.values[scale_op]
+        rotation, scale = self.values[rot_op], self.values[scale_op]
+        if isinstance(rotation, Field) or isinstance(scale, Field):  # per instance: read off its transform
+            mats = instances[0].transforms if instances else np.zeros((0, 4, 4))
+            quats, scales = zip(*(_orientation_and_scale(m) for m in mats), strict=True) if n else ((), ())
+        else:
+            quats, scales = (_quaternion(rotation),) * n, (scale,) * n
         name = self.name(op)
         proto = Prim("Xform", "proto", children=self.tree(inst_op))
         attrs = [
             f"point3f[] positions = [{_vec3(positions)}]",
-            f"quath[] orientations = [{', '.join([f'({_value(w)}, {_value(x)}, {_value(y)}, {_value(z)})'] * n)}]",
-            f"float3[] scales = [{', '.join([_value(scale)] * n)}]",
+            f"quath[] orientations = [{', '.join(_quath(q) for q in quats)}]",
+            f"float3[] scales = [{', '.join(_value(s) for s in scales)}]",
             f"int[] protoIndices = [{', '.join(['0'] * n)}]",
             "rel prototypes = <PROTO>",  # the path is filled in when the prim's place is known
         ]

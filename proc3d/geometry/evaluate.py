@@ -26,6 +26,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from proc3d.diagnostics import Diagnostic, Diagnostics, PCGError
+from proc3d.geometry import fields
 from proc3d.geometry.budget import DEFAULT_FACE_LIMIT, DEFAULT_VERTEX_LIMIT, NOTHING, Budget
 from proc3d.geometry.data import EMPTY, Curves, GeometrySet, Instances, Mesh, NotEvaluableError
 from proc3d.geometry.kernels import KERNELS, Kernel
@@ -34,8 +35,8 @@ from proc3d.ir import compute, ranges
 from proc3d.ir.core import BUILTINS, Op, Program, Value
 from proc3d.ir.passes import dce, fold, legalize
 from proc3d.ir.safe_math import F32_MAX, as_socket
-from proc3d.ir.table import NODES
-from proc3d.ir.types import ScalarType
+from proc3d.ir.table import FIELD_INPUTS, NODES
+from proc3d.ir.types import ScalarType, is_field, single
 from proc3d.optional import MissingLibraryError
 
 __all__ = ["DEFAULT_FACE_LIMIT", "DEFAULT_VERTEX_LIMIT", "Evaluator", "computes", "evaluate", "prepare"]
@@ -151,6 +152,9 @@ class Evaluator:
             return lambda params: _f32(params[pname], op)
         if op.name == "empty":
             return lambda params: EMPTY
+        if op.name in FIELD_INPUTS:
+            f = fields.input_field(op.name)
+            return lambda params: f
         nd = NODES[op.name]
         if nd.fold is not None:
             assert isinstance(op.type, ScalarType)
@@ -161,13 +165,17 @@ class Evaluator:
                 for k, o in zip(compute.operand_kinds(nd, [o.type for o in operands]), operands, strict=True)
             ]
             options = [op.attr(o.name) for o in nd.options]
-            result, span = op.type, self.program.spans.get(op)
+            result, span = single(op.type), self.program.spans.get(op)
+            assert isinstance(result, ScalarType)
+            per_element = op.type != result  # a field: computed on the consuming node's elements
 
             def value(params: Mapping[str, Value]) -> Any:
                 args = [values[o] for o in operands]
                 for a in args:
                     if isinstance(a, Invalid):
                         return a
+                if per_element:
+                    return fields.per_element(nd, result, kinds, args, options, span)
                 try:
                     return compute.compute(nd, result, kinds, args, options)
                 except compute.UnrepresentableError as err:
@@ -178,6 +186,15 @@ class Evaluator:
             cond, on_true, on_false = operands
 
             switch_name = self.program.names.get(op)
+            if is_field(op.type):  # a value per element: chosen per element
+                kind = single(op.type).name  # type: ignore[union-attr]
+
+                def choose_each(params: Mapping[str, Value]) -> Any:
+                    args = [values[o] for o in operands]
+                    invalid = next((a for a in args if isinstance(a, Invalid)), None)
+                    return invalid or fields.switch(kind, *args)
+
+                return choose_each
 
             def choose(params: Mapping[str, Value]) -> Any:
                 c = values[cond]
@@ -240,6 +257,10 @@ class Evaluator:
                 f"the reference evaluator cannot compute {err.args[0]}",
                 "the `ir` target still compiles the program; live edits and mesh targets need the evaluator",
             )
+        except fields.FieldError as err:
+            if err.diagnostic is not None:  # a value node refused an element's result (PCG034)
+                return Invalid(err.diagnostic)
+            self._refuse(op, f"the reference evaluator cannot compute {err}", "use another field input here")
         return self._labelled(op, value, name)
 
     def _labelled(self, op: Op, value: Any, name: str | None) -> Any:
@@ -303,7 +324,7 @@ def label(geo: GeometrySet, name: str) -> GeometrySet:
 def computes(op: Op) -> bool:
     """Whether the evaluator computes an op of a legalized program: the inputs, a value node (its
     fold), `switch`, or a geometry node with a kernel. What the targets made from its mesh support."""
-    if op.name in BUILTINS or op.name == "switch" or op.name in KERNELS:
+    if op.name in BUILTINS or op.name == "switch" or op.name in KERNELS or op.name in FIELD_INPUTS:
         return True
     return op.name in NODES and NODES[op.name].fold is not None
 

@@ -199,7 +199,7 @@ def _switch(a: Any, o: Mapping[str, Any]) -> GeometrySet:
 # A transform per point.
 @kernel("instance", size=lambda a: Size(shallow(GeometrySet(a.points.mesh, a.points.curves)).vertices))
 def _instance(a: Any, o: Mapping[str, Any]) -> GeometrySet:
-    return ops.instance(a.points, a.instance, a.rotation, a.scale)
+    return ops.instance(a.points, a.instance, a.rotation, a.scale, a.selection)
 
 
 @kernel("realize", size=lambda a: realized(a.geometry))

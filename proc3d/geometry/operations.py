@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from proc3d.geometry import fields
 from proc3d.geometry.data import F64, I64, NO_EDGES, Curves, GeometrySet, Instances, Mesh, Spline, join_meshes
 from proc3d.geometry.topology import IdentityCache, bounded_cache
 
@@ -73,16 +74,59 @@ def _points_of(geo: GeometrySet) -> F64:
     return np.concatenate(parts) if parts else np.zeros((0, 3))
 
 
-def instance(points: GeometrySet, geo: GeometrySet, rotation: Vec, scale: Vec) -> GeometrySet:
+def instance(points: GeometrySet, geo: GeometrySet, rotation: Any, scale: Any, selection: Any = True) -> GeometrySet:
+    """Instance on Points. Rotation (radians), scale and selection are one value or fields; a field
+    is evaluated on each component's points on their own (mesh vertices, then curve points), as
+    Blender does, so `index` restarts at each component."""
     # Blender instances on mesh vertices and curve points alike; instances carried by `points`
     # themselves are not instanced on (they are dropped, as Instance on Points does).
-    pos = _points_of(points)
-    if geo.is_empty or not len(pos):
+    if geo.is_empty:
         return GeometrySet()
-    base = trs_matrix((0.0, 0.0, 0.0), rotation, scale)
-    mats = np.repeat(base[None], len(pos), axis=0)
-    mats[:, :3, 3] = pos
-    return GeometrySet(instances=(Instances(geo, mats),))
+    if not any(isinstance(v, fields.Field) for v in (rotation, scale, selection)):
+        pos = _points_of(points)
+        if not len(pos) or not selection:
+            return GeometrySet()
+        base = trs_matrix((0.0, 0.0, 0.0), rotation, scale)
+        mats = np.repeat(base[None], len(pos), axis=0)
+        mats[:, :3, 3] = pos
+        return GeometrySet(instances=(Instances(geo, mats),))
+    blocks = []
+    for domain in _point_domains(points):
+        keep = fields.values(selection, domain, "bool")
+        r = fields.values(rotation, domain, "vector")[keep]
+        sc = fields.values(scale, domain, "vector")[keep]
+        mats = np.zeros((int(keep.sum()), 4, 4))
+        mats[:, :3, :3] = euler_matrices(r) * sc[:, None, :]
+        mats[:, :3, 3] = domain.position[keep]
+        mats[:, 3, 3] = 1.0
+        blocks.append(mats)
+    mats = np.concatenate(blocks) if blocks else np.zeros((0, 4, 4))
+    return GeometrySet(instances=(Instances(geo, mats),)) if len(mats) else GeometrySet()
+
+
+def _point_domains(geo: GeometrySet) -> list[fields.Domain]:
+    """The point domains of each component a point node works on: mesh vertices, curve points."""
+    out = []
+    if geo.mesh is not None and len(geo.mesh.vertices):
+        out.append(mesh_points(geo.mesh))
+    if geo.curves is not None and geo.curves.splines:
+        out.append(fields.points(np.concatenate([s.points for s in geo.curves.splines]), "curve points"))
+    return out
+
+
+def mesh_points(mesh: Mesh) -> fields.Domain:
+    return fields.Domain(len(mesh.vertices), mesh.vertices, lambda: vertex_normals(mesh), "mesh vertices")
+
+
+def euler_matrices(r: F64) -> F64:
+    """`euler_matrix` of each row of `r` (K×3 radians): K×3×3."""
+    c, s = np.cos(r), np.sin(r)
+    cx, cy, cz, sx, sy, sz = c[:, 0], c[:, 1], c[:, 2], s[:, 0], s[:, 1], s[:, 2]
+    out = np.empty((len(r), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz
+    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz
+    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = -sy, sx * cy, cx * cy
+    return out
 
 
 def realize(geo: GeometrySet) -> GeometrySet:

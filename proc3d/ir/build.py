@@ -6,13 +6,33 @@ from collections.abc import Mapping, Sequence
 
 from proc3d.ir.core import AttrValue, Op
 from proc3d.ir.schema import NodeDef
-from proc3d.ir.types import INT, GeometryType, Type
+from proc3d.ir.types import INT, GeometryType, ScalarType, Type, field_of, is_field, single
 
 
 def result_type(node: NodeDef, types: Sequence[Type], attrs: Mapping[str, AttrValue]) -> Type | str:
-    if node.int_closed and types and all(t == INT for t in types):
-        return INT
-    return node.result_type(types, attrs)
+    """The result type for these operand types. A value computed from a field is a field of the type
+    the single-value rule gives (`index * 0.5` is a float field); a geometry node's field inputs are
+    consumed, so its result stays geometry (`misplaced_fields` says which inputs may take one)."""
+    singles = [single(t) for t in types]
+    if node.int_closed and singles and all(t == INT for t in singles):
+        t: Type | str = INT
+    else:
+        t = node.result_type(singles, attrs)
+    if isinstance(t, ScalarType) and any(is_field(x) for x in types):
+        return field_of(t)
+    return t
+
+
+def misplaced_fields(node: NodeDef, types: Sequence[Type], attrs: Mapping[str, AttrValue]) -> list[int]:
+    """The operands that are fields where the node needs one value (a cube's size, a geometry
+    switch's condition): every input of a node that makes a value takes a field, and a geometry
+    node's only its `field` inputs, which it evaluates per element."""
+    if not any(is_field(t) for t in types):
+        return []
+    if isinstance(result_type(node, types, attrs), ScalarType):
+        return []
+    inputs = [node.inputs[0]] * len(types) if node.variadic else node.inputs
+    return [i for i, (inp, t) in enumerate(zip(inputs, types, strict=True)) if is_field(t) and not inp.field]
 
 
 def full_attrs(node: NodeDef, attrs: Mapping[str, AttrValue] | None = None) -> dict[str, AttrValue]:

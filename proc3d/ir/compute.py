@@ -18,7 +18,7 @@ from proc3d.diagnostics import Diagnostic, Source, Span
 from proc3d.ir import safe_math as sm
 from proc3d.ir.core import Value
 from proc3d.ir.schema import NodeDef
-from proc3d.ir.types import FLOAT, INT, ScalarType, Type
+from proc3d.ir.types import FLOAT, INT, ScalarType, Type, single
 
 CODE = "PCG034"
 
@@ -35,7 +35,7 @@ class UnrepresentableError(Exception):
 def operand_kinds(node: NodeDef, operand_types: Sequence[Type]) -> list[str]:
     """The socket kind each operand is held as: its input's type, except that int-closed math on
     ints stays in ints (abs(-3), a count plus one)."""
-    if node.int_closed and all(t == INT for t in operand_types):
+    if node.int_closed and all(single(t) == INT for t in operand_types):
         return ["int"] * len(operand_types)
     return [str(i.type) for i in node.inputs]
 

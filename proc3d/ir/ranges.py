@@ -50,7 +50,10 @@ def ranged_inputs(node: NodeDef, attrs: Mapping[str, object]) -> tuple[int, ...]
     return tuple(
         i
         for i, inp in enumerate(node.inputs)
-        if inp.type in (FLOAT, INT, VECTOR) and (inp.min is not None or inp.max is not None) and inp.name not in hidden
+        if inp.type in (FLOAT, INT, VECTOR)
+        and (inp.min is not None or inp.max is not None)
+        and inp.name not in hidden
+        and not inp.field  # a value per element: its kernel settles each one
     )
 
 

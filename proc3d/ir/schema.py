@@ -52,10 +52,16 @@ class In:
     optional_geometry: bool = False  # a geometry input that may be left unconnected
     below: Policy = "raw"  # a computed value under `min` (see Policy)
     above: Policy = "raw"  # a computed value over `max`
+    # Evaluated per element of the node's geometry (a diamond socket in Blender): it takes a field.
+    # Every input of a node that makes a value (math, compare) takes one: `build.misplaced_fields`.
+    field: bool = False
+    # The field input (`index`) a left-out input stands for, as Blender's implicit inputs: Random
+    # Value's ID is the index unless given.
+    implicit: str | None = None
 
     @property
     def required(self) -> bool:
-        return self.default is None and not self.optional_geometry
+        return self.default is None and not self.optional_geometry and self.implicit is None
 
 
 @dataclass(frozen=True)

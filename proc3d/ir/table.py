@@ -30,6 +30,8 @@ from proc3d.ir.types import (
     ScalarType,
     Type,
     assignable,
+    field_of,
+    single,
 )
 
 if TYPE_CHECKING:
@@ -87,6 +89,7 @@ FILL_TYPE = Opt(
 )
 
 VERTS = "number of vertices around the circumference"
+ZERO3, ONE3 = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
 
 GEOMETRY_NODES: tuple[NodeDef, ...] = (
     NodeDef(
@@ -306,8 +309,9 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         (
             In("points", GEOMETRY, socket="Points"),
             In("instance", GEOMETRY, socket="Instance"),
-            In("rotation", VECTOR, (0.0, 0.0, 0.0), socket="Rotation", angle=True, doc="degrees"),
-            In("scale", VECTOR, (1.0, 1.0, 1.0), socket="Scale"),
+            In("rotation", VECTOR, ZERO3, socket="Rotation", angle=True, doc="degrees, per point", field=True),
+            In("scale", VECTOR, ONE3, socket="Scale", doc="per point", field=True),
+            In("selection", BOOL, True, socket="Selection", doc="which points get a copy", field=True),
         ),
         _instance,
         "instances of `instance`",
@@ -316,7 +320,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         blender=Blender(
             "GeometryNodeInstanceOnPoints",
             output="Instances",
-            fixed=(("Selection", True), ("Pick Instance", False), ("Instance Index", 0)),
+            fixed=(("Pick Instance", False), ("Instance Index", 0)),
         ),
     ),
     NodeDef(
@@ -463,7 +467,7 @@ def _lower_array(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue])
     if count.is_const and int(count.value) < 1:  # type: ignore[arg-type]
         return empty()
     points = node("line", [count, _c((0.0, 0.0, 0.0)), offset])
-    copies = node("instance", [points, geometry, _c((0.0, 0.0, 0.0)), _c((1.0, 1.0, 1.0))])
+    copies = node("instance", [points, geometry, _c(ZERO3), _c(ONE3), _c(True)])
     out = node("realize", [copies])
     if count.is_const:
         return out
@@ -789,7 +793,6 @@ VECTOR_ROWS: tuple[tuple[str, str, tuple[In, ...], ScalarType, object, str], ...
 )
 
 
-ZERO3, ONE3 = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
 VECTOR_TRAITS: dict[str, Traits] = {
     "add": Traits(commutative=True, identity=("b", ZERO3)),
     "subtract": Traits(identity=("b", ZERO3)),
@@ -818,6 +821,37 @@ def _vector_node(name: str, op: str, inputs: tuple[In, ...], result: ScalarType,
 
 MATH_NODES = tuple(_math_node(*row) for row in MATH_ROWS)
 VECTOR_NODES = tuple(_vector_node(*row) for row in VECTOR_ROWS)
+
+# ── field inputs: one value per element of the geometry the consuming node evaluates ─────────
+
+# PCG names, not calls (`index * 10`); a program's own definition of the name shadows them.
+FIELD_INPUT_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "index",
+        "field input",
+        "The index of each element (point, face, instance) in the domain the consuming node evaluates.",
+        (),
+        field_of(INT),
+        blender=Blender("GeometryNodeInputIndex", output="Index"),
+    ),
+    NodeDef(
+        "position",
+        "field input",
+        "The position of each point (of each face: its centre; of each instance: its origin).",
+        (),
+        field_of(VECTOR),
+        blender=Blender("GeometryNodeInputPosition", output="Position"),
+    ),
+    NodeDef(
+        "normal",
+        "field input",
+        "The unit normal of each face (of each point: the normalized mean of its faces' normals).",
+        (),
+        field_of(VECTOR),
+        blender=Blender("GeometryNodeInputNormal", output="Normal"),
+    ),
+)
+FIELD_INPUTS: dict[str, NodeDef] = {n.name: n for n in FIELD_INPUT_NODES}
 
 # ── the paper's transform shorthands ──────────────────────────────────────────────────────────
 
@@ -859,7 +893,7 @@ CONSTANTS: dict[str, tuple[float, str]] = {
     "tau": (math.tau, "τ = 2π, a full turn in radians"),
 }
 
-ALL: tuple[NodeDef, ...] = GEOMETRY_NODES + LOWERED_NODES + VALUE_NODES + MATH_NODES + VECTOR_NODES
+ALL: tuple[NodeDef, ...] = GEOMETRY_NODES + LOWERED_NODES + VALUE_NODES + MATH_NODES + VECTOR_NODES + FIELD_INPUT_NODES
 NODES: dict[str, NodeDef] = {n.name: n for n in ALL}
 assert len(NODES) == len(ALL), "two nodes share a name"
 
@@ -868,6 +902,8 @@ def _surface() -> dict[str, tuple[NodeDef, ...]]:
     # A PCG function name -> the nodes it may mean, tried in order (float before vector).
     out: dict[str, list[NodeDef]] = {}
     for n in ALL:
+        if n.name in FIELD_INPUTS:
+            continue  # names, not calls (Scope.lookup)
         for name in (n.name, *([n.overload] if n.overload else []), *(a.name for a in n.aliases)):
             if "." not in name and n not in out.get(name, []):  # dotted IR names are not PCG syntax
                 out.setdefault(name, []).append(n)
@@ -887,6 +923,7 @@ def resolve_alias(name: str, node: NodeDef) -> dict[str, str | bool]:
 
 def accepts(node: NodeDef, types: Sequence[Type]) -> bool:
     """Do operand types (after implicit conversions) fit the node's inputs?"""
+    types = [single(t) for t in types]  # a field fits wherever its single value does (misplaced_fields)
     if node.variadic:
         return all(assignable(t, node.inputs[0].type) for t in types)
     return len(types) == len(node.inputs) and all(

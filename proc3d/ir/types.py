@@ -1,4 +1,7 @@
-"""Value types of the IR: Float, Int, Bool, Vector and Geometry.
+"""Value types of the IR: Float, Int, Bool, Vector and Geometry, and the field form of each scalar.
+
+A field type (`float field`) is a value with one element per item of the geometry the consuming
+node evaluates it on (docs/language.md, "Fields"). It has no domain: the consuming node's is used.
 
 Geometry carries the set of components it may hold (mesh, curve, points, instances) and, for
 instances, the components of what they instance. That is enough to reject `fill(cube())` (fill needs a
@@ -15,9 +18,10 @@ KINDS = ("mesh", "curve", "points", "instances")
 @dataclass(frozen=True)
 class ScalarType:
     name: str  # float, int, bool, vector
+    field: bool = False  # one value per element of the consuming node's geometry
 
     def __str__(self) -> str:
-        return self.name
+        return f"{self.name} field" if self.field else self.name
 
 
 FLOAT = ScalarType("float")
@@ -26,6 +30,21 @@ BOOL = ScalarType("bool")
 VECTOR = ScalarType("vector")
 SCALARS = {t.name: t for t in (FLOAT, INT, BOOL, VECTOR)}
 ANY = ScalarType("any")  # only in node signatures: an input that takes a value of any type (switch)
+FIELDS = {f"{t.name} field": ScalarType(t.name, True) for t in SCALARS.values()}
+
+
+def field_of(t: ScalarType) -> ScalarType:
+    """The field type of a scalar type: `float` -> `float field`."""
+    return t if t.field else FIELDS[f"{t.name} field"]
+
+
+def single(t: Type) -> Type:
+    """The single-value type of a field type (and every other type as it is)."""
+    return SCALARS[t.name] if isinstance(t, ScalarType) and t.field else t
+
+
+def is_field(t: Type) -> bool:
+    return isinstance(t, ScalarType) and t.field
 
 
 @dataclass(frozen=True)
@@ -78,10 +97,15 @@ Type = ScalarType | GeometryType
 def assignable(actual: Type, expected: Type) -> bool:
     """Can a value of `actual` feed an input of `expected` without an explicit conversion?
 
-    Int widens to Float, as Blender's sockets do. A geometry input accepts any geometry that may hold a
-    component it works on (the others pass through or are ignored, as in Blender)."""
+    Int widens to Float, as Blender's sockets do. A single value fits a field input (it is the same
+    for every element); a field never fits where one value is needed. A geometry input accepts any
+    geometry that may hold a component it works on (the others pass through or are ignored, as in
+    Blender)."""
     if expected == ANY:
         return True
+    if is_field(actual) and not is_field(expected):
+        return False  # one value per element is not one value
+    actual, expected = single(actual), single(expected)  # a single value is the same for every element
     if isinstance(expected, GeometryType):
         return isinstance(actual, GeometryType) and (
             expected == GEOMETRY or bool(actual.kinds & expected.kinds) or not actual.kinds
@@ -95,6 +119,8 @@ def parse_type(text: str) -> Type | None:
     """Inverse of str(type), for the IR text format."""
     if text in SCALARS:
         return SCALARS[text]
+    if text in FIELDS:
+        return FIELDS[text]
     if text == "geometry":
         return GEOMETRY
     if text == "empty":

@@ -19,7 +19,7 @@ from proc3d.ir import ranges
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.schema import Bound
 from proc3d.ir.table import NODES
-from proc3d.ir.types import VECTOR, GeometryType
+from proc3d.ir.types import VECTOR, GeometryType, is_field
 
 # ── literals ─────────────────────────────────────────────────────────────────────────────────
 
@@ -114,6 +114,7 @@ TEMPLATES: dict[str, tuple[str, bool]] = {
     "logic.not": ("!{a}", True),
 }
 NO_EXPRESSION = "no OpenSCAD expression for this node yet"
+FIELD = "compile with --unsupported warn to bake the copies into a polyhedron, or give one value for every copy"
 INT_MODES = {"truncate": "pcg_trunc({})", "round": "floor({} + 0.5)", "floor": "floor({})", "ceil": "ceil({})"}
 
 
@@ -301,6 +302,8 @@ class ExpressionWriter:
             return Expr(f"{self.operand(a.vector)}[{'xyz'.index(str(op.attr('axis')))}]", True)
         if n == "switch":
             return Expr(f"{self.operand(a.condition)} ? {self.operand(a.on_true)} : {self.operand(a.on_false)}", False)
+        if is_field(op.type):
+            raise UnsupportedError(op, "it is a value per element (a field), which this writer has no form for", FIELD)
         raise UnsupportedError(op, "OpenSCAD has no expression for it yet", NO_EXPRESSION)
 
     def call(self, name: str, operands: Iterable[Op]) -> Expr:

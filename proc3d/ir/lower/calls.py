@@ -9,12 +9,14 @@ from dataclasses import dataclass
 
 from proc3d.diagnostics import Diagnostics, Span, did_you_mean
 from proc3d.ir import mistakes, table
-from proc3d.ir.core import AttrValue, Op, const, empty, format_option
+from proc3d.ir.build import full_attrs, misplaced_fields
+from proc3d.ir.build import node as build_node
+from proc3d.ir.core import AttrValue, Op, const, empty, format_option, toposort
 from proc3d.ir.lower.hints import argument_hint, kind_hint, pcg_name, signature_hint
 from proc3d.ir.lower.names import Scope
 from proc3d.ir.lower.ops import OpBuilder
 from proc3d.ir.schema import In, NodeDef, Opt, Sugar
-from proc3d.ir.types import ANY, BOOL, FLOAT, INT, VECTOR, GeometryType, ScalarType, assignable
+from proc3d.ir.types import ANY, BOOL, FLOAT, INT, VECTOR, GeometryType, ScalarType, assignable, single
 from proc3d.lang import ast
 
 
@@ -271,6 +273,7 @@ class CallBinder:
     def _fit(self, fname: str, inp: In, op: Op, span: Span, keep_int: bool = False) -> Op | None:
         """Check one operand against its input, converting where PCG converts implicitly."""
         want = inp.type
+        got = single(op.type)  # whether a field may go here is the node's question (_misplaced_field)
         if isinstance(want, GeometryType):
             if not isinstance(op.type, GeometryType):
                 self.diags.error(
@@ -289,9 +292,9 @@ class CallBinder:
                     kind_hint(need, str(op.type)),
                 )
                 return None
-        elif want == VECTOR and op.type in (FLOAT, INT):
+        elif want == VECTOR and got in (FLOAT, INT):
             op = self.builder.convert(op, VECTOR, span)
-        elif want == INT and op.type == FLOAT:
+        elif want == INT and got == FLOAT:
             self.diags.error(
                 "PCG024",
                 f"argument '{inp.name}' of {fname} expects an int, got a float",
@@ -299,16 +302,18 @@ class CallBinder:
                 'convert explicitly: int(x) truncates, int(x, mode="round") rounds',
             )
             return None
-        elif not assignable(op.type, want):
+        elif not assignable(got, want):
             hint = mistakes.node_hint(pcg_name(fname)) if isinstance(op.type, GeometryType) else None
-            if want == FLOAT and op.type == VECTOR:
+            if inp.name == "selection" and want == BOOL:
+                hint = "a selection is a bool per element: compare, e.g. index % 2 == 0 or position.z > 0"
+            elif want == FLOAT and got == VECTOR:
                 hint = "pick a component with .x, .y or .z"
                 sugar = table.SUGARS.get(fname)
                 if sugar is not None:
                     hint += f"; to {sugar.verb} by a vector use {sugar.expands_to}(g, {sugar.into}=v)"
-            elif op.type == BOOL and want in (FLOAT, INT, VECTOR):
+            elif got == BOOL and want in (FLOAT, INT, VECTOR):
                 hint = f"a bool is not a number: for '{inp.name}' choose a value with switch(condition, a, b)"
-            elif want == BOOL and op.type in (FLOAT, INT):
+            elif want == BOOL and got in (FLOAT, INT):
                 hint = "compare to get a bool, e.g. n > 0"
             elif hint is None:
                 hint = f"'{inp.name}' takes {'a ' if not isinstance(want, GeometryType) else ''}{want}"
@@ -343,14 +348,46 @@ class CallBinder:
         checked = self._check_inputs(fname, node.inputs, ops, list(exprs), e, keep_int)
         if checked is None:
             return None
+        for i in misplaced_fields(node, [o.type for o in checked], full_attrs(node, attrs)):
+            sub = exprs[i]
+            self._misplaced_field(fname, node, node.inputs[i], checked[i], sub.span if sub is not None else e.span)
+            return None
         return self.builder.node(node, checked, attrs, e.span)
+
+    def _misplaced_field(self, fname: str, node: NodeDef, inp: In, op: Op, span: Span) -> None:
+        """PCG027: a field (a value per element) where the node needs one value."""
+        source = _field_source(op)
+        if node.name == "switch":
+            why = "a switch between shapes picks one shape for the whole geometry, so its condition is one bool"
+            hint = "to keep some elements only, use delete(geometry, selection=…)"
+        else:
+            why = f"'{inp.name}' of {fname} is one value for the whole node"
+            per_element = [i.name for i in node.inputs if i.field]
+            hint = "give a number or a parameter" + (
+                f"; {fname} takes a value per element in {', '.join(per_element)}"
+                if per_element
+                else "; to vary copies, instance(points, shape, rotation=…, scale=…) takes fields"
+            )
+        self.diags.error(
+            "PCG027",
+            f"{why}, but this {op.type} has a value per element ({source})",
+            span,
+            hint,
+        )
+
+
+def _field_source(op: Op) -> str:
+    """What makes `op` a field, for the message: the field inputs it is computed from."""
+    names = sorted({o.name for o in toposort([op]) if o.name in table.FIELD_INPUTS or o.name.startswith("random")})
+    return "from " + " and ".join(f"`{n}`" for n in names) if names else "a field"
 
 
 def _pick(candidates: Sequence[NodeDef], args: list[_Arg], kwargs: dict[str, tuple[ast.Keyword, _Arg]]) -> NodeDef:
     # Overloads (abs, min, lerp…) come float-first; a vector operand selects the vector form.
     if len(candidates) == 1:
         return candidates[0]
-    types = [a.op.type for a in args if a.op is not None] + [v.op.type for _, v in kwargs.values() if v.op is not None]
+    types = [single(a.op.type) for a in args if a.op is not None]
+    types += [single(v.op.type) for _, v in kwargs.values() if v.op is not None]
     if VECTOR in types:
         for c in candidates:
             if any(i.type == VECTOR for i in c.inputs):
@@ -361,6 +398,8 @@ def _pick(candidates: Sequence[NodeDef], args: list[_Arg], kwargs: dict[str, tup
 def _left_out(inp: In) -> Op | None:
     """The operand of an input the call leaves out: its default, nothing for an optional geometry,
     or None when it is required."""
+    if inp.implicit is not None:  # Random Value's ID: the index, unless given
+        return build_node(inp.implicit, [])
     if inp.default is not None:
         return const(inp.default, inp.type if isinstance(inp.type, ScalarType) and inp.type != ANY else None)
     return empty() if inp.optional_geometry else None

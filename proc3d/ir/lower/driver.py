@@ -19,7 +19,7 @@ from proc3d.ir.lower.literals import number
 from proc3d.ir.lower.names import Scope
 from proc3d.ir.lower.ops import OpBuilder
 from proc3d.ir.lower.params import param_spec, warn_int_sliders
-from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType
+from proc3d.ir.types import BOOL, FLOAT, INT, VECTOR, GeometryType, single
 from proc3d.lang import ast
 
 _ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide", "%": "mod", "**": "power"}
@@ -176,7 +176,7 @@ class Lowerer:
             return None
         for p, c in zip(parts, (e.x, e.y, e.z), strict=True):
             assert p is not None
-            if p.type not in (FLOAT, INT):
+            if single(p.type) not in (FLOAT, INT):
                 self.diags.error(
                     "PCG020",
                     f"a vector component must be a number, got {p.type}",
@@ -193,7 +193,7 @@ class Lowerer:
         base = self.expr(e.value)
         if base is None:
             return None
-        if base.type != VECTOR:
+        if single(base.type) != VECTOR:
             self.diags.error(
                 "PCG025",
                 f"'.{e.name}' needs a vector, got {base.type}",
@@ -222,21 +222,21 @@ class Lowerer:
             if not self._need_bool("not", x, e.operand):
                 return None
             return self.builder.node(table.NODES["logic.not"], [x], {}, e.span)
-        if x.type == VECTOR:
+        if single(x.type) == VECTOR:
             return self.builder.node(table.NODES["vector.scale"], [x, const(-1.0)], {}, e.span)
-        if x.type in (FLOAT, INT):
+        if single(x.type) in (FLOAT, INT):
             return self.builder.node(
-                table.NODES["math.multiply"], [x, const(-1 if x.type == INT else -1.0)], {}, e.span
+                table.NODES["math.multiply"], [x, const(-1 if single(x.type) == INT else -1.0)], {}, e.span
             )
         self.diags.error("PCG020", f"cannot negate a {x.type}", e.span, "'-' works on numbers and vectors")
         return None
 
     def _need_bool(self, word: str, x: Op, sub: ast.Expr) -> bool:
-        if x.type == BOOL:
+        if single(x.type) == BOOL:
             return True
         hint = (
             "compare first, e.g. n > 0"
-            if x.type in (FLOAT, INT)
+            if single(x.type) in (FLOAT, INT)
             else f"'{word}' takes bools: true, false, a comparison"
         )
         self.diags.error("PCG020", f"'{word}' needs a bool, got {x.type}", sub.span, hint)
@@ -252,20 +252,20 @@ class Lowerer:
             return self.builder.node(table.NODES[f"logic.{e.op}"], [a, b], {}, e.span)
         if e.op in ("==", "!=", "<", "<=", ">", ">="):
             for x, sub in ((a, e.left), (b, e.right)):
-                if x.type not in (FLOAT, INT):
+                if single(x.type) not in (FLOAT, INT):
                     self.diags.error(
                         "PCG020",
                         f"'{e.op}' compares numbers, got {x.type}",
                         sub.span,
                         "compare one component at a time, e.g. v.x < 1"
-                        if x.type == VECTOR
+                        if single(x.type) == VECTOR
                         else "comparisons take two numbers; a bool is already true or false",
                     )
                     return None
             return self.builder.node(table.NODES["compare"], [a, b], {"operation": e.op}, e.span)
         fn = _ARITH[e.op]
         for x, sub in ((a, e.left), (b, e.right)):
-            if x.type not in (FLOAT, INT, VECTOR):
+            if single(x.type) not in (FLOAT, INT, VECTOR):
                 self.diags.error(
                     "PCG020",
                     f"'{e.op}' works on numbers and vectors, got {x.type}",
@@ -275,9 +275,9 @@ class Lowerer:
                     else "choose between numbers with switch(condition, a, b)",
                 )
                 return None
-        if VECTOR in (a.type, b.type):
-            if fn == "multiply" and a.type != b.type:
-                v, s = (a, b) if a.type == VECTOR else (b, a)
+        if VECTOR in (single(a.type), single(b.type)):
+            if fn == "multiply" and single(a.type) != single(b.type):
+                v, s = (a, b) if single(a.type) == VECTOR else (b, a)
                 return self.builder.node(table.NODES["vector.scale"], [v, self.builder.convert(s, FLOAT)], {}, e.span)
             if f"vector.{fn}" not in table.NODES:
                 self.diags.error(
@@ -286,7 +286,7 @@ class Lowerer:
                 return None
             ops = [self.builder.convert(x, VECTOR, e.span) for x in (a, b)]
             return self.builder.node(table.NODES[f"vector.{fn}"], ops, {}, e.span)
-        if not (a.type == INT and b.type == INT):
+        if not (single(a.type) == INT and single(b.type) == INT):
             a, b = self.builder.convert(a, FLOAT), self.builder.convert(b, FLOAT)
         return self.builder.node(table.NODES[f"math.{fn}"], [a, b], {}, e.span)
 

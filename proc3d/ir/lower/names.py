@@ -7,11 +7,12 @@ from collections.abc import Sequence
 
 from proc3d.diagnostics import Diagnostics, NameIndex, Span
 from proc3d.ir import mistakes, table
+from proc3d.ir.build import node
 from proc3d.ir.core import Op, const, toposort
 from proc3d.lang import ast
 
 _NODE_NAMES = NameIndex([*table.FUNCTIONS, *table.SUGARS])
-_CONSTANT_NAMES = NameIndex(table.CONSTANTS)
+_CONSTANT_NAMES = NameIndex([*table.CONSTANTS, *table.FIELD_INPUTS])
 
 
 class Scope:
@@ -61,6 +62,8 @@ class Scope:
             return None
         if e.id in table.CONSTANTS:  # only where the program does not define the name itself
             return const(table.CONSTANTS[e.id][0])
+        if e.id in table.FIELD_INPUTS:  # likewise: `index` means the field only where not defined
+            return node(e.id, [])
         if e.id in table.FUNCTIONS or e.id in table.SUGARS:
             self.diags.error(
                 "PCG010",
@@ -81,6 +84,10 @@ class Scope:
         """Report a call of a name that is no node: a value, or a node misspelt."""
         if e.func in self.env or e.func in self.later:
             self.diags.error("PCG012", f"'{e.func}' is a value, not a node", e.func_span, f"use it by name: {e.func}")
+        elif e.func in table.FIELD_INPUTS or e.func in table.CONSTANTS:
+            what = "a field input" if e.func in table.FIELD_INPUTS else "a constant"
+            hint = f"write it as a name: {e.func}"
+            self.diags.error("PCG012", f"'{e.func}' is {what}, not a node", e.func_span, hint)
         else:
             hint = (
                 mistakes.node_hint(e.func) or _NODE_NAMES.suggest(e.func) or "see docs/nodes.md for the list of nodes"

@@ -12,7 +12,7 @@ from proc3d.ir import table
 from proc3d.ir.build import full_attrs, result_type
 from proc3d.ir.core import AttrValue, Op, const
 from proc3d.ir.schema import NodeDef
-from proc3d.ir.types import ANY, FLOAT, INT, VECTOR, ScalarType
+from proc3d.ir.types import ANY, FLOAT, INT, VECTOR, ScalarType, single
 
 _DEG = math.pi / 180.0
 
@@ -28,7 +28,7 @@ class OpBuilder:
         if isinstance(t, str):
             self.diags.error("PCG020", t, span, _type_hint(node))
             return None
-        if t == FLOAT and any(i.type == ANY for i in node.inputs):
+        if single(t) == FLOAT and any(i.type == ANY for i in node.inputs):
             # An input of any type takes the result's: switch(c, 1, 2.5) is a float switch of 1.0 and 2.5.
             ops = [self.convert(o, FLOAT) if i.type == ANY else o for i, o in zip(node.inputs, ops, strict=True)]
         op = Op.make(node.name, ops, all_attrs, t)
@@ -42,7 +42,7 @@ class OpBuilder:
         return op
 
     def convert(self, op: Op, want: ScalarType, span: Span | None = None) -> Op:
-        if op.type == want or want != VECTOR:
+        if single(op.type) == want or want != VECTOR:
             return const(float(op.value)) if op.is_const and want == FLOAT and op.type == INT else op  # type: ignore[arg-type]
         if op.is_const:
             return const(op.value, VECTOR)
@@ -54,7 +54,7 @@ class OpBuilder:
         return self.core("combine_xyz", [x, y, z], span)
 
     def radians(self, v: Op, span: Span) -> Op:
-        if v.type != VECTOR:  # a single angle (arc's start_angle)
+        if single(v.type) != VECTOR:  # a single angle (arc's start_angle)
             if v.is_const:
                 return const(float(v.value) * _DEG)  # type: ignore[arg-type]
             return self.core("math.multiply", [v, const(_DEG)], span)

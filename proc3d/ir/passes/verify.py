@@ -10,11 +10,11 @@ from collections.abc import Mapping
 
 from proc3d import literals
 from proc3d.diagnostics import Diagnostics, Source, Span, merged
-from proc3d.ir.build import result_type
+from proc3d.ir.build import misplaced_fields, result_type
 from proc3d.ir.core import Op, ParamSpec, Program, format_value
 from proc3d.ir.ranges import EFFECT
 from proc3d.ir.table import NODES
-from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType, assignable
+from proc3d.ir.types import FLOAT, INT, VECTOR, GeometryType, assignable, single
 
 NAME = "verify"
 
@@ -85,7 +85,7 @@ def _check_op(
         # legitimately leave, say, fill(mesh).
         if isinstance(inp.type, GeometryType) and isinstance(operand.type, GeometryType):
             continue
-        if not assignable(operand.type, inp.type):
+        if not assignable(single(operand.type), inp.type):
             diags.error(
                 "PCG061",
                 f"{op.name}: operand '{inp.name}' expects {inp.type}, got {operand.type}",
@@ -121,6 +121,10 @@ def _check_op(
                     span,
                     f"use a value in the range{f'; the minimum is {_b(inp.min)}' if inp.min is not None else ''}",
                 )
+    for i in misplaced_fields(nd, [o.type for o in op.operands], dict(op.attrs)):
+        name = (nd.inputs[0] if nd.variadic else nd.inputs[i]).name
+        diags.error("PCG061", f"{op.name}: operand '{name}' needs one value, got {op.operands[i].type}", span, None)
+        return
     want = result_type(nd, [o.type for o in op.operands], dict(op.attrs))
     if isinstance(want, str):
         diags.error("PCG061", f"{op.name}: {want}", span, None)

@@ -452,6 +452,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n46, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n48 = nw.new_node(

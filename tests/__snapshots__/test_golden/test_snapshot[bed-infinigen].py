@@ -197,6 +197,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n14, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n16 = nw.new_node(
@@ -436,6 +437,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n42, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n44 = nw.new_node(

@@ -49,10 +49,10 @@ frame_w = pcg_f32(bed_width) + 0.06;
 frame_l = bed_length + 0.06;
 base_z = storage_base ? 0 : leg_height;
 top_z = base_z + frame_height;
-v43 = top_z + headboard_height;
+v44 = top_z + headboard_height;
 head_y = ((-frame_l) / 2) - 0.04;
 tuft_height = max((headboard_height - mattress_height) - 0.15, 0.05);
-v94 = [0, (((-bed_length) / 2) + (pcg_f32v(pillow_size)[1] / 2)) + 0.08, (top_z + mattress_height) + (pcg_f32v(pillow_size)[2] / 2)];
+v95 = [0, (((-bed_length) / 2) + (pcg_f32v(pillow_size)[1] / 2)) + 0.08, (top_z + mattress_height) + (pcg_f32v(pillow_size)[2] / 2)];
 
 bed();
 
@@ -83,8 +83,8 @@ module mattress() {
 }
 
 module headboard() {
-    translate([0, head_y, v43 / 2])
-        cube([frame_w, 0.08, v43], center = true);
+    translate([0, head_y, v44 / 2])
+        cube([frame_w, 0.08, v44], center = true);
 }
 
 module buttons() {
@@ -95,9 +95,9 @@ module buttons() {
 
 module pillows() {
     if (pcg_f32(bed_width) > pcg_f32(pcg_f32(2 * pcg_f32(pcg_f32v(pillow_size)[0])) + 0.10000000149011612)) {
-        translate(v94 + [(-pcg_f32(bed_width)) / 4, 0, 0])
+        translate(v95 + [(-pcg_f32(bed_width)) / 4, 0, 0])
             cube(pcg_f32v(pillow_size), center = true);
-        translate(v94 + [pcg_f32(bed_width) / 4, 0, 0])
+        translate(v95 + [pcg_f32(bed_width) / 4, 0, 0])
             cube(pcg_f32v(pillow_size), center = true);
     } else {
         pillow();
@@ -105,7 +105,7 @@ module pillows() {
 }
 
 module pillow() {
-    translate(v94)
+    translate(v95)
         cube(pcg_f32v(pillow_size), center = true);
 }
 

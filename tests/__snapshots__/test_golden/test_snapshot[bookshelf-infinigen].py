@@ -287,6 +287,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n26, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n28 = nw.new_node(
@@ -577,6 +578,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n61, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n63 = nw.new_node(
@@ -586,6 +588,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n62, 'Instances'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n64 = nw.new_node(

@@ -123,6 +123,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n6, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n8 = nw.new_node(
@@ -577,6 +578,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n60, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n62 = nw.new_node(

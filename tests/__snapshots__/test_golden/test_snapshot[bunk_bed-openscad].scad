@@ -36,8 +36,8 @@ rail_on = true;
 
 upper_z = lower_z + gap;
 height = upper_z + 0.5;
-v54 = upper_z + 0.3;
-v65 = [0, 0, v54 / 2];
+v55 = upper_z + 0.3;
+v66 = [0, 0, v55 / 2];
 ladder_x = ((-bed_width) / 2) + 0.25;
 pitch = pcg_div(upper_z + 0.1, rungs + 1);
 
@@ -72,7 +72,7 @@ module bunk() {
 }
 
 module rail() {
-    translate([(bed_width / 2) + (post / 2), (-bed_length) * 0.1, v54])
+    translate([(bed_width / 2) + (post / 2), (-bed_length) * 0.1, v55])
         cube([0.03, bed_length * 0.7, 0.08], center = true);
 }
 
@@ -85,10 +85,10 @@ module ladder() {
 }
 
 module sides() {
-    translate(v65 + [ladder_x - 0.2, 0, 0])
-        cylinder(r = 0.02, h = v54, center = true, $fn = 12);
-    translate(v65 + [ladder_x + 0.2, 0, 0])
-        cylinder(r = 0.02, h = v54, center = true, $fn = 12);
+    translate(v66 + [ladder_x - 0.2, 0, 0])
+        cylinder(r = 0.02, h = v55, center = true, $fn = 12);
+    translate(v66 + [ladder_x + 0.2, 0, 0])
+        cylinder(r = 0.02, h = v55, center = true, $fn = 12);
 }
 
 module rung() {

@@ -475,6 +475,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n48, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n50 = nw.new_node(

@@ -560,6 +560,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n59, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n61 = nw.new_node(

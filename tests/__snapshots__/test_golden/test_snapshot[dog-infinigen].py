@@ -186,6 +186,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n14, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n16 = nw.new_node(

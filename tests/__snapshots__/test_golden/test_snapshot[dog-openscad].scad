@@ -29,9 +29,9 @@ tail_angle = 40; // [0:0.1:80]
 
 v3 = body_height * 1.1;
 body_z = leg_length + (body_height / 2);
-v31 = body_length / 2;
-v37 = body_z + (body_height * 0.6);
-v43 = head_size * 0.55;
+v32 = body_length / 2;
+v38 = body_z + (body_height * 0.6);
+v44 = head_size * 0.55;
 
 dog();
 
@@ -61,17 +61,17 @@ module leg() {
 }
 
 module head() {
-    translate([v31 + (head_size * 0.4), 0, v37])
+    translate([v32 + (head_size * 0.4), 0, v38])
         cube([head_size, head_size, head_size], center = true);
 }
 
 module snout() {
-    translate([v31 + (head_size * 1.1), 0, body_z + (body_height * 0.45)])
-        cube([head_size * 0.5, v43, head_size * 0.45], center = true);
+    translate([v32 + (head_size * 1.1), 0, body_z + (body_height * 0.45)])
+        cube([head_size * 0.5, v44, head_size * 0.45], center = true);
 }
 
 module ear() {
-    translate([v31 + (head_size * 0.3), head_size * 0.35, v37 + v43])
+    translate([v32 + (head_size * 0.3), head_size * 0.35, v38 + v44])
         cube([0.04, 0.05, 0.09], center = true);
 }
 

@@ -2589,6 +2589,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n315, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n317 = nw.new_node(
@@ -2616,6 +2617,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n318, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n320 = nw.new_node(
@@ -2645,6 +2647,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n321, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.7853981633974483],
             'Scale': [1.0, 1.0, 2.0],
+            'Selection': True,
         },
     )
     n323 = nw.new_node(
@@ -2704,6 +2707,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n328, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n330 = nw.new_node(
@@ -2735,6 +2739,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n332, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n334 = nw.new_node(
@@ -2801,6 +2806,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n340, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n342 = nw.new_node(
@@ -2860,6 +2866,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n347, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n349 = nw.new_node(

@@ -154,6 +154,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n10, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n12 = nw.new_node(

@@ -26,12 +26,12 @@ hub_on = true;
 teeth = pcg_f32(max(pcg_f32(floor(pcg_f32(pcg_div(pcg_f32(6.283180236816406 * pcg_f32(pitch_radius)), pcg_f32(tooth_pitch))) + 0.5)), 6));
 pin_radius = pcg_div(1.8849540948867798 * pcg_f32(pitch_radius), teeth);
 bore_r = min(bore_radius, pcg_f32(pitch_radius) * 0.4);
-v38 = [0, 0, thickness / 2];
+v39 = [0, 0, thickness / 2];
 
 gear();
 
 module gear() {
-    translate(v38)
+    translate(v39)
         difference() {
             body();
             bore();
@@ -66,7 +66,7 @@ module pins() {
 }
 
 module hub() {
-    translate(v38)
+    translate(v39)
         cylinder(r = bore_r + 0.006, h = thickness, center = true, $fn = 32);
 }
 

@@ -221,6 +221,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n18, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n20 = nw.new_node(

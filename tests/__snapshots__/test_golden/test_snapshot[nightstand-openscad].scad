@@ -24,8 +24,8 @@ leg_height = 0.18; // [0.05:0.001:0.3]
 /* [Hidden] */
 
 v7 = width - 0.04;
-v43 = depth / 2;
-v48 = leg_height + (body_height * 0.72);
+v44 = depth / 2;
+v49 = leg_height + (body_height * 0.72);
 
 nightstand();
 
@@ -57,12 +57,12 @@ module leg() {
 }
 
 module drawer() {
-    translate([0, v43 + 0.01, v48])
+    translate([0, v44 + 0.01, v49])
         cube([v7, 0.02, body_height * 0.4], center = true);
 }
 
 module knob() {
-    translate([0, v43 + 0.03, v48])
+    translate([0, v44 + 0.03, v49])
         rotate([90, 0, 0])
             cylinder(r = 0.012, h = 0.02, center = true, $fn = 16);
 }

@@ -85,6 +85,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n2, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n4 = nw.new_node(

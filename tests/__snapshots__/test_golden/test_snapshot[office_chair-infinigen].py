@@ -193,6 +193,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n13, 'Mesh'),
             'Rotation': [1.5707963267948966, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n15 = nw.new_node(

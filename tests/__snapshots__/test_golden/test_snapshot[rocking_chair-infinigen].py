@@ -495,6 +495,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n51, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n53 = nw.new_node(

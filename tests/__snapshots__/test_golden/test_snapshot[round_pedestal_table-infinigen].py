@@ -298,6 +298,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n26, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n28 = nw.new_node(

@@ -164,6 +164,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n11, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n13 = nw.new_node(
@@ -448,6 +449,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n45, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n47 = nw.new_node(

@@ -40,7 +40,7 @@ v14 = [tread_depth, 0, riser];
 total_run = step_count * tread_depth;
 slope = [total_run, 0, pcg_f32(total_rise)];
 pitch = (atan2(pcg_f32(total_rise), total_run) * PI / 180) * 180 / PI;
-v39 = stair_width / 2;
+v40 = stair_width / 2;
 rail_start = [0, 0, (riser / 2) + rail_height];
 
 staircase();
@@ -66,14 +66,14 @@ module stringers() {
 }
 
 module stringer() {
-    translate([total_run / 2, v39 + 0.025, (pcg_f32(total_rise) / 2) - 0.1])
+    translate([total_run / 2, v40 + 0.025, (pcg_f32(total_rise) / 2) - 0.1])
         rotate([0, -pitch, 0])
             cube([norm(slope), 0.05, 0.25], center = true);
 }
 
 module rails() {
     if (left_rail)
-        translate([0, v39 - 0.04, 0])
+        translate([0, v40 - 0.04, 0])
             railing();
     if (right_rail)
         translate([0, ((-stair_width) / 2) + 0.04, 0])

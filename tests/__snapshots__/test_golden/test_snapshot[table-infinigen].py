@@ -106,6 +106,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n4, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n6 = nw.new_node(

@@ -501,6 +501,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n52, 'Geometry'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n54 = nw.new_node(

@@ -119,6 +119,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n6, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n8 = nw.new_node(
