@@ -8,6 +8,8 @@ Attribute, then read from the evaluated mesh:
   max, probability), read with Named Attribute nodes: any int32 id or seed, fields on every input.
 - "line_<type>_<k>": a Mesh Line of `line_count` points, ID left to its implicit field (the index),
   seed, min, max and probability set on the node's sockets (line_settings[k]): the path a user makes.
+- "implicit_id": loose points with an `id` attribute (the ids of "attr_FLOAT"), the Float type's
+  ID socket unlinked: the implicit field reads `id` where it exists, the index only where not.
 Only bpy and numpy are imported (tests/test_blender_hash.py compares the results).
 """
 
@@ -121,6 +123,10 @@ def line_case(dtype: str, count: int, setting: dict[str, Any]) -> tuple[Any, dic
     return read_out(group_with(dtype, feed), bpy.data.meshes.new(f"line_{dtype}"), dtype), held
 
 
+def implicit_id_case(ids: Any) -> Any:
+    return read_out(group_with("FLOAT", lambda group, rv, geometry: geometry), points_with("ids", {"id": ids}), "FLOAT")
+
+
 def main(argv: list[str]) -> int:
     data = np.load(argv[0], allow_pickle=True)  # the line settings are dicts
     out: dict[str, Any] = {"version": np.array(bpy.app.version)}
@@ -131,6 +137,7 @@ def main(argv: list[str]) -> int:
             values, held = line_case(dtype, int(data["line_count"]), setting)
             out[f"line_{dtype}_{k}"] = values
             out[f"held_{dtype}_{k}"] = np.array([v for i in sorted(held) for v in held[i]], dtype=np.float64)
+    out["implicit_id"] = implicit_id_case(data["attr_FLOAT/ID"])
     np.savez(argv[1], **out)
     return 0
 

@@ -180,6 +180,12 @@ def test_fields_match_blender(dtype: str, blender: dict[str, np.ndarray]):
     assert_bits_equal(expected(dtype, inputs, version), blender[f"attr_{dtype}"], f"{dtype} from attributes")
 
 
+def test_implicit_id_is_the_id_attribute(blender: dict[str, np.ndarray]):
+    """ID left unlinked reads the geometry's `id` attribute where it has one (not the index)."""
+    ids = ATTR_INPUTS["FLOAT"]["ID"]
+    assert_bits_equal(bh.random_float_array(0.0, 1.0, ids, 0), blender["implicit_id"], "implicit ID")
+
+
 def _held(dtype: str, setting: dict[str, object], flat: np.ndarray) -> dict[str, object]:
     """The socket values Blender held after the setting (sorted by identifier, vectors 3 wide)."""
     out: dict[str, object] = {}
@@ -236,3 +242,13 @@ def test_hash_keys_wrap_as_uint32():
     assert bh.hash_uint(0) != bh.hash_uint(0, 0) != bh.hash_uint(0, 0, 0)
     assert bh.hash_uint_array(np.array([-1, 0]), 3).tolist() == [bh.hash_uint(-1, 3), bh.hash_uint(0, 3)]
     assert 0.0 <= bh.hash_to_float(12345, 678) <= 1.0
+
+
+def test_known_values():
+    """Values read from Blender (Mesh Line, ID = index, seed 0, the sockets' defaults): the integer
+    formula changed between 4.2 and 5.0, the float one did not."""
+    ids = range(5)
+    assert [bh.random_int(0, 100, i, 0) for i in ids] == [53, 11, 80, 70, 1]  # 5.0.1
+    assert [bh.random_int(0, 100, i, 0, blender=(4, 2)) for i in ids] == [86, 29, 23, 90, 71]  # 4.2.0
+    floats = [0.8603127598762512, 0.842521071434021, 0.9748212099075317, 0.995642364025116, 0.5388943552970886]
+    assert [bh.random_float(0.0, 1.0, i, 0) for i in ids] == floats  # both
