@@ -10,7 +10,8 @@ Two forms of each function: a scalar one (Python ints and floats; a float result
 Blender computes) and a vectorised one over numpy arrays (suffix `_array`; the arguments broadcast).
 numpy is imported inside the array functions: `pcgc --help` imports no numpy.
 
-Note the argument order: float and vector hash (seed, id), int and bool hash (id, seed).
+Note the argument order: float and vector hash (seed, id), int and bool hash (id, seed). Float,
+vector and bool are the same in 4.2 and 5.0; the integer formula changed (see `random_int`).
 """
 
 from __future__ import annotations
