@@ -21,11 +21,13 @@ _CATEGORIES = (
     "curve primitive",
     "geometry",
     "instances",
+    "fields",
     "mesh",
     "curve",
     "vector",
     "logic",
     "math",
+    "rotation",
     "random",
 )
 

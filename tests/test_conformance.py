@@ -165,6 +165,44 @@ FIELD_CASES = [
     "instance(cylinder(vertices=6, side_segments=2), cube(size=0.1), scale=normal.x + 1.5)",
     "instance(line(count=5), cube(size=0.2), scale=switch(index > 2, 2.0, 0.5))",
     "instance(line(count=5), cube(size=0.2), rotation=(0, 0, sin(index) * 90), scale=max(index * 0.3, 0.4))",
+    # Random values: Blender's hash, bit for bit (tests/test_blender_hash.py); random_int is built
+    # from the float node so that 4.2 and 5.0 agree.
+    "instance(line(count=20, offset=(0.1, 0, 0)), cube(size=0.05), scale=(1, 1, random_value(0.5, 3, seed=7)))",
+    "instance(grid(vertices_x=5, vertices_y=5), cube(size=0.1), rotation=random_value((-30, -30, 0), (30, 30, 90),"
+    " seed=-3), selection=random_bool(0.6, seed=11))",
+    "instance(line(count=30, offset=(0.1, 0, 0)), cube(size=0.05), scale=(1, 1, random_int(1, 4, seed=5)))",
+    "instance(line(count=8, offset=(0.1, 0, 0)), cube(size=0.05), scale=random_value(0.5, 2, seed=index * 3, id=2))",
+    "set_position(grid(vertices_x=4, vertices_y=3), offset=(0, 0, position.x * position.y))",
+    "set_position(cube(), selection=position.z > 0, position=position * 1.5)",
+    "curve_to_mesh(set_position(curve_circle(resolution=8), offset=(0, 0, index * 0.1)))",
+    "set_position(instance(line(count=3), cube(size=0.2)), offset=(index * 0.3, 0, 0))",
+    "translate_instances(instance(line(count=4), cube(size=0.2), rotation=(0, 0, 45)),"
+    " translation=(index * 0.1, 0, 0))",
+    "translate_instances(instance(line(count=4), cube(size=0.2), scale=2), translation=(0.1, 0, 0),"
+    " local_space=false, selection=index > 1)",
+    "rotate_instances(instance(line(count=4), cube(size=(0.4, 0.1, 0.1))), rotation=(0, 0, index * 20),"
+    " pivot=(0.2, 0, 0))",
+    "rotate_instances(instance(line(count=3), cube(size=(0.4, 0.1, 0.1)), rotation=(0, 30, 0)), rotation=(0, 0, 45),"
+    " local_space=false)",
+    "scale_instances(instance(line(count=4), cube(size=0.2), rotation=(0, 0, 30)), scale=(1, 1, index + 1),"
+    " center=(0, 0, -0.1))",
+    "scale_instances(instance(line(count=3), cube(size=0.2), rotation=(0, 0, 30)), scale=(2, 1, 1), local_space=false)",
+    "array(cube(size=(1, 0.2, 0.05)) |> T(0.6, 0, 0), 6, (0, 0, 0.1), rotation=(0, 0, 30), scale=(0.95, 1, 1.1))",
+    "instance(circle(radius=1, vertices=8), cube(size=(0.4, 0.05, 0.1)), rotation=align_rotation(position))",
+    "instance(circle(radius=1, vertices=6), cube(size=(0.1, 0.05, 0.4)), rotation=align_rotation(position + (0, 0, 1),"
+    ' axis="z", factor=0.5, rotation=(0, 0, 30)))',
+    "instance(grid(vertices_x=3, vertices_y=3), cone(vertices=5),"
+    ' rotation=align_rotation((position.x, 1, 0.5), axis="y"))',
+    "delete(grid(vertices_x=3, vertices_y=3), selection=index == 4)",
+    "delete(grid(vertices_x=3, vertices_y=3), selection=index == 0)",
+    "delete(grid(vertices_x=5, vertices_y=4), selection=position.x > 0.1)",
+    'delete(grid(vertices_x=4, vertices_y=4), selection=index % 2 == 0, domain="face")',
+    'delete(cube(), selection=normal.z > 0.5, domain="face")',
+    'delete(uv_sphere(segments=8, rings=4), selection=position.z < 0, domain="face")',
+    "curve_to_mesh(delete(join(curve_circle(resolution=6), rectangle() |> T(3, 0, 0)), selection=index == 1,"
+    ' domain="spline"))',
+    "curve_to_mesh(delete(curve_circle(resolution=8), selection=index % 3 == 0))",
+    'delete(instance(line(count=5), cube(size=0.2)), selection=index == 1 or index == 3, domain="instance")',
 ]
 
 

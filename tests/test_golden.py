@@ -21,6 +21,7 @@ from syrupy.extensions.single_file import SingleFileSnapshotExtension, WriteMode
 
 from proc3d.diagnostics import Source
 from proc3d.driver import lower_source
+from proc3d.ir.passes import legalize
 from proc3d.ir.table import FIELD_INPUTS, NODES
 
 PROGRAMS = corpus()
@@ -55,7 +56,13 @@ def test_every_node_is_used_at_least_twice():
     for own in GOLDEN.glob("node_*.pcg"):
         name = own.stem.removeprefix("node_")
         assert name in NODES, f"{own.name} names no node"
-        used[name] += Counter(op.name for op in lower_source(Source(own.read_text(), own.name)).body)[name]
+        own_program = lower_source(Source(own.read_text(), own.name))
+        used[name] += Counter(op.name for op in own_program.body)[name]
+        # A core node only a lowering makes (align_rotation's rotation.align_euler) counts in the
+        # golden of the node it lowers.
+        for core, n in Counter(op.name for op in legalize.run(own_program, frozenset()).body).items():
+            if "." in core and core not in (o.name for o in own_program.body):
+                used[core] += n
         if name in FIELD_INPUTS:  # one op however often it is named: count the uses in the code
             code = "\n".join(line.split("#")[0] for line in own.read_text().splitlines())
             used[name] += len(re.findall(rf"\b{name}\b", code)) - 1

@@ -46,7 +46,9 @@ STRUCTURE_ERRORS = [p for p in ERRORS if p.stem in ("no_output", "two_outputs", 
 
 
 def test_the_corpora_are_what_the_tests_say():
-    assert len(GOLDEN) == 32  # 13 examples, 19 golden programs (mug.pcg and node_arc.pcg came with arc)
+    assert (
+        len(GOLDEN) == 52
+    )  # 15 examples, 37 golden programs (issue 16: fence, ottoman; 5 acceptance programs, 15 node_*.pcg)
     assert {p.stem for p in SYNTAX_ERRORS} >= {
         "missing_paren",
         "semicolon",

@@ -121,7 +121,9 @@ class GraphBuilder(Generator[None]):
                 if name == inp.name and op.attr(option) in values:
                     socket = target
             assert socket is not None, (op.name, inp.name)
-            if operand.name == "const":
+            if operand.name == "const" and inp.implicit is not None:
+                inputs.append(self.constant_link(op, socket, operand.value))
+            elif operand.name == "const":
                 inputs.append({"socket": socket, "value": _json_value(operand.value)})
             elif operand.name == "param":
                 inputs.append({"socket": socket, "param": operand.attr("name")})
@@ -131,6 +133,26 @@ class GraphBuilder(Generator[None]):
                     entry["multi"] = True  # several links into one multi-input socket
                 inputs.append(entry)
         return inputs
+
+    def constant_link(self, op: Op, socket: str | int, value: Any) -> dict[str, Any]:
+        """A link from an Integer node: a socket with an implicit field (Random Value's ID) ignores
+        the value set on it and reads the index, so a constant must come in through a link."""
+        ident = f"{self.ids[op]}_{socket}".replace(" ", "_")
+        col = self.depth[op] - 1
+        top = self.column_height.get(col, 0.0)
+        self.column_height[col] = top + _NODE_BASE_HEIGHT + _NODE_GAP
+        self.nodes.append(
+            {
+                "id": ident,
+                "idname": "FunctionNodeInputInt",
+                "label": "",
+                "props": [{"prop": "integer", "value": value}],
+                "inputs": [],
+                "location": (col * _COLUMN_WIDTH, -top if top else 0.0),
+                "size": (_NODE_WIDTH, _NODE_BASE_HEIGHT),
+            }
+        )
+        return {"socket": socket, "link": ident, "output": "Integer"}
 
 
 def _props(op: Op, nd: NodeDef, bl: Blender) -> list[dict[str, Any]]:

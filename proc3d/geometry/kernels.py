@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from proc3d.geometry import fields
 from proc3d.geometry import operations as ops
 from proc3d.geometry import primitives as prim
 from proc3d.geometry.budget import NOTHING, Size, counts, curve_points, joined, realized, shallow
@@ -259,3 +260,39 @@ def _boolean(a: Any, o: Mapping[str, Any]) -> GeometrySet:
 @kernel("flip_faces", size=lambda a: Size(0, shallow(a.mesh).faces, shallow(a.mesh).corners))
 def _flip_faces(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return ops.flip_faces(a.mesh)
+
+
+# Fields: evaluated on the elements of the node's own geometry.
+@kernel("set_position", size=lambda a: shallow(a.geometry))
+def _set_position(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.set_position(a.geometry, a.selection, a.position, a.offset)
+
+
+@kernel("translate_instances", size=lambda a: NOTHING)
+def _translate_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.change_instances(
+        a.instances, a.selection, lambda d: ops.translations(fields.values(a.translation, d, "vector")), a.local_space
+    )
+
+
+@kernel("rotate_instances", size=lambda a: NOTHING)
+def _rotate_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    def change(d: fields.Domain) -> Any:
+        turn = ops.euler_matrices(np.asarray(fields.values(a.rotation, d, "vector"), dtype=np.float64))
+        return ops.about(fields.values(a.pivot, d, "vector"), turn)
+
+    return ops.change_instances(a.instances, a.selection, change, a.local_space)
+
+
+@kernel("scale_instances", size=lambda a: NOTHING)
+def _scale_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    def change(d: fields.Domain) -> Any:
+        factors = fields.values(a.scale, d, "vector")
+        return ops.about(fields.values(a.center, d, "vector"), factors[:, :, None] * np.eye(3)[None])
+
+    return ops.change_instances(a.instances, a.selection, change, a.local_space)
+
+
+@kernel("delete", size=lambda a: NOTHING)
+def _delete(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.delete(a.geometry, a.selection, str(o["domain"]))

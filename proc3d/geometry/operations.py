@@ -104,6 +104,68 @@ def instance(points: GeometrySet, geo: GeometrySet, rotation: Any, scale: Any, s
     return GeometrySet(instances=(Instances(geo, mats),)) if len(mats) else GeometrySet()
 
 
+def set_position(geo: GeometrySet, selection: Any, position: Any, offset: Any) -> GeometrySet:
+    """Set Position on each component's own points (mesh vertices, curve points, instance origins)."""
+
+    def moved(domain: fields.Domain) -> F64:
+        keep = fields.values(selection, domain, "bool")
+        new = fields.values(position, domain, "vector") + fields.values(offset, domain, "vector")
+        out: F64 = np.where(keep[:, None], new, domain.position)
+        return out
+
+    mesh, curves, inst = geo.mesh, geo.curves, geo.instances
+    if mesh is not None and len(mesh.vertices):
+        mesh = mesh.with_vertices(moved(mesh_points(mesh)))
+    if curves is not None and curves.splines:
+        flat = moved(fields.points(np.concatenate([s.points for s in curves.splines]), "curve points"))
+        cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
+        splines = zip(curves.splines, np.split(flat, cuts), strict=True)
+        curves = Curves(tuple(Spline(p, s.cyclic, s.part) for s, p in splines))
+    if inst:
+        mats = _instance_transforms(inst)
+        mats[:, :3, 3] = moved(fields.points(mats[:, :3, 3], "instances"))
+        inst = _with_transforms(inst, mats)
+    return GeometrySet(mesh, curves, inst)
+
+
+def change_instances(geo: GeometrySet, selection: Any, change: Any, local: bool) -> GeometrySet:
+    """Translate, Rotate or Scale Instances: `change(domain)` gives each instance's 4×4 change X,
+    applied in its own frame (M·X) when `local`, else in the world's (X·M), as Blender does."""
+    if not geo.instances:
+        return geo
+    mats = _instance_transforms(geo.instances)
+    domain = fields.points(mats[:, :3, 3].copy(), "instances")
+    keep = fields.values(selection, domain, "bool")
+    x = change(domain)
+    moved = np.matmul(mats, x) if local else np.matmul(x, mats)
+    return GeometrySet(
+        geo.mesh, geo.curves, _with_transforms(geo.instances, np.where(keep[:, None, None], moved, mats))
+    )
+
+
+def _instance_transforms(inst: tuple[Instances, ...]) -> F64:
+    return np.concatenate([i.transforms for i in inst]).copy()
+
+
+def _with_transforms(inst: tuple[Instances, ...], mats: F64) -> tuple[Instances, ...]:
+    cuts = np.cumsum([len(i.transforms) for i in inst])[:-1]
+    return tuple(Instances(i.geometry, m) for i, m in zip(inst, np.split(mats, cuts), strict=True))
+
+
+def translations(v: F64) -> F64:
+    out = np.repeat(np.eye(4)[None], len(v), axis=0)
+    out[:, :3, 3] = v
+    return out
+
+
+def about(center: F64, linear: F64) -> F64:
+    """T(c) · L · T(-c) for each row: a rotation or scale about a point."""
+    out = np.repeat(np.eye(4)[None], len(center), axis=0)
+    out[:, :3, :3] = linear
+    out[:, :3, 3] = center - np.einsum("kij,kj->ki", linear, center)
+    return out
+
+
 def _point_domains(geo: GeometrySet) -> list[fields.Domain]:
     """The point domains of each component a point node works on: mesh vertices, curve points."""
     out = []
@@ -432,6 +494,112 @@ def _corner_rings(sizes: I64, corners: I64) -> tuple[I64, I64, I64]:
     n = np.repeat(sizes, sizes)
     face = np.repeat(np.arange(len(sizes)), sizes)
     return corners[starts + (local + 1) % n], corners[starts + (local - 1) % n], face
+
+
+def face_normals(m: Mesh) -> F64:
+    """Unit Newell normal of each face."""
+    if not len(m.face_sizes):
+        return np.zeros((0, 3))
+    nxt, _, face = _CORNER_RINGS.get((m.face_sizes, m.corners), None, lambda: _corner_rings(m.face_sizes, m.corners))
+    p, pn = m.vertices[m.corners], m.vertices[nxt]
+    newell = np.stack(
+        [
+            (p[:, 1] - pn[:, 1]) * (p[:, 2] + pn[:, 2]),
+            (p[:, 2] - pn[:, 2]) * (p[:, 0] + pn[:, 0]),
+            (p[:, 0] - pn[:, 0]) * (p[:, 1] + pn[:, 1]),
+        ],
+        axis=1,
+    )
+    fn = np.zeros((len(m.face_sizes), 3))
+    np.add.at(fn, face, newell)
+    out: F64 = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-30)
+    return out
+
+
+def delete(geo: GeometrySet, selection: Any, domain: str) -> GeometrySet:
+    """Delete Geometry, mode All: the selected elements of `domain` go, with what only they used;
+    what stays keeps its order (measured on Blender 4.2 and 5.0)."""
+    mesh, curves, inst = geo.mesh, geo.curves, geo.instances
+    if domain == "point":
+        if mesh is not None and len(mesh.vertices):
+            mesh = _delete_vertices(mesh, fields.values(selection, mesh_points(mesh), "bool"))
+        if curves is not None and curves.splines:
+            flat = fields.points(np.concatenate([s.points for s in curves.splines]), "curve points")
+            gone = fields.values(selection, flat, "bool")
+            cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
+            kept = [
+                Spline(s.points[~g], s.cyclic, s.part)
+                for s, g in zip(curves.splines, np.split(gone, cuts), strict=True)
+            ]
+            curves = Curves(tuple(s for s in kept if len(s.points)))
+    elif domain == "face" and mesh is not None and len(mesh.face_sizes):
+        m = mesh
+        centres = np.add.reduceat(m.vertices[m.corners], np.cumsum(m.face_sizes) - m.face_sizes)
+        where = fields.Domain(len(m.face_sizes), centres / m.face_sizes[:, None], lambda: face_normals(m), "faces")
+        mesh = _delete_faces(mesh, fields.values(selection, where, "bool"))
+    elif domain == "spline" and curves is not None and curves.splines:
+        centres = np.array([s.points.mean(axis=0) for s in curves.splines])
+        gone = fields.values(selection, fields.points(centres, "splines"), "bool")
+        curves = Curves(tuple(s for s, g in zip(curves.splines, gone, strict=True) if not g))
+    elif domain == "instance" and inst:
+        mats = _instance_transforms(inst)
+        gone = fields.values(selection, fields.points(mats[:, :3, 3].copy(), "instances"), "bool")
+        cuts = np.cumsum([len(i.transforms) for i in inst])[:-1]
+        pieces = zip(inst, np.split(gone, cuts), strict=True)
+        inst = tuple(Instances(i.geometry, i.transforms[~g]) for i, g in pieces if (~g).any())
+    return GeometrySet(
+        mesh if mesh is None or len(mesh.vertices) else None, curves if curves is None or curves.splines else None, inst
+    )
+
+
+def _face_index(m: Mesh) -> I64:
+    return np.repeat(np.arange(len(m.face_sizes)), m.face_sizes)
+
+
+def _face_edges(m: Mesh, faces: I64) -> I64:
+    """The distinct edges (sorted pairs) of the given faces, in the order their corners meet them."""
+    if not len(faces):
+        return np.zeros((0, 2), dtype=np.int64)
+    nxt, _, face = _CORNER_RINGS.get((m.face_sizes, m.corners), None, lambda: _corner_rings(m.face_sizes, m.corners))
+    keep = np.isin(face, faces)
+    pairs = np.sort(np.stack([m.corners[keep], m.corners[nxt][keep]], axis=1), axis=1)
+    _, first = np.unique(pairs, axis=0, return_index=True)
+    out: I64 = pairs[np.sort(first)]
+    return out
+
+
+def _compacted(m: Mesh, keep_faces: np.ndarray[Any, Any], keep_verts: np.ndarray[Any, Any], edges: I64) -> Mesh:
+    remap = np.cumsum(keep_verts) - 1
+    corner_keep = np.repeat(keep_faces, m.face_sizes)
+    edges = edges[keep_verts[edges].all(axis=1)] if len(edges) else edges
+    return Mesh(
+        m.vertices[keep_verts],
+        m.face_sizes[keep_faces],
+        remap[m.corners[corner_keep]],
+        remap[edges].reshape(-1, 2),
+        m.face_part[keep_faces],
+        m.parts,
+    )
+
+
+def _delete_vertices(m: Mesh, gone: np.ndarray[Any, Any]) -> Mesh:
+    # A face with a deleted vertex goes; its edges between kept vertices stay, as loose edges.
+    face_gone = np.zeros(len(m.face_sizes), dtype=bool)
+    np.logical_or.at(face_gone, _face_index(m), gone[m.corners])
+    kept_face_edges = {tuple(e) for e in _face_edges(m, np.flatnonzero(~face_gone)).tolist()}
+    orphans = [e for e in _face_edges(m, np.flatnonzero(face_gone)).tolist() if tuple(e) not in kept_face_edges]
+    edges = np.concatenate([m.edges, np.array(orphans, dtype=np.int64).reshape(-1, 2)])
+    return _compacted(m, ~face_gone, ~gone, edges)
+
+
+def _delete_faces(m: Mesh, gone: np.ndarray[Any, Any]) -> Mesh:
+    # The face goes with the edges and vertices no remaining face or loose edge uses.
+    used_by_gone = np.zeros(len(m.vertices), dtype=bool)
+    used_by_gone[m.corners[np.repeat(gone, m.face_sizes)]] = True
+    still_used = np.zeros(len(m.vertices), dtype=bool)
+    still_used[m.corners[np.repeat(~gone, m.face_sizes)]] = True
+    still_used[m.edges.ravel()] = True
+    return _compacted(m, ~gone, ~used_by_gone | still_used, m.edges)
 
 
 def vertex_normals(m: Mesh) -> F64:

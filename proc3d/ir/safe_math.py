@@ -212,3 +212,61 @@ def as_socket(v: object, kind: str) -> object:
     if kind == "vector" and isinstance(v, tuple):
         return f32x3(v)
     return v
+
+
+def align_euler(rotation: Vec, factor: float, vector: Vec, axis: str) -> Vec:
+    """Blender's Align Euler to Vector, pivot Auto (node_fn_align_euler_to_vector.cc): the rotation
+    turned, by `factor` of the way, so that its local `axis` points along `vector`; Euler XYZ radians
+    in and out (mat3_to_eul's choice of the smaller of its two solutions)."""
+    if vector == (0.0, 0.0, 0.0):
+        return rotation
+    old = _euler_rows(rotation)
+    local = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}[axis]
+    old_axis = tuple(sum(old[r][c] * local[c] for c in range(3)) for r in range(3))
+    new_axis = normalize(vector)
+    k = cross(old_axis, new_axis)  # type: ignore[arg-type]
+    if k == (0.0, 0.0, 0.0):  # parallel: any axis normal to the old one
+        k = cross(old_axis, (1.0, 0.0, 0.0))  # type: ignore[arg-type]
+        if k == (0.0, 0.0, 0.0):
+            k = cross(old_axis, (0.0, 1.0, 0.0))  # type: ignore[arg-type]
+    d = dot(old_axis, new_axis)  # type: ignore[arg-type]
+    if d >= 0:  # angle_normalized_v3v3: the half-chord form keeps small angles exact
+        full = 2.0 * math.asin(min(1.0, distance(old_axis, new_axis) / 2.0))  # type: ignore[arg-type]
+    else:
+        opposite = (-old_axis[0] - new_axis[0], -old_axis[1] - new_axis[1], -old_axis[2] - new_axis[2])
+        full = math.pi - 2.0 * math.asin(min(1.0, length(opposite) / 2.0))
+    turn = _axis_angle_rows(normalize(k), factor * full)
+    m = [[sum(turn[r][i] * old[i][c] for i in range(3)) for c in range(3)] for r in range(3)]
+    return _euler_of(m)
+
+
+def _euler_rows(r: Vec) -> list[list[float]]:
+    cx, cy, cz = (math.cos(a) for a in r)
+    sx, sy, sz = (math.sin(a) for a in r)
+    return [
+        [cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz],
+        [cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz],
+        [-sy, sx * cy, cx * cy],
+    ]
+
+
+def _axis_angle_rows(k: Vec, angle: float) -> list[list[float]]:
+    x, y, z = k
+    c, s = math.cos(angle), math.sin(angle)
+    t = 1.0 - c
+    return [
+        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+        [x * y * t + z * s, c + y * y * t, y * z * t - x * s],
+        [x * z * t - y * s, y * z * t + x * s, c + z * z * t],
+    ]
+
+
+def _euler_of(m: list[list[float]]) -> Vec:
+    """mat3_normalized_to_eul: of its two solutions, the one with the smaller sum of magnitudes."""
+    cy = math.hypot(m[0][0], m[1][0])
+    if cy > 16.0 * 1.1920929e-07:
+        e1 = (math.atan2(m[2][1], m[2][2]), math.atan2(-m[2][0], cy), math.atan2(m[1][0], m[0][0]))
+        e2 = (math.atan2(-m[2][1], -m[2][2]), math.atan2(-m[2][0], -cy), math.atan2(-m[1][0], -m[0][0]))
+    else:
+        e1 = e2 = (math.atan2(-m[1][2], m[1][1]), math.atan2(-m[2][0], cy), 0.0)
+    return e2 if sum(abs(a) for a in e1) > sum(abs(a) for a in e2) else e1

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
+from proc3d.ir import blender_hash as bh
 from proc3d.ir import safe_math as sm
 from proc3d.ir.schema import EMPTY_GEOMETRY, Alias, Blender, Build, In, NodeDef, Opt, Sugar, Traits
 from proc3d.ir.types import (
@@ -441,6 +442,100 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
 )
 
 
+# ── nodes that evaluate fields on the elements of their geometry ───────────────────────────────
+
+_SELECTION = In("selection", BOOL, True, socket="Selection", doc="which elements change", field=True)
+_LOCAL = In("local_space", BOOL, True, socket="Local Space", doc="in each instance's own frame")
+
+FIELD_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "set_position",
+        "fields",
+        "Moves the points of a mesh or curve (or the origins of instances): each selected one to "
+        "`position`, then by `offset`.",
+        (
+            In("geometry", GEOMETRY, socket="Geometry"),
+            _SELECTION,
+            In(
+                "position", VECTOR, socket="Position", implicit="position", doc="where it goes; where it is", field=True
+            ),
+            In("offset", VECTOR, ZERO3, socket="Offset", doc="added to the position", field=True),
+        ),
+        _same_as_first,
+        "same as `geometry`",
+        traits=(Traits(empty_if=("geometry",)),),
+        blender=Blender("GeometryNodeSetPosition", output="Geometry"),
+    ),
+    NodeDef(
+        "delete",
+        "fields",
+        "Deletes the selected elements of `domain` and what only they used (Blender's Delete Geometry, All).",
+        (In("geometry", GEOMETRY, socket="Geometry"), In("selection", BOOL, True, socket="Selection", field=True)),
+        _same_as_first,
+        "same as `geometry`",
+        options=(
+            Opt(
+                "domain",
+                ("point", "face", "spline", "instance"),
+                "point",
+                prop="domain",
+                blender=("POINT", "FACE", "CURVE", "INSTANCE"),
+                doc="what the selection is evaluated on and deletes",
+            ),
+        ),
+        aliases=(Alias("delete_geometry"),),
+        traits=(Traits(empty_if=("geometry",)),),
+        blender=Blender("GeometryNodeDeleteGeometry", output="Geometry", props=(("mode", "ALL"),)),
+    ),
+    NodeDef(
+        "translate_instances",
+        "fields",
+        "Moves each selected instance by `translation` (in its own frame when `local_space`).",
+        (
+            In("instances", GEOMETRY, socket="Instances"),
+            _SELECTION,
+            In("translation", VECTOR, ZERO3, socket="Translation", field=True),
+            _LOCAL,
+        ),
+        _same_as_first,
+        "same as `instances`",
+        traits=(Traits(empty_if=("instances",)),),
+        blender=Blender("GeometryNodeTranslateInstances", output="Instances"),
+    ),
+    NodeDef(
+        "rotate_instances",
+        "fields",
+        "Turns each selected instance by `rotation` (Euler XYZ, degrees) about `pivot`.",
+        (
+            In("instances", GEOMETRY, socket="Instances"),
+            _SELECTION,
+            In("rotation", VECTOR, ZERO3, socket="Rotation", angle=True, doc="degrees", field=True),
+            In("pivot", VECTOR, ZERO3, socket="Pivot Point", field=True),
+            _LOCAL,
+        ),
+        _same_as_first,
+        "same as `instances`",
+        traits=(Traits(empty_if=("instances",)),),
+        blender=Blender("GeometryNodeRotateInstances", output="Instances"),
+    ),
+    NodeDef(
+        "scale_instances",
+        "fields",
+        "Scales each selected instance by `scale` about `center`.",
+        (
+            In("instances", GEOMETRY, socket="Instances"),
+            _SELECTION,
+            In("scale", VECTOR, ONE3, socket="Scale", field=True),
+            In("center", VECTOR, ZERO3, socket="Center", field=True),
+            _LOCAL,
+        ),
+        _same_as_first,
+        "same as `instances`",
+        traits=(Traits(empty_if=("instances",)),),
+        blender=Blender("GeometryNodeScaleInstances", output="Instances"),
+    ),
+)
+
 # ── nodes made of other nodes ──────────────────────────────────────────────────────────────────
 
 
@@ -463,11 +558,18 @@ def _lower_mirror(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]
 def _lower_array(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
     from proc3d.ir.core import empty
 
-    geometry, count, offset = ops
+    geometry, count, offset, rotation, scale = ops
     if count.is_const and int(count.value) < 1:  # type: ignore[arg-type]
         return empty()
     points = node("line", [count, _c((0.0, 0.0, 0.0)), offset])
-    copies = node("instance", [points, geometry, _c(ZERO3), _c(ONE3), _c(True)])
+    # Copy i turns by i × rotation and is scaled by scale ** i: fields over the line's points.
+    i = node("index", [])
+    turns = rotation if rotation.is_const and rotation.value == ZERO3 else node("vector.scale", [rotation, i])
+    sizes = scale
+    if not (scale.is_const and scale.value == ONE3):
+        axes = [node("separate_xyz", [scale], {"axis": a}) for a in "xyz"]
+        sizes = node("combine_xyz", [node("math.power", [a, i]) for a in axes])
+    copies = node("instance", [points, geometry, turns, sizes, _c(True)])
     out = node("realize", [copies])
     if count.is_const:
         return out
@@ -509,11 +611,14 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
     NodeDef(
         "array",
         "geometry",
-        "`count` copies of the geometry, the i-th moved by i × `offset` (the first stays in place).",
+        "`count` copies of the geometry, the i-th (from 0) moved by i × `offset`, turned by i × `rotation`"
+        " about its own origin and scaled by `scale` ** i: straight, radial and spiral arrays.",
         (
             In("geometry", GEOMETRY),
             In("count", INT, 2, min=0, max=100000, below="empty"),
             In("offset", VECTOR, (1.0, 0.0, 0.0)),
+            In("rotation", VECTOR, ZERO3, angle=True, doc="degrees, per copy (Euler XYZ)"),
+            In("scale", VECTOR, ONE3, doc="factor per copy"),
         ),
         _realized_first,
         "`geometry`, realized",
@@ -822,6 +927,106 @@ def _vector_node(name: str, op: str, inputs: tuple[In, ...], result: ScalarType,
 MATH_NODES = tuple(_math_node(*row) for row in MATH_ROWS)
 VECTOR_NODES = tuple(_vector_node(*row) for row in VECTOR_ROWS)
 
+# ── random values: Blender's Random Value node, bit for bit (proc3d/ir/blender_hash.py) ────────
+
+# Blender declares Seed with the range [-10000, 10000]; a left-out ID is each element's index.
+_SEED = In("seed", INT, 0, min=-10000, max=10000, socket="Seed", doc="another seed, other values")
+_ID = In("id", INT, socket="ID", implicit="index", doc="what each value is for; each element's index by default")
+
+
+def _lower_random_int(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
+    # Blender 4.2's integer formula, floor(hash_to_float(id, seed) * (max + 1 - min) + min), from its
+    # float Random Value (which hashes (seed, id): so the two are given swapped). 5.0's integer node
+    # computes other numbers (min + hash % (max - min + 1), measured), so the node itself would make
+    # a program differ between the two versions; built this way it is the same in both.
+    low, high, seed, ident = ops
+    unit = node("random_value", [_c(0.0), _c(1.0), ident, seed])
+    span = node("math.add", [node("math.subtract", [high, low]), _c(1)])
+    scaled = node("math.add", [node("math.multiply", [unit, span]), low])
+    return node("int", [scaled], {"mode": "floor"})
+
+
+_AXIS3 = Opt("axis", ("x", "y", "z"), "x", prop="axis", blender=("X", "Y", "Z"), doc="the local axis to align")
+
+
+def _lower_align_rotation(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
+    # Blender's node works in radians; PCG's rotations are degrees, so the result is turned back
+    # (and the fold pass cancels the two scalings where it feeds a rotation input).
+    vector, rotation, factor = ops
+    aligned = node("rotation.align_euler", [rotation, factor, vector], {"axis": attrs["axis"]})
+    return node("vector.scale", [aligned, _c(180.0 / math.pi)])
+
+
+ROTATION_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "rotation.align_euler",
+        "rotation",
+        "Blender's Align Euler to Vector (pivot Auto), in radians: `align_rotation` is its PCG form.",
+        (
+            In("rotation", VECTOR, ZERO3, socket="Rotation"),
+            In("factor", FLOAT, 1.0, min=0, max=1, socket="Factor"),
+            In("vector", VECTOR, (0.0, 0.0, 1.0), socket="Vector"),
+        ),
+        VECTOR,
+        options=(_AXIS3,),
+        fold=lambda r, f, v, axis: sm.align_euler(r, f, v, axis),
+        blender=Blender("FunctionNodeAlignEulerToVector", output="Rotation", props=(("pivot_axis", "AUTO"),)),
+    ),
+    NodeDef(
+        "align_rotation",
+        "rotation",
+        "The rotation (Euler XYZ, degrees) that turns the local `axis` of `rotation` toward `vector`: "
+        "copies that face outward, `instance(circle(), s, rotation=align_rotation(position))`.",
+        (
+            In("vector", VECTOR, doc="where the axis should point", field=True),
+            In("rotation", VECTOR, ZERO3, angle=True, doc="degrees; the rotation to start from"),
+            In("factor", FLOAT, 1.0, min=0, max=1, doc="how much of the way to turn"),
+        ),
+        VECTOR,
+        options=(_AXIS3,),
+        lowering=_lower_align_rotation,
+    ),
+)
+
+RANDOM_NODES: tuple[NodeDef, ...] = (
+    NodeDef(
+        "random_value",
+        "random",
+        "A random float in [min, max] for each element (a field), the same on every run for one seed.",
+        (In("min", FLOAT, 0.0, socket="Min_001"), In("max", FLOAT, 1.0, socket="Max_001"), _SEED, _ID),
+        FLOAT,
+        fold=lambda low, high, seed, ident: bh.random_float(low, high, ident, seed),
+        blender=Blender("FunctionNodeRandomValue", output="Value_001", props=(("data_type", "FLOAT"),)),
+    ),
+    NodeDef(
+        "random_value.vector",
+        "random",
+        "A random vector, each component in [min, max] of its axis, for each element.",
+        (In("min", VECTOR, ZERO3, socket="Min"), In("max", VECTOR, ONE3, socket="Max"), _SEED, _ID),
+        VECTOR,
+        overload="random_value",
+        fold=lambda low, high, seed, ident: bh.random_vector(low, high, ident, seed),
+        blender=Blender("FunctionNodeRandomValue", output="Value", props=(("data_type", "FLOAT_VECTOR"),)),
+    ),
+    NodeDef(
+        "random_bool",
+        "random",
+        "True with the given probability, for each element.",
+        (In("probability", FLOAT, 0.5, min=0, max=1, socket="Probability"), _SEED, _ID),
+        BOOL,
+        fold=lambda p, seed, ident: bh.random_bool(p, ident, seed),
+        blender=Blender("FunctionNodeRandomValue", output="Value_003", props=(("data_type", "BOOLEAN"),)),
+    ),
+    NodeDef(
+        "random_int",
+        "random",
+        "A random int in [min, max] (both included) for each element: the same in Blender 4.2 and 5.0.",
+        (In("min", INT, 0), In("max", INT, 100), _SEED, _ID),
+        INT,
+        lowering=_lower_random_int,
+    ),
+)
+
 # ── field inputs: one value per element of the geometry the consuming node evaluates ─────────
 
 # PCG names, not calls (`index * 10`); a program's own definition of the name shadows them.
@@ -893,7 +1098,17 @@ CONSTANTS: dict[str, tuple[float, str]] = {
     "tau": (math.tau, "τ = 2π, a full turn in radians"),
 }
 
-ALL: tuple[NodeDef, ...] = GEOMETRY_NODES + LOWERED_NODES + VALUE_NODES + MATH_NODES + VECTOR_NODES + FIELD_INPUT_NODES
+ALL: tuple[NodeDef, ...] = (
+    GEOMETRY_NODES
+    + FIELD_NODES
+    + LOWERED_NODES
+    + VALUE_NODES
+    + MATH_NODES
+    + VECTOR_NODES
+    + ROTATION_NODES
+    + RANDOM_NODES
+    + FIELD_INPUT_NODES
+)
 NODES: dict[str, NodeDef] = {n.name: n for n in ALL}
 assert len(NODES) == len(ALL), "two nodes share a name"
 

@@ -253,7 +253,11 @@ class _Builder:
         elif s.cls == "vf":
             comp = self.rule("r-comp", alt(self.number(), *self.names("f", dynamic_only=True)))
             body = alt(seq("(", comp, ", ", comp, ", ", comp, ")"), comp, *names)
-        else:  # the float ranges of the table are all [0, ∞)
+        elif hi is not None:  # a bounded float (a probability, a factor): tenths of its range
+            span = float(hi) - float(lo or 0.0)
+            body = alt(words(f"{float(lo or 0.0) + span * k / 10:g}" for k in range(11)), *names)
+        else:  # the other float ranges of the table are [0, ∞)
+            assert not lo, (s.input.name, lo)
             body = alt(self.number(), *names)
         return self.rule(key, body)
 

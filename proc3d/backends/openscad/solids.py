@@ -13,6 +13,7 @@ from proc3d.backends.openscad.names import BUILTIN_MODULES, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
 from proc3d.backends.support import BAKED, baked_mesh
 from proc3d.ir.core import Op, Program
+from proc3d.ir.table import ONE3, ZERO3
 from proc3d.ir.types import GeometryType
 
 
@@ -113,9 +114,13 @@ class SolidWriter(CurveWriter):
             body = self.solid(a.geometry)
             return wrap(f"pcg_mirror({axis})", body)
         if n == "array":
-            self.use("pcg_array")
             body = self.solid(a.geometry)
-            return wrap(f"pcg_array({self.arg(a.count)}, {self.arg(a.offset)})", body)
+            if a.rotation.is_const and a.rotation.value == ZERO3 and a.scale.is_const and a.scale.value == ONE3:
+                self.use("pcg_array")
+                return wrap(f"pcg_array({self.arg(a.count)}, {self.arg(a.offset)})", body)
+            self.use("pcg_array_turned")
+            turned = f"{self.arg(a.count)}, {self.arg(a.offset)}, {self.degrees(a.rotation)}, {self.arg(a.scale)}"
+            return wrap(f"pcg_array_turned({turned})", body)
         guard = self.guard(op)
         if guard:
             return wrap(f"if ({guard})", self._primitive(op))

@@ -62,6 +62,12 @@ def _join(op: Op) -> Op | None:
     return parts[0] if len(parts) == 1 else node("join", parts)
 
 
+def _compose_scales(v: Op, a: Op, b: Op) -> Op:
+    # Degrees turned to radians and back (align_rotation feeding a rotation input) cancel exactly.
+    k = float(a.value) * float(b.value)  # type: ignore[arg-type]
+    return v if k == 1.0 else node("vector.scale", [v, const(k)])
+
+
 def _compose_translations(g: Op, t1: Op, t2: Op) -> Op:
     return node("transform", [g, node("vector.add", [t1, t2]), const(ZERO3), const(ONE3)])
 
@@ -128,6 +134,7 @@ RULES: tuple[Rule, ...] = (
     Rule("double-negation",    Pat("math.multiply", (Pat("math.multiply", (var("x"), cst(-1))), cst(-1))), lambda x: x),
     Rule("separate-combine",   Pat("separate_xyz", (Pat("combine_xyz", (var("x"), var("y"), var("z"))),), name="op"),
                                lambda op, x, y, z: {"x": x, "y": y, "z": z}[op.attr("axis")]),
+    Rule("scale-scale",        Pat("vector.scale", (Pat("vector.scale", (var("v"), cst(name="a"))), cst(name="b"))), _compose_scales),
     Rule("combine-separate",   Pat("combine_xyz", (Pat("separate_xyz", (var("v"),), name="a"),
                                                    Pat("separate_xyz", (var("v"),), name="b"),
                                                    Pat("separate_xyz", (var("v"),), name="c"))),

@@ -194,6 +194,14 @@ module pcg_array(count, offset) {
     for (i = [0 : 1 : count - 1]) translate(i * offset) children();
 }
 
+//@ pcg_array_turned:
+// pcg_array whose i-th copy also turns by i * rotation (degrees, X then Y then Z as Blender's
+// Euler XYZ) about its own origin and is scaled by scale ^ i.
+module pcg_array_turned(count, offset, rotation, scale) {
+    for (i = [0 : 1 : count - 1])
+        translate(i * offset) rotate(i * rotation) scale([for (s = scale) pow(s, i)]) children();
+}
+
 //@ pcg_mirror:
 // The geometry together with its mirror image.
 module pcg_mirror(axis) {

@@ -11,6 +11,7 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 GROUP_NAME = 'office_chair'
 PARAMS = {
     'base_radius': {"socket": 'base_radius', "type": 'NodeSocketFloat', "default": 0.33, "min": 0.2, "max": 0.45, "description": 'Reach of the star base from the centre to each caster'},
+    'arms': {"socket": 'arms', "type": 'NodeSocketInt', "default": 5, "min": 3, "max": 8, "description": 'Spokes of the star base, each with a caster'},
     'spoke_width': {"socket": 'spoke_width', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.02, "max": 0.1, "description": 'Spoke width'},
     'wheel_radius': {"socket": 'wheel_radius', "type": 'NodeSocketFloat', "default": 0.03, "min": 0.015, "max": 0.06, "description": 'Caster radius'},
     'lift': {"socket": 'lift', "type": 'NodeSocketFloat', "default": 0.5, "min": 0.0, "max": 1.0, "description": 'How far the gas lift is raised: 0 is lowest, 1 is highest'},
@@ -50,6 +51,7 @@ def geometry_nodes(nw: NodeWrangler):
         Nodes.GroupInput,
         expose_input=[
             ('NodeSocketFloat', 'base_radius', 0.33),
+            ('NodeSocketInt', 'arms', 5),
             ('NodeSocketFloat', 'spoke_width', 0.05),
             ('NodeSocketFloat', 'wheel_radius', 0.03),
             ('NodeSocketFloat', 'lift', 0.5),
@@ -64,6 +66,23 @@ def geometry_nodes(nw: NodeWrangler):
     )
     _describe_inputs(nw)
     n0 = nw.new_node(
+        Nodes.Compare,
+        input_kwargs={
+            'A': group_input.outputs['arms'],
+            'B': 0,
+        },
+        attrs={ 'data_type': 'FLOAT', 'operation': 'GREATER_THAN' },
+    )
+    n1 = nw.new_node(
+        Nodes.MeshLine,
+        input_kwargs={
+            'Count': group_input.outputs['arms'],
+            'Start Location': [0.0, 0.0, 0.0],
+            'Offset': [0.0, 0.0, 0.0],
+        },
+        attrs={ 'mode': 'OFFSET', 'count_mode': 'TOTAL' },
+    )
+    n2 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': group_input.outputs['base_radius'],
@@ -71,16 +90,16 @@ def geometry_nodes(nw: NodeWrangler):
             'Z': 0.04,
         },
     )
-    n1 = nw.new_node(
+    n3 = nw.new_node(
         Nodes.MeshCube,
         input_kwargs={
-            'Size': _out(n0, 'Vector'),
+            'Size': _out(n2, 'Vector'),
             'Vertices X': 2,
             'Vertices Y': 2,
             'Vertices Z': 2,
         },
     )
-    n2 = nw.new_node(
+    n4 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['base_radius'],
@@ -88,7 +107,7 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n3 = nw.new_node(
+    n5 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: 2.0,
@@ -96,85 +115,102 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n4 = nw.new_node(
+    n6 = nw.new_node(
         Nodes.Math,
         label='spoke_z',
         input_kwargs={
-            0: _out(n3, 0),
+            0: _out(n5, 0),
             1: 0.02,
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n5 = nw.new_node(
+    n7 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
-            'X': _out(n2, 0),
+            'X': _out(n4, 0),
             'Y': 0.0,
-            'Z': _out(n4, 0),
-        },
-    )
-    n6 = nw.new_node(
-        Nodes.Transform,
-        label='spoke',
-        input_kwargs={
-            'Geometry': _out(n1, 'Mesh'),
-            'Translation': _out(n5, 'Vector'),
-            'Rotation': [0.0, 0.0, 0.0],
-            'Scale': [1.0, 1.0, 1.0],
-        },
-    )
-    n7 = nw.new_node(
-        Nodes.Transform,
-        input_kwargs={
-            'Geometry': _out(n6, 'Geometry'),
-            'Translation': [0.0, 0.0, 0.0],
-            'Rotation': [0.0, 0.0, 1.2566370614359172],
-            'Scale': [1.0, 1.0, 1.0],
+            'Z': _out(n6, 0),
         },
     )
     n8 = nw.new_node(
         Nodes.Transform,
+        label='spoke',
         input_kwargs={
-            'Geometry': _out(n6, 'Geometry'),
-            'Translation': [0.0, 0.0, 0.0],
-            'Rotation': [0.0, 0.0, 2.5132741228718345],
+            'Geometry': _out(n3, 'Mesh'),
+            'Translation': _out(n7, 'Vector'),
+            'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
     n9 = nw.new_node(
-        Nodes.Transform,
+        Nodes.Math,
         input_kwargs={
-            'Geometry': _out(n6, 'Geometry'),
-            'Translation': [0.0, 0.0, 0.0],
-            'Rotation': [0.0, 0.0, 3.7699111843077517],
-            'Scale': [1.0, 1.0, 1.0],
+            0: 360,
+            1: group_input.outputs['arms'],
         },
+        attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
     n10 = nw.new_node(
-        Nodes.Transform,
+        Nodes.CombineXYZ,
         input_kwargs={
-            'Geometry': _out(n6, 'Geometry'),
-            'Translation': [0.0, 0.0, 0.0],
-            'Rotation': [0.0, 0.0, 5.026548245743669],
-            'Scale': [1.0, 1.0, 1.0],
+            'X': 0.0,
+            'Y': 0.0,
+            'Z': _out(n9, 0),
         },
     )
     n11 = nw.new_node(
-        Nodes.JoinGeometry,
-        label='star',
+        Nodes.VectorMath,
         input_kwargs={
-            'Geometry': [_out(n10, 'Geometry'), _out(n9, 'Geometry'), _out(n8, 'Geometry'), _out(n7, 'Geometry'), _out(n6, 'Geometry')],
+            0: _out(n10, 'Vector'),
+            'Scale': 0.017453292519943295,
         },
+        attrs={ 'operation': 'SCALE' },
     )
     n12 = nw.new_node(
+        'GeometryNodeInputIndex',
+    )
+    n13 = nw.new_node(
+        Nodes.VectorMath,
+        input_kwargs={
+            0: _out(n11, 'Vector'),
+            'Scale': _out(n12, 'Index'),
+        },
+        attrs={ 'operation': 'SCALE' },
+    )
+    n14 = nw.new_node(
+        Nodes.InstanceOnPoints,
+        input_kwargs={
+            'Points': _out(n1, 'Mesh'),
+            'Instance': _out(n8, 'Geometry'),
+            'Rotation': _out(n13, 'Vector'),
+            'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
+        },
+    )
+    n15 = nw.new_node(
+        Nodes.RealizeInstances,
+        input_kwargs={
+            'Geometry': _out(n14, 'Instances'),
+        },
+    )
+    n16 = nw.new_node(
+        Nodes.Switch,
+        label='star',
+        input_kwargs={
+            'Switch': _out(n0, 'Result'),
+            'True': _out(n15, 'Geometry'),
+        },
+        attrs={ 'input_type': 'GEOMETRY' },
+    )
+    n17 = nw.new_node(
         Nodes.MeshCircle,
         input_kwargs={
             'Radius': group_input.outputs['base_radius'],
-            'Vertices': 5,
+            'Vertices': group_input.outputs['arms'],
         },
         attrs={ 'fill_type': 'NONE' },
     )
-    n13 = nw.new_node(
+    n18 = nw.new_node(
         'GeometryNodeMeshCylinder',
         label='caster',
         input_kwargs={
@@ -186,17 +222,17 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'fill_type': 'NGON' },
     )
-    n14 = nw.new_node(
+    n19 = nw.new_node(
         Nodes.InstanceOnPoints,
         input_kwargs={
-            'Points': _out(n12, 'Mesh'),
-            'Instance': _out(n13, 'Mesh'),
+            'Points': _out(n17, 'Mesh'),
+            'Instance': _out(n18, 'Mesh'),
             'Rotation': [1.5707963267948966, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
             'Selection': True,
         },
     )
-    n15 = nw.new_node(
+    n20 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
@@ -204,17 +240,17 @@ def geometry_nodes(nw: NodeWrangler):
             'Z': group_input.outputs['wheel_radius'],
         },
     )
-    n16 = nw.new_node(
+    n21 = nw.new_node(
         Nodes.Transform,
         label='wheels',
         input_kwargs={
-            'Geometry': _out(n14, 'Instances'),
-            'Translation': _out(n15, 'Vector'),
+            'Geometry': _out(n19, 'Instances'),
+            'Translation': _out(n20, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n17 = nw.new_node(
+    n22 = nw.new_node(
         Nodes.MapRange,
         label='seat_z',
         input_kwargs={
@@ -226,60 +262,60 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'data_type': 'FLOAT', 'interpolation_type': 'LINEAR', 'clamp': True },
     )
-    n18 = nw.new_node(
+    n23 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n17, 'Result'),
-            1: _out(n4, 0),
+            0: _out(n22, 'Result'),
+            1: _out(n6, 0),
         },
         attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
     )
-    n19 = nw.new_node(
+    n24 = nw.new_node(
         'GeometryNodeMeshCylinder',
         input_kwargs={
             'Radius': group_input.outputs['lift_radius'],
-            'Depth': _out(n18, 0),
+            'Depth': _out(n23, 0),
             'Vertices': 32,
             'Side Segments': 1,
             'Fill Segments': 1,
         },
         attrs={ 'fill_type': 'NGON' },
     )
-    n20 = nw.new_node(
+    n25 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n17, 'Result'),
-            1: _out(n4, 0),
+            0: _out(n22, 'Result'),
+            1: _out(n6, 0),
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n21 = nw.new_node(
+    n26 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n20, 0),
+            0: _out(n25, 0),
             1: 2.0,
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n22 = nw.new_node(
+    n27 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
             'Y': 0.0,
-            'Z': _out(n21, 0),
+            'Z': _out(n26, 0),
         },
     )
-    n23 = nw.new_node(
+    n28 = nw.new_node(
         Nodes.Transform,
         label='column',
         input_kwargs={
-            'Geometry': _out(n19, 'Mesh'),
-            'Translation': _out(n22, 'Vector'),
+            'Geometry': _out(n24, 'Mesh'),
+            'Translation': _out(n27, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n24 = nw.new_node(
+    n29 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': group_input.outputs['seat_width'],
@@ -287,16 +323,16 @@ def geometry_nodes(nw: NodeWrangler):
             'Z': group_input.outputs['seat_thickness'],
         },
     )
-    n25 = nw.new_node(
+    n30 = nw.new_node(
         Nodes.MeshCube,
         input_kwargs={
-            'Size': _out(n24, 'Vector'),
+            'Size': _out(n29, 'Vector'),
             'Vertices X': 2,
             'Vertices Y': 2,
             'Vertices Z': 2,
         },
     )
-    n26 = nw.new_node(
+    n31 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['seat_thickness'],
@@ -304,33 +340,33 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n27 = nw.new_node(
+    n32 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n17, 'Result'),
-            1: _out(n26, 0),
+            0: _out(n22, 'Result'),
+            1: _out(n31, 0),
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n28 = nw.new_node(
+    n33 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
             'Y': 0.0,
-            'Z': _out(n27, 0),
+            'Z': _out(n32, 0),
         },
     )
-    n29 = nw.new_node(
+    n34 = nw.new_node(
         Nodes.Transform,
         label='seat',
         input_kwargs={
-            'Geometry': _out(n25, 'Mesh'),
-            'Translation': _out(n28, 'Vector'),
+            'Geometry': _out(n30, 'Mesh'),
+            'Translation': _out(n33, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n30 = nw.new_node(
+    n35 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['seat_width'],
@@ -338,24 +374,24 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n31 = nw.new_node(
+    n36 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
-            'X': _out(n30, 0),
+            'X': _out(n35, 0),
             'Y': 0.05,
             'Z': group_input.outputs['back_height'],
         },
     )
-    n32 = nw.new_node(
+    n37 = nw.new_node(
         Nodes.MeshCube,
         input_kwargs={
-            'Size': _out(n31, 'Vector'),
+            'Size': _out(n36, 'Vector'),
             'Vertices X': 2,
             'Vertices Y': 2,
             'Vertices Z': 2,
         },
     )
-    n33 = nw.new_node(
+    n38 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['back_height'],
@@ -363,24 +399,24 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n34 = nw.new_node(
+    n39 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
             'Y': 0.0,
-            'Z': _out(n33, 0),
+            'Z': _out(n38, 0),
         },
     )
-    n35 = nw.new_node(
+    n40 = nw.new_node(
         Nodes.Transform,
         input_kwargs={
-            'Geometry': _out(n32, 'Mesh'),
-            'Translation': _out(n34, 'Vector'),
+            'Geometry': _out(n37, 'Mesh'),
+            'Translation': _out(n39, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n36 = nw.new_node(
+    n41 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': group_input.outputs['back_tilt'],
@@ -388,25 +424,25 @@ def geometry_nodes(nw: NodeWrangler):
             'Z': 0.0,
         },
     )
-    n37 = nw.new_node(
+    n42 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n36, 'Vector'),
+            0: _out(n41, 'Vector'),
             'Scale': 0.017453292519943295,
         },
         attrs={ 'operation': 'SCALE' },
     )
-    n38 = nw.new_node(
+    n43 = nw.new_node(
         Nodes.Transform,
         label='back',
         input_kwargs={
-            'Geometry': _out(n35, 'Geometry'),
+            'Geometry': _out(n40, 'Geometry'),
             'Translation': [0.0, 0.0, 0.0],
-            'Rotation': _out(n37, 'Vector'),
+            'Rotation': _out(n42, 'Vector'),
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n39 = nw.new_node(
+    n44 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['seat_depth'],
@@ -414,42 +450,42 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n40 = nw.new_node(
+    n45 = nw.new_node(
         Nodes.Math,
         label='back_y',
         input_kwargs={
-            0: _out(n39, 0),
+            0: _out(n44, 0),
             1: 2.0,
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n41 = nw.new_node(
+    n46 = nw.new_node(
         Nodes.Math,
         label='seat_top',
         input_kwargs={
-            0: _out(n17, 'Result'),
+            0: _out(n22, 'Result'),
             1: group_input.outputs['seat_thickness'],
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n42 = nw.new_node(
+    n47 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
-            'Y': _out(n40, 0),
-            'Z': _out(n41, 0),
+            'Y': _out(n45, 0),
+            'Z': _out(n46, 0),
         },
     )
-    n43 = nw.new_node(
+    n48 = nw.new_node(
         Nodes.Transform,
         input_kwargs={
-            'Geometry': _out(n38, 'Geometry'),
-            'Translation': _out(n42, 'Vector'),
+            'Geometry': _out(n43, 'Geometry'),
+            'Translation': _out(n47, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n44 = nw.new_node(
+    n49 = nw.new_node(
         Nodes.Compare,
         input_kwargs={
             'A': group_input.outputs['back_height'],
@@ -457,16 +493,16 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'data_type': 'FLOAT', 'operation': 'GREATER_THAN' },
     )
-    n45 = nw.new_node(
+    n50 = nw.new_node(
         Nodes.BooleanMath,
         label='show_headrest',
         input_kwargs={
             0: group_input.outputs['headrest_on'],
-            1: _out(n44, 'Result'),
+            1: _out(n49, 'Result'),
         },
         attrs={ 'operation': 'AND' },
     )
-    n46 = nw.new_node(
+    n51 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['seat_width'],
@@ -474,34 +510,34 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n47 = nw.new_node(
+    n52 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
-            'X': _out(n46, 0),
+            'X': _out(n51, 0),
             'Y': 0.06,
             'Z': 0.14,
         },
     )
-    n48 = nw.new_node(
+    n53 = nw.new_node(
         Nodes.MeshCube,
         input_kwargs={
-            'Size': _out(n47, 'Vector'),
+            'Size': _out(n52, 'Vector'),
             'Vertices X': 2,
             'Vertices Y': 2,
             'Vertices Z': 2,
         },
     )
-    n49 = nw.new_node(
+    n54 = nw.new_node(
         Nodes.Transform,
         label='headrest',
         input_kwargs={
-            'Geometry': _out(n48, 'Mesh'),
+            'Geometry': _out(n53, 'Mesh'),
             'Translation': [0.0, 0.0, 0.0],
-            'Rotation': _out(n37, 'Vector'),
+            'Rotation': _out(n42, 'Vector'),
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n50 = nw.new_node(
+    n55 = nw.new_node(
         Nodes.Math,
         label='head_reach',
         input_kwargs={
@@ -510,7 +546,7 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n51 = nw.new_node(
+    n56 = nw.new_node(
         Nodes.Math,
         label='tilt',
         input_kwargs={
@@ -518,91 +554,91 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'RADIANS', 'use_clamp': False },
     )
-    n52 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n51, 0),
-        },
-        attrs={ 'operation': 'SINE', 'use_clamp': False },
-    )
-    n53 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n50, 0),
-            1: _out(n52, 0),
-        },
-        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
-    )
-    n54 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n40, 0),
-            1: _out(n53, 0),
-        },
-        attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
-    )
-    n55 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n51, 0),
-        },
-        attrs={ 'operation': 'COSINE', 'use_clamp': False },
-    )
-    n56 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n50, 0),
-            1: _out(n55, 0),
-        },
-        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
-    )
     n57 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n41, 0),
-            1: _out(n56, 0),
+            0: _out(n56, 0),
+        },
+        attrs={ 'operation': 'SINE', 'use_clamp': False },
+    )
+    n58 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n55, 0),
+            1: _out(n57, 0),
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n59 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n45, 0),
+            1: _out(n58, 0),
+        },
+        attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
+    )
+    n60 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n56, 0),
+        },
+        attrs={ 'operation': 'COSINE', 'use_clamp': False },
+    )
+    n61 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n55, 0),
+            1: _out(n60, 0),
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n62 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n46, 0),
+            1: _out(n61, 0),
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n58 = nw.new_node(
+    n63 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
-            'Y': _out(n54, 0),
-            'Z': _out(n57, 0),
+            'Y': _out(n59, 0),
+            'Z': _out(n62, 0),
         },
     )
-    n59 = nw.new_node(
+    n64 = nw.new_node(
         Nodes.Transform,
         label='headrest_placed',
         input_kwargs={
-            'Geometry': _out(n49, 'Geometry'),
-            'Translation': _out(n58, 'Vector'),
+            'Geometry': _out(n54, 'Geometry'),
+            'Translation': _out(n63, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n60 = nw.new_node(
+    n65 = nw.new_node(
         Nodes.Switch,
         input_kwargs={
-            'Switch': _out(n45, 'Boolean'),
-            'True': _out(n59, 'Geometry'),
+            'Switch': _out(n50, 'Boolean'),
+            'True': _out(n64, 'Geometry'),
         },
         attrs={ 'input_type': 'GEOMETRY' },
     )
-    n61 = nw.new_node(
+    n66 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n60, 'Output'), _out(n43, 'Geometry'), _out(n29, 'Geometry'), _out(n23, 'Geometry'), _out(n16, 'Geometry'), _out(n11, 'Geometry')],
+            'Geometry': [_out(n65, 'Output'), _out(n48, 'Geometry'), _out(n34, 'Geometry'), _out(n28, 'Geometry'), _out(n21, 'Geometry'), _out(n16, 'Output')],
         },
     )
-    n62 = nw.new_node(
+    n67 = nw.new_node(
         Nodes.RealizeInstances,
         input_kwargs={
-            'Geometry': _out(n61, 'Geometry'),
+            'Geometry': _out(n66, 'Geometry'),
         },
     )
-    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n62, 'Geometry')}, attrs={"is_active_output": True})
+    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n67, 'Geometry')}, attrs={"is_active_output": True})
 
 
 def apply(obj, **params):

@@ -7,6 +7,9 @@
 // Base radius: Reach of the star base from the centre to each caster
 base_radius = 0.33; // [0.2:0.001:0.45]
 
+// Arms: Spokes of the star base, each with a caster
+arms = 5; // [3:1:8]
+
 // Spoke width
 spoke_width = 0.05; // [0.02:0.0001:0.1]
 
@@ -66,14 +69,7 @@ module office_chair() {
 }
 
 module star() {
-    spoke();
-    rotate([0, 0, 72])
-        spoke();
-    rotate([0, 0, 144])
-        spoke();
-    rotate([0, 0, 216])
-        spoke();
-    rotate([0, 0, 288])
+    pcg_array_turned(arms, [0, 0, 0], [0, 0, pcg_div(360, arms)], [1, 1, 1])
         spoke();
 }
 
@@ -84,7 +80,7 @@ module spoke() {
 
 module wheels() {
     translate([0, 0, wheel_radius])
-        pcg_instance(pcg_ring(base_radius, 5), [90, 0, 0], [1, 1, 1])
+        pcg_instance(pcg_ring(base_radius, arms), [90, 0, 0], [1, 1, 1])
             caster();
 }
 
@@ -119,6 +115,13 @@ module headrest() {
 }
 
 // ── pcgc helpers: Blender's node semantics in OpenSCAD ──
+
+// pcg_array whose i-th copy also turns by i * rotation (degrees, X then Y then Z as Blender's
+// Euler XYZ) about its own origin and is scaled by scale ^ i.
+module pcg_array_turned(count, offset, rotation, scale) {
+    for (i = [0 : 1 : count - 1])
+        translate(i * offset) rotate(i * rotation) scale([for (s = scale) pow(s, i)]) children();
+}
 
 // Blender's safe division: 0 when dividing by 0.
 function pcg_div(a, b) = b == 0 ? 0 : a / b;
