@@ -16,7 +16,10 @@ from proc3d.ir.core import Program
 
 ATOL = 1e-5
 VOLUME_RTOL = 1e-4
-ORDER_FREE = {"extrude", "fill", "ico_sphere"}
+# Merge by Distance picks a cluster's vertex through Blender's KD-tree, Subdivide Mesh numbers
+# through OpenSubdiv and Blender's edge order, Convex Hull through Bullet: as sets, and a convex
+# hull's volume too (within VOLUME_RTOL).
+ORDER_FREE = {"extrude", "fill", "ico_sphere", "merge_by_distance", "subdivide_mesh", "convex_hull"}
 BY_VOLUME = {"boolean"}
 
 
@@ -59,6 +62,10 @@ def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where:
         assert nearest(ours.vertices, tv) < ATOL, where
         assert nearest(tv, ours.vertices) < ATOL, where
         assert sorted(ours.face_sizes.tolist()) == sorted(theirs["face_sizes"].tolist()), where
+        if uses(prog, {"convex_hull"}):
+            mine = volume(ours.vertices, ours.face_sizes, ours.corners)
+            blender = volume(tv, theirs["face_sizes"], theirs["corners"])
+            assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
     else:
         np.testing.assert_allclose(ours.vertices, tv, atol=ATOL, err_msg=where)
         assert ours.face_sizes.tolist() == theirs["face_sizes"].tolist(), where

@@ -92,6 +92,38 @@ NODE_CASES = [
     "cube(size=(1, 2, 3), vertices_x=1, vertices_y=1, vertices_z=4)",
     "grid(size_x=2, size_y=3, vertices_x=1, vertices_y=4)",
     "fill(rectangle(width=2, height=0))",
+    # Issue 16, meshes. Merge by Distance, mode All: coincident faces, averaged positions, faces
+    # that collapse, and inside instances.
+    "merge_by_distance(join(cube(), cube() |> T(1, 0, 0)))",
+    "merge_by_distance(join(grid(vertices_x=2, vertices_y=2), grid(vertices_x=2, vertices_y=2) |> T(0.0005, 0.0003, 0)))",
+    "merge_by_distance(cube(size=(1, 0.0005, 1)))",
+    "merge_by_distance(join(uv_sphere(segments=6, rings=4), uv_sphere(segments=6, rings=4)), distance=0.01)",
+    "merge_by_distance(instance(line(count=2, offset=(3, 0, 0)), join(cube(), cube() |> T(1, 0, 0))))",
+    "merge_by_distance(join(fill(rectangle()) |> extrude(0.5), fill(rectangle()) |> flip_faces), distance=0)",
+    # Subdivide Mesh: quads, n-gons, loose edges, several levels, level 0.
+    "subdivide_mesh(cube())",
+    "subdivide_mesh(cube(), 3)",
+    'subdivide_mesh(join(line(count=3), circle(vertices=3, fill="ngon")))',
+    "subdivide_mesh(cylinder(vertices=5), 2)",
+    "subdivide_mesh(cube(size=(1, 2, 3)), 0)",
+    # Convex Hull: n-gon faces where the hull is flat, of meshes, curves and instances.
+    "convex_hull(cube())",
+    "convex_hull(cylinder(vertices=6))",
+    "convex_hull(join(cube(size=0.2) |> T(1, 0, 0), cube(size=0.3) |> T(-1, 0, 0), cylinder(radius=0.2, depth=0.6, vertices=8) |> T(0, 1, 0)))",
+    "convex_hull(instance(curve_circle(radius=0.5, resolution=6), cube(size=0.1)) |> realize)",
+    "convex_hull(join(cube(), instance(line(count=2, offset=(3, 0, 0)), cube(size=0.1))))",
+    "convex_hull(ico_sphere(subdivisions=2))",
+    "convex_hull(join(curve_circle(resolution=7), curve_circle(radius=0.5, resolution=5) |> T(0, 0, 1)))",
+    # Mesh to Curve: open chains, loops, a cube's edges (swept, so cyclic and order both show).
+    "curve_to_mesh(mesh_to_curve(cube()), curve_circle(0.01, 3))",
+    "curve_to_mesh(mesh_to_curve(join(line(count=3), circle(vertices=4) |> T(5, 0, 0))))",
+    "curve_to_mesh(mesh_to_curve(circle(vertices=5)), curve_circle(0.1, 4))",
+    "curve_to_mesh(mesh_to_curve(curve_to_mesh(arc(resolution=5))), curve_circle(0.1, 4))",
+    # The prism: the extrusion welded to its flipped fill.
+    "prism(rectangle(2, 1), 0.5)",
+    "prism(curve_circle(1, 12), -0.5)",
+    "prism(arc(sweep_angle=-200, resolution=8), 0.2)",
+    "prism(fillet(rectangle(width=2, height=1), radius=0.3, count=3))",
 ]
 
 # Inputs driven outside their range by a parameter (issue 13): the node must do what Blender does,
@@ -149,6 +181,9 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
     ("in n = 8 [-2, 20]\nout torus(1, 0.25, n, 6)", [{"n": 2}, {"n": 0}]),
     ("in n = 3 [-2, 8]\nout array(cube(size=0.5), n, (1, 0, 0))", [{"n": 0}, {"n": -1}]),
     ("in h = 0.5 [-1, 1]\nout fill(rectangle()) |> extrude(h)", [{"h": 0.0}, {"h": -0.5}]),
+    ("in n = 1 [-2, 8]\nout subdivide_mesh(fill(rectangle()), n)", [{"n": -1}, {"n": 7}, {"n": 8}]),
+    ("in d = 0.001 [-1, 1]\nout merge_by_distance(join(cube(), cube() |> T(1.0005, 0, 0)), d)", [{"d": -0.5}]),
+    ("in h = 0.5 [-1, 1]\nout prism(rectangle(), h)", [{"h": -0.5}, {"h": 0.25}]),
 ]
 
 

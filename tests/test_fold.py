@@ -58,6 +58,11 @@ CASES: dict[str, tuple[str, str]] = {
     "flip_faces-empty-input": (f"join(cube(), flip_faces({EMPTY}))", CUBE),
     "mirror-empty-input": (f"join(cube(), mirror({EMPTY}))", CUBE),
     "array-empty-input": (f"join(cube(), array({EMPTY}, 3))", CUBE),
+    "merge_by_distance-empty-input": (f"join(cube(), merge_by_distance({EMPTY}))", CUBE),
+    "subdivide_mesh-empty-input": (f"join(cube(), subdivide_mesh({EMPTY}))", CUBE),
+    "convex_hull-empty-input": (f"join(cube(), convex_hull({EMPTY}))", CUBE),
+    "mesh_to_curve-empty-input": (f"join(cube(), curve_to_mesh(mesh_to_curve({EMPTY})))", CUBE),
+    "prism-empty-input": (f"join(cube(), prism({NO_CURVE}))", CUBE),
 }
 HEAD = "in w = 1.0\nin v = (1, 2, 3)\nin on = true\n"
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from proc3d.geometry import mesh_ops
 from proc3d.geometry import operations as ops
 from proc3d.geometry import primitives as prim
 from proc3d.geometry.budget import NOTHING, Size, counts, curve_points, joined, realized, shallow
@@ -259,3 +260,37 @@ def _boolean(a: Any, o: Mapping[str, Any]) -> GeometrySet:
 @kernel("flip_faces", size=lambda a: Size(0, shallow(a.mesh).faces, shallow(a.mesh).corners))
 def _flip_faces(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return ops.flip_faces(a.mesh)
+
+
+# ── mesh operations (issue 16) ────────────────────────────────────────────────────────────────
+
+
+@kernel("merge_by_distance", size=lambda a: Size(*counts(a.geometry)[:1]))  # new positions; fewer faces
+def _merge_by_distance(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return mesh_ops.merge_by_distance(a.geometry, a.distance)
+
+
+def _subdivide_size(geo: GeometrySet, level: int) -> Size:
+    s = shallow(geo)
+    loose = len(geo.mesh.edges) if geo.mesh is not None else 0
+    return Size(*mesh_ops.subdivided_size(s.faces, s.corners, s.vertices, loose, min(level, 6)))
+
+
+@kernel("subdivide_mesh", size=lambda a: _subdivide_size(a.mesh, a.level))
+def _subdivide_mesh(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return mesh_ops.subdivide(a.mesh, a.level)
+
+
+def _hull_size(geo: GeometrySet) -> Size:
+    n = counts(geo)[0]
+    return Size(n, 2 * n, 6 * n)  # a hull of n points has at most 2n - 4 triangles
+
+
+@kernel("convex_hull", size=lambda a: _hull_size(a.geometry))
+def _convex_hull(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return mesh_ops.convex_hull(a.geometry)
+
+
+@kernel("mesh_to_curve", size=lambda a: Size(2 * shallow(a.mesh).corners + 2 * shallow(a.mesh).vertices))
+def _mesh_to_curve(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return mesh_ops.mesh_to_curve(a.mesh)

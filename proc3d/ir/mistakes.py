@@ -27,7 +27,6 @@ NODES: dict[str, str] = {
     "plane": "grid(size_x=…, size_y=…) is a flat rectangle of faces",
     "square": "rectangle(width, height) is a curve; fill(rectangle(…)) is its face",
     "polygon": 'circle(radius, vertices=n, fill="ngon") is a regular n-sided face',
-    "linear_extrude": "extrude(fill(curve), height=…)",
     "repeat": "array(geometry, count=n, offset=(x, y, z))",
 }
 

@@ -438,6 +438,60 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         blender=Blender("GeometryNodeFlipFaces", output="Mesh"),
         traits=(Traits(involution=True, empty_if=("mesh",)),),
     ),
+    NodeDef(
+        "merge_by_distance",
+        "mesh",
+        "Merges the mesh vertices (and points) that lie within `distance` of each other; each cluster keeps its first.",
+        (
+            In("geometry", GEOMETRY, socket="Geometry"),
+            In("distance", FLOAT, 0.001, min=0, socket="Distance", doc="merge vertices closer than this"),
+        ),
+        _same_as_first,
+        "same as `geometry`",
+        traits=(Traits(empty_if=("geometry",)),),
+        # Mode All (Blender's default): a property in 4.2, a menu socket in 5.0.
+        blender=Blender(
+            "GeometryNodeMergeByDistance",
+            output="Geometry",
+            props=(("mode", "ALL"),),
+            menus=(("mode", "Mode", "All"),),
+            fixed=(("Selection", True),),
+        ),
+    ),
+    NodeDef(
+        "subdivide_mesh",
+        "mesh",
+        "Splits every face into quads `level` times (simple subdivision: the shape does not change).",
+        (
+            In("mesh", MESH, socket="Mesh"),
+            # node_geo_mesh_subdivide.cc: Level is 0 to 6; a computed value below 0 is taken as 0.
+            In("level", INT, 1, min=0, max=6, socket="Level", doc="times each face is split", below="clamp"),
+        ),
+        MESH,
+        aliases=(Alias("subdivide"),),
+        traits=(Traits(empty_if=("mesh",)),),
+        blender=Blender("GeometryNodeSubdivideMesh", output="Mesh"),
+    ),
+    NodeDef(
+        "convex_hull",
+        "mesh",
+        "The smallest convex mesh that encloses the mesh vertices and curve points of `geometry` (not its instances: realize them first).",
+        (In("geometry", GEOMETRY, socket="Geometry"),),
+        MESH,
+        aliases=(Alias("hull"),),
+        traits=(Traits(empty_if=("geometry",)),),
+        blender=Blender("GeometryNodeConvexHull", output="Convex Hull"),
+    ),
+    NodeDef(
+        "mesh_to_curve",
+        "mesh",
+        "The edges of a mesh as poly splines: each chain of edges one spline, closed where it forms a loop.",
+        (In("mesh", MESH, socket="Mesh"),),
+        CURVE,
+        traits=(Traits(empty_if=("mesh",)),),
+        # Mode Edges: 5.0 added the property (Edges, Faces); 4.2 has only edges.
+        blender=Blender("GeometryNodeMeshToCurve", output="Curve", fixed=(("Selection", True),)),
+    ),
 )
 
 
@@ -473,6 +527,29 @@ def _lower_array(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue])
         return out
     # A count that reaches 0 makes no copies; Mesh Line's Count starts at 1, so 0 must not reach it.
     return node("switch", [node("compare", [count, _c(0)], {"operation": ">"}), out, empty()])
+
+
+# Far below any size a program means, above zero: Merge by Distance at 0 merges nothing (measured).
+PRISM_WELD = 1e-6
+
+
+def _lower_prism(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
+    """The extrusion with its bottom: the fill, flipped, joined and welded to the extrusion's rim.
+    Both are the same fill, so the rim's vertices coincide exactly and every edge ends up in two
+    faces (tests/test_prism.py checks the STL is watertight). A negative height extrudes down:
+    then the extrusion is the part turned inside out, and the fill itself faces down."""
+    curve, height = ops
+    face = node("fill", [curve], {"mode": "ngons"})
+    top = node("extrude", [face, height, _c(False)])
+
+    def welded(extrusion: Op, bottom: Op) -> Op:
+        return node("merge_by_distance", [node("join", [extrusion, bottom]), _c(PRISM_WELD)])
+
+    up = welded(top, node("flip_faces", [face]))
+    if height.is_const:
+        return up if float(height.value) >= 0 else welded(node("flip_faces", [top]), face)  # type: ignore[arg-type]
+    down = welded(node("flip_faces", [top]), face)
+    return node("switch", [node("compare", [height, _c(0.0)], {"operation": ">="}), up, down])
 
 
 def _c(value: Value) -> Op:
@@ -519,6 +596,16 @@ LOWERED_NODES: tuple[NodeDef, ...] = (
         "`geometry`, realized",
         traits=(Traits(empty_if=("geometry",)),),
         lowering=_lower_array,
+    ),
+    NodeDef(
+        "prism",
+        "curve",
+        "A closed solid: the filled outline `curve` extruded up by `height`, with its bottom face (watertight).",
+        (In("curve", CURVE), In("height", FLOAT, 1.0, doc="negative extrudes down")),
+        MESH,
+        aliases=(Alias("linear_extrude"),),
+        traits=(Traits(empty_if=("curve",)),),
+        lowering=_lower_prism,
     ),
 )
 

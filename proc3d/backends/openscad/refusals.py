@@ -29,6 +29,7 @@ HINTS = {
     "points": "instance on a line, grid, circle, curve, or a transform or join of those",
     "curve": "a curve here must be built from rectangle, curve_circle, curve_line and fillet",
     "faces": "extrude fills of curves, grids and filled circles",
+    "hull": "hull solids (a cube, a sphere, an extrusion), or take the hull of points in Blender",
     "ico": "write the subdivisions as a number; OpenSCAD bakes the icosphere into a polyhedron",
 }
 

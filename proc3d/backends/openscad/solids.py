@@ -7,8 +7,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from proc3d.backends.openscad.curves import CurveWriter, passed_on
-from proc3d.backends.openscad.expressions import inputs, is_const
+from proc3d.backends.openscad.curves import CurveWriter, passed_on, runs_counter_clockwise
+from proc3d.backends.openscad.expressions import Expr, inputs, is_const
 from proc3d.backends.openscad.names import BUILTIN_MODULES, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
 from proc3d.backends.support import BAKED, baked_mesh
@@ -84,6 +84,8 @@ class SolidWriter(CurveWriter):
             return []  # points and loose edges: no faces
         if n in ("realize", "flip_faces"):
             return self.solid(passed_on(op))
+        if n in ("merge_by_distance", "subdivide_mesh"):  # the same solid: welded, or split flat
+            return self.solid(a.geometry if n == "merge_by_distance" else a.mesh)
         if n == "join":
             return [s for o in a.geometry for s in self.solid(o)]
         if n == "switch":
@@ -159,6 +161,18 @@ class SolidWriter(CurveWriter):
             return [Stmt(f"{keyword[str(op.attr('operation'))]}()", tuple(children))]
         if n == "curve_to_mesh":
             return self.sweep(op)
+        if n == "prism":
+            return self.prism(op)
+        if n == "convex_hull":
+            kinds = a.geometry.type.kinds if isinstance(a.geometry.type, GeometryType) else frozenset()
+            if "instances" in kinds:  # Blender's hull leaves instances out; OpenSCAD's would take them in
+                why = "Blender's hull leaves its instances out, and OpenSCAD's hull() would take them in"
+                raise UnsupportedError(op, why, "realize the instances first: convex_hull(realize(…))")
+            body = self.solid(a.geometry)
+            if not body:
+                why = "it encloses points or curves, and OpenSCAD's hull() takes solids"
+                raise UnsupportedError(op, why, HINTS["hull"])
+            return [Stmt("hull()", tuple(body))] if len(body) > 1 else wrap("hull()", body)
         if n in ("grid", "circle", "fill"):
             raise UnsupportedError(op, "a flat surface has no volume", HINTS["surface"], bakeable=False)
         raise UnsupportedError(op, "OpenSCAD has no statement for it yet", "")
@@ -187,6 +201,18 @@ class SolidWriter(CurveWriter):
             raise UnsupportedError(op, why, HINTS["surface"], bakeable=False)
         self.use("pcg_sweep")
         return [Stmt(f"pcg_sweep({path.text}, {profile.text});")]
+
+    def prism(self, op: Op) -> list[Stmt]:
+        """linear_extrude of the outline: a closed solid by construction, as the prism is."""
+        a = inputs(op)
+        outline, info = self.curve(a.curve)
+        if not info.flat:
+            raise UnsupportedError(op, "its outline is not flat in the XY plane", HINTS["flat"], bakeable=False)
+        if not runs_counter_clockwise(a.curve):
+            self.use("pcg_fill")  # Blender's fill looks up whichever way the outline runs
+            outline = Expr(f"pcg_fill({outline.text})", True)
+        self.use("pcg_extrude")
+        return [Stmt(f"pcg_extrude({outline.text}, {self.arg(a.height)});")]
 
     def ico_sphere(self, op: Op) -> list[Stmt]:
         a = inputs(op)
