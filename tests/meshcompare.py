@@ -17,9 +17,14 @@ from proc3d.ir.core import Program
 ATOL = 1e-5
 VOLUME_RTOL = 1e-4
 # Merge by Distance picks a cluster's vertex through Blender's KD-tree, Subdivide Mesh numbers
-# through OpenSubdiv and Blender's edge order, Convex Hull through Bullet: as sets, and a convex
-# hull's volume too (within VOLUME_RTOL).
-ORDER_FREE = {"extrude", "fill", "ico_sphere", "merge_by_distance", "subdivide_mesh", "convex_hull"}
+# through OpenSubdiv and Blender's edge order: compared as sets.
+ORDER_FREE = {"extrude", "fill", "ico_sphere", "merge_by_distance", "subdivide_mesh"}
+# Convex Hull (Bullet's, exact on Blender's float32 points) decides at the last ulp whether two
+# triangles are coplanar and whether a point on an edge is a corner: Blender's quad is two
+# triangles where its float32 sines are not mirrored bit for bit. So a hull is compared by bounds,
+# volume and area (VOLUME_RTOL), and each of its vertices must be one of Blender's (within ATOL);
+# Blender may keep a point that lies on an edge, within float32 noise.
+HULL = {"convex_hull"}
 BY_VOLUME = {"boolean"}
 
 
@@ -47,6 +52,16 @@ def volume(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> floa
     return total / 6
 
 
+def area(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> float:
+    total, start = 0.0, 0
+    for n in sizes:
+        f = vertices[corners[start : start + n]]
+        start += n
+        for k in range(1, n - 1):
+            total += float(np.linalg.norm(np.cross(f[k] - f[0], f[k + 1] - f[0]))) / 2
+    return total
+
+
 def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where: str) -> None:
     tv = theirs["vertices"]
     if uses(prog, BY_VOLUME):
@@ -56,16 +71,23 @@ def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where:
         blender = volume(tv, theirs["face_sizes"], theirs["corners"])
         assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
         return
+    if uses(prog, HULL):
+        np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=ATOL, err_msg=where)
+        np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=ATOL, err_msg=where)
+        mine = volume(ours.vertices, ours.face_sizes, ours.corners)
+        blender = volume(tv, theirs["face_sizes"], theirs["corners"])
+        assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
+        assert area(ours.vertices, ours.face_sizes, ours.corners) == pytest.approx(
+            area(tv, theirs["face_sizes"], theirs["corners"]), rel=VOLUME_RTOL
+        ), where
+        assert nearest(ours.vertices, tv) < ATOL, where
+        return
     assert len(ours.vertices) == len(tv), where
     assert len(ours.face_sizes) == len(theirs["face_sizes"]), where
     if uses(prog, ORDER_FREE):
         assert nearest(ours.vertices, tv) < ATOL, where
         assert nearest(tv, ours.vertices) < ATOL, where
         assert sorted(ours.face_sizes.tolist()) == sorted(theirs["face_sizes"].tolist()), where
-        if uses(prog, {"convex_hull"}):
-            mine = volume(ours.vertices, ours.face_sizes, ours.corners)
-            blender = volume(tv, theirs["face_sizes"], theirs["corners"])
-            assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
     else:
         np.testing.assert_allclose(ours.vertices, tv, atol=ATOL, err_msg=where)
         assert ours.face_sizes.tolist() == theirs["face_sizes"].tolist(), where

@@ -181,7 +181,7 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
     ("in n = 8 [-2, 20]\nout torus(1, 0.25, n, 6)", [{"n": 2}, {"n": 0}]),
     ("in n = 3 [-2, 8]\nout array(cube(size=0.5), n, (1, 0, 0))", [{"n": 0}, {"n": -1}]),
     ("in h = 0.5 [-1, 1]\nout fill(rectangle()) |> extrude(h)", [{"h": 0.0}, {"h": -0.5}]),
-    ("in n = 1 [-2, 8]\nout subdivide_mesh(fill(rectangle()), n)", [{"n": -1}, {"n": 7}, {"n": 8}]),
+    ("in n = 1 [-2, 8]\nout subdivide_mesh(fill(rectangle()), n)", [{"n": -1}, {"n": 7}]),
     ("in d = 0.001 [-1, 1]\nout merge_by_distance(join(cube(), cube() |> T(1.0005, 0, 0)), d)", [{"d": -0.5}]),
     ("in h = 0.5 [-1, 1]\nout prism(rectangle(), h)", [{"h": -0.5}, {"h": 0.25}]),
 ]

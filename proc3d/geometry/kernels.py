@@ -273,7 +273,7 @@ def _merge_by_distance(a: Any, o: Mapping[str, Any]) -> GeometrySet:
 def _subdivide_size(geo: GeometrySet, level: int) -> Size:
     s = shallow(geo)
     loose = len(geo.mesh.edges) if geo.mesh is not None else 0
-    return Size(*mesh_ops.subdivided_size(s.faces, s.corners, s.vertices, loose, min(level, 6)))
+    return Size(*mesh_ops.subdivided_size(s.faces, s.corners, s.vertices, loose, level))
 
 
 @kernel("subdivide_mesh", size=lambda a: _subdivide_size(a.mesh, a.level))

@@ -188,7 +188,9 @@ def convex_hull(geo: GeometrySet) -> GeometrySet:
     The hull is manifold3d's, imported here only (missing, it is PCG331 at the node)."""
     from proc3d.optional import require
 
-    points = hull_points(geo)
+    # Blender's points are float32, and its hull (Bullet's, in exact integer arithmetic) merges
+    # only faces coplanar there: the evaluator tests coplanarity on the same float32 values.
+    points = hull_points(geo).astype(np.float32).astype(np.float64)
     if len(points) < 4:
         return GeometrySet()
     manifold3d = require("manifold3d", "convex_hull in the reference evaluator")
@@ -210,6 +212,20 @@ def _snap(hull: F64, points: F64) -> F64:
     return out
 
 
+PLANAR = 1e-12  # relative: exactly coplanar in float32, up to float64 rounding
+
+
+def _corners_only(v: F64, ring: list[int]) -> list[int]:
+    """The ring without points on a straight edge between its neighbours (Bullet keeps only the
+    hull's corners; manifold3d may keep a point on an edge)."""
+    out = []
+    for k, i in enumerate(ring):
+        a, b = v[ring[k - 1]] - v[i], v[ring[(k + 1) % len(ring)]] - v[i]
+        if float(np.linalg.norm(np.cross(a, b))) > PLANAR * float(np.linalg.norm(a) * np.linalg.norm(b)):
+            out.append(i)
+    return out
+
+
 def _polygons(v: F64, tris: I64) -> Mesh:
     """Triangles of a convex hull grouped by plane, each group one convex polygon (outward)."""
     a, b, c = v[tris[:, 0]], v[tris[:, 1]], v[tris[:, 2]]
@@ -219,8 +235,9 @@ def _polygons(v: F64, tris: I64) -> Mesh:
     groups: list[tuple[F64, float, set[int]]] = []
     for t, nrm in enumerate(normals):
         off = float(nrm @ a[t])
+        corners = v[tris[t]]
         for gn, goff, members in groups:
-            if float(gn @ nrm) > 1 - 1e-9 and abs(goff - off) <= 1e-9 * scale:
+            if float(gn @ nrm) > 0.5 and float(np.abs(corners @ gn - goff).max()) <= PLANAR * scale:
                 members.update(tris[t].tolist())
                 break
         else:
@@ -234,7 +251,8 @@ def _polygons(v: F64, tris: I64) -> Mesh:
         u /= max(float(np.linalg.norm(u)), 1e-30)
         w = np.cross(nrm, u)
         ang = [math.atan2(float((p - centre) @ w), float((p - centre) @ u)) for p in pts]
-        faces.append([idx[k] for k in np.argsort(ang)])  # counter-clockwise seen from outside
+        ring = [idx[k] for k in np.argsort(ang)]  # counter-clockwise seen from outside
+        faces.append(_corners_only(v, ring))
     sizes = np.array([len(f) for f in faces], dtype=np.int64)
     used = np.unique(np.concatenate([np.array(f) for f in faces]))
     remap = np.full(len(v), -1, dtype=np.int64)

@@ -464,7 +464,8 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         "Splits every face into quads `level` times (simple subdivision: the shape does not change).",
         (
             In("mesh", MESH, socket="Mesh"),
-            # node_geo_mesh_subdivide.cc: Level is 0 to 6; a computed value below 0 is taken as 0.
+            # node_geo_mesh_subdivide.cc: Level is 0 to 6. Measured: a computed value below 0 is 0 (the
+            # mesh unchanged); above 6 it is used as it is (4.2 stops at 11, 5.0 does not).
             In("level", INT, 1, min=0, max=6, socket="Level", doc="times each face is split", below="clamp"),
         ),
         MESH,
