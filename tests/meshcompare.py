@@ -25,6 +25,16 @@ ORDER_FREE = {"extrude", "fill", "ico_sphere", "merge_by_distance", "subdivide_m
 # volume and area (VOLUME_RTOL), and each of its vertices must be one of Blender's (within ATOL);
 # Blender may keep a point that lies on an edge, within float32 noise.
 HULL = {"convex_hull"}
+# Blender 4.2's hull does not give back the input points: its vertices come out of Bullet's
+# quantized coordinates, up to 2e-4 of the size away (measured: a hexagon's 0.5 is 0.4998). 5.0's
+# are the input points, as the evaluator's are. Against 4.2, a hull is within 1e-3 of its size.
+HULL_RTOL_42 = 1e-3
+
+
+def _blender_42() -> bool:
+    import os
+
+    return os.environ.get("BPY_VERSION", "").startswith("4.")
 BY_VOLUME = {"boolean"}
 
 
@@ -72,15 +82,17 @@ def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where:
         assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
         return
     if uses(prog, HULL):
-        np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=ATOL, err_msg=where)
-        np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=ATOL, err_msg=where)
+        size = float(np.linalg.norm(tv.max(0) - tv.min(0))) if len(tv) else 1.0
+        atol, rtol = (HULL_RTOL_42 * size, HULL_RTOL_42) if _blender_42() else (ATOL, VOLUME_RTOL)
+        np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=atol, err_msg=where)
+        np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=atol, err_msg=where)
         mine = volume(ours.vertices, ours.face_sizes, ours.corners)
         blender = volume(tv, theirs["face_sizes"], theirs["corners"])
-        assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
+        assert mine == pytest.approx(blender, rel=rtol), where
         assert area(ours.vertices, ours.face_sizes, ours.corners) == pytest.approx(
-            area(tv, theirs["face_sizes"], theirs["corners"]), rel=VOLUME_RTOL
+            area(tv, theirs["face_sizes"], theirs["corners"]), rel=rtol
         ), where
-        assert nearest(ours.vertices, tv) < ATOL, where
+        assert nearest(ours.vertices, tv) < atol, where
         return
     assert len(ours.vertices) == len(tv), where
     assert len(ours.face_sizes) == len(theirs["face_sizes"]), where

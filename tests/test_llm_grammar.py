@@ -46,7 +46,7 @@ STRUCTURE_ERRORS = [p for p in ERRORS if p.stem in ("no_output", "two_outputs", 
 
 
 def test_the_corpora_are_what_the_tests_say():
-    assert len(GOLDEN) == 38  # 14 examples, 24 golden programs (mug and node_arc came with arc; side_table
+    assert len(GOLDEN) == 39  # 15 examples, 24 golden programs (mug and node_arc came with arc; side_table, lantern
     # and node_merge_by_distance, node_subdivide_mesh, node_convex_hull, node_mesh_to_curve, node_prism with them)
     assert {p.stem for p in SYNTAX_ERRORS} >= {
         "missing_paren",
