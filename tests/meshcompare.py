@@ -35,6 +35,8 @@ def _blender_42() -> bool:
     import os
 
     return os.environ.get("BPY_VERSION", "").startswith("4.")
+
+
 BY_VOLUME = {"boolean"}
 
 

@@ -95,7 +95,8 @@ NODE_CASES = [
     # Issue 16, meshes. Merge by Distance, mode All: coincident faces, averaged positions, faces
     # that collapse, and inside instances.
     "merge_by_distance(join(cube(), cube() |> T(1, 0, 0)))",
-    "merge_by_distance(join(grid(vertices_x=2, vertices_y=2), grid(vertices_x=2, vertices_y=2) |> T(0.0005, 0.0003, 0)))",
+    "merge_by_distance(join(grid(vertices_x=2, vertices_y=2),"
+    " grid(vertices_x=2, vertices_y=2) |> T(0.0005, 0.0003, 0)))",
     "merge_by_distance(cube(size=(1, 0.0005, 1)))",
     "merge_by_distance(join(uv_sphere(segments=6, rings=4), uv_sphere(segments=6, rings=4)), distance=0.01)",
     "merge_by_distance(instance(line(count=2, offset=(3, 0, 0)), join(cube(), cube() |> T(1, 0, 0))))",
@@ -109,7 +110,8 @@ NODE_CASES = [
     # Convex Hull: n-gon faces where the hull is flat, of meshes, curves and instances.
     "convex_hull(cube())",
     "convex_hull(cylinder(vertices=6))",
-    "convex_hull(join(cube(size=0.2) |> T(1, 0, 0), cube(size=0.3) |> T(-1, 0, 0), cylinder(radius=0.2, depth=0.6, vertices=8) |> T(0, 1, 0)))",
+    "convex_hull(join(cube(size=0.2) |> T(1, 0, 0), cube(size=0.3) |> T(-1, 0, 0),"
+    " cylinder(radius=0.2, depth=0.6, vertices=8) |> T(0, 1, 0)))",
     "convex_hull(instance(curve_circle(radius=0.5, resolution=6), cube(size=0.1)) |> realize)",
     "convex_hull(join(cube(), instance(line(count=2, offset=(3, 0, 0)), cube(size=0.1))))",
     "convex_hull(ico_sphere(subdivisions=2))",

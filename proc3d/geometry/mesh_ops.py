@@ -9,6 +9,7 @@ and windings, numbered its own way, and tests/test_conformance.py compares them 
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from proc3d.geometry.data import F64, I64, NO_EDGES, Curves, GeometrySet, Instances, Mesh, Spline
@@ -46,8 +47,8 @@ def _clusters(points: F64, distance: float) -> I64:
     pos = keys[order]
     cell = np.floor(pos / distance).astype(np.int64)
     grid: dict[tuple[int, int, int], list[int]] = {}
-    for i, c in enumerate(map(tuple, cell.tolist())):
-        grid.setdefault(c, []).append(i)
+    for i, key in enumerate(map(tuple, cell.tolist())):
+        grid.setdefault(key, []).append(i)
     owner = np.full(len(pos), -1, dtype=np.int64)
     d2 = distance * distance
     offsets = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]

@@ -476,7 +476,7 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
     NodeDef(
         "convex_hull",
         "mesh",
-        "The smallest convex mesh that encloses the mesh vertices and curve points of `geometry` (not its instances: realize them first).",
+        "The smallest convex mesh around the vertices and curve points of `geometry` (instances: realize them first).",
         (In("geometry", GEOMETRY, socket="Geometry"),),
         MESH,
         aliases=(Alias("hull"),),
