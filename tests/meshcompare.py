@@ -65,13 +65,10 @@ def volume(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> floa
 
 
 def area(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> float:
-    total, start = 0.0, 0
-    for n in sizes:
-        f = vertices[corners[start : start + n]]
-        start += n
-        for k in range(1, n - 1):
-            total += float(np.linalg.norm(np.cross(f[k] - f[0], f[k + 1] - f[0]))) / 2
-    return total
+    from proc3d.geometry.data import Mesh, triangulate
+
+    tri = vertices[triangulate(Mesh(vertices, np.asarray(sizes), np.asarray(corners)))]
+    return float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / 2)
 
 
 def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where: str) -> None:
