@@ -31,12 +31,6 @@ HULL = {"convex_hull"}
 HULL_RTOL_42 = 1e-3
 
 
-def _blender_42() -> bool:
-    import os
-
-    return os.environ.get("BPY_VERSION", "").startswith("4.")
-
-
 BY_VOLUME = {"boolean"}
 
 
@@ -71,7 +65,8 @@ def area(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> float:
     return float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / 2)
 
 
-def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where: str) -> None:
+def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where: str, blender42: bool = False) -> None:
+    """`blender42`: `theirs` comes from Blender 4.2 (Infinigen's, or BPY_VERSION=4.2.0)."""
     tv = theirs["vertices"]
     if uses(prog, BY_VOLUME):
         np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=ATOL, err_msg=where)
@@ -82,7 +77,7 @@ def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where:
         return
     if uses(prog, HULL):
         size = float(np.linalg.norm(tv.max(0) - tv.min(0))) if len(tv) else 1.0
-        atol, rtol = (HULL_RTOL_42 * size, HULL_RTOL_42) if _blender_42() else (ATOL, VOLUME_RTOL)
+        atol, rtol = (HULL_RTOL_42 * size, HULL_RTOL_42) if blender42 else (ATOL, VOLUME_RTOL)
         np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=atol, err_msg=where)
         np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=atol, err_msg=where)
         mine = volume(ours.vertices, ours.face_sizes, ours.corners)

@@ -77,7 +77,8 @@ def _check(results: dict[tuple[int, int], object], index: int, label: str) -> No
         assert not isinstance(theirs, str), f"{label} failed on {name}:\n{theirs}"
         assert isinstance(theirs, dict)
         values = specialize.check_values(prog, setting, Diagnostics())
-        assert_same(prog, evaluate(prog, values), theirs, f"{label}: {name} at {setting or 'defaults'}")
+        where = f"{label}: {name} at {setting or 'defaults'}"
+        assert_same(prog, evaluate(prog, values), theirs, where, blender42=label != "Blender 5.0")
 
 
 IDS = [name for name, _ in PROGRAMS]
@@ -145,7 +146,8 @@ def test_hostile_names_only_build_the_graph(tmp_path, target, blender_python, in
     for j, setting in enumerate([{}, {"exec": False}]):
         theirs = results[(0, j)]
         assert isinstance(theirs, dict), theirs
-        assert_same(prog, evaluate(prog, specialize.check_values(prog, setting, Diagnostics())), theirs, target)
+        ours = evaluate(prog, specialize.check_values(prog, setting, Diagnostics()))
+        assert_same(prog, ours, theirs, target, blender42=target == "infinigen")
 
 
 def test_layout_has_no_overlapping_nodes():

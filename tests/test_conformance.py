@@ -10,6 +10,7 @@ compared as sorted sets and faces by their sizes.
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 from conftest import EXAMPLES, load_results, run_blender, settings_for
@@ -221,6 +222,8 @@ def _cases() -> list[tuple[str, Program, list[dict[str, Value]]]]:
 
 
 CASES = _cases()
+# tools/blender_env.sh builds the Blender that BPY_VERSION names (5.0.1 unless set).
+BLENDER_42 = os.environ.get("BPY_VERSION", "").startswith("4.")
 
 
 @pytest.fixture(scope="session")
@@ -243,7 +246,7 @@ def test_matches_blender(index: int, blender_meshes: dict[tuple[int, int], objec
         values = specialize.check_values(prog, setting, d)
         assert not d.items
         ours = evaluate(prog, values)
-        assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'}")
+        assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'}", BLENDER_42)
 
 
 FIELD_INDICES = [i for i, c in enumerate(CASES) if c[0].startswith("field")]
@@ -271,4 +274,4 @@ def test_fields_match_blender_4_2(index: int, blender42_fields: dict[tuple[int, 
         d = Diagnostics()
         values = specialize.check_values(prog, setting, d)
         ours = evaluate(prog, values)
-        assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'} (Blender 4.2)")
+        assert_same(prog, ours, theirs, f"{name} at {setting or 'defaults'} (Blender 4.2)", blender42=True)

@@ -159,7 +159,7 @@ def blender_column(cases: list[Case], target: str, python: str, tmp: pathlib.Pat
             ours = c.reference(setting)
             gap = bounds_gap(ours.vertices, theirs["vertices"])
             try:
-                assert_same(c.program, ours, theirs, f"{c.name} {setting}")
+                assert_same(c.program, ours, theirs, f"{c.name} {setting}", blender42=target == "infinigen")
                 rows.append((True, gap, ""))
             except AssertionError as err:
                 rows.append((False, gap, str(err).splitlines()[0][:200]))
