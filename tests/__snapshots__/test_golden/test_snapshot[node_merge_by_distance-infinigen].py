@@ -10,7 +10,7 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 
 GROUP_NAME = 'node_merge_by_distance'
 PARAMS = {
-    'gap': {"socket": 'gap', "type": 'NodeSocketFloat', "default": 0.002, "min": 0.0, "max": 0.02, "description": 'Between the two slabs; under the merge distance they weld'},
+    'gap': {"socket": 'gap', "type": 'NodeSocketFloat', "default": 0.002, "min": 0.0, "max": 0.004, "description": "Below the slab's walls, where its bottom lies; under 0.005 it welds"},
 }
 
 
@@ -44,105 +44,115 @@ def geometry_nodes(nw: NodeWrangler):
     )
     _describe_inputs(nw)
     n0 = nw.new_node(
-        Nodes.MeshCube,
-        label='left',
+        'GeometryNodeCurvePrimitiveQuadrilateral',
         input_kwargs={
-            'Size': [1.0, 1.0, 0.2],
-            'Vertices X': 2,
-            'Vertices Y': 2,
-            'Vertices Z': 2,
+            'Width': 2.0,
+            'Height': 1.0,
         },
+        attrs={ 'mode': 'RECTANGLE' },
     )
     n1 = nw.new_node(
-        Nodes.Math,
+        Nodes.FillCurve,
         input_kwargs={
-            0: 1.0,
-            1: group_input.outputs['gap'],
+            'Curve': _out(n0, 'Curve'),
         },
-        attrs={ 'operation': 'ADD', 'use_clamp': False },
+        attrs={ 'mode': 'NGONS' },
     )
     n2 = nw.new_node(
-        Nodes.CombineXYZ,
+        Nodes.ExtrudeMesh,
         input_kwargs={
-            'X': _out(n1, 0),
-            'Y': 0.0,
-            'Z': 0.0,
+            'Mesh': _out(n1, 'Mesh'),
+            'Offset Scale': 0.2,
+            'Individual': False,
         },
+        attrs={ 'mode': 'FACES' },
     )
     n3 = nw.new_node(
-        Nodes.Transform,
-        label='right',
+        Nodes.FlipFaces,
         input_kwargs={
-            'Geometry': _out(n0, 'Mesh'),
-            'Translation': _out(n2, 'Vector'),
+            'Mesh': _out(n1, 'Mesh'),
+        },
+    )
+    n4 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: group_input.outputs['gap'],
+            1: -1.0,
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n5 = nw.new_node(
+        Nodes.CombineXYZ,
+        input_kwargs={
+            'X': 0.0,
+            'Y': 0.0,
+            'Z': _out(n4, 0),
+        },
+    )
+    n6 = nw.new_node(
+        Nodes.Transform,
+        input_kwargs={
+            'Geometry': _out(n3, 'Mesh'),
+            'Translation': _out(n5, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n4 = nw.new_node(
+    n7 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n3, 'Geometry'), _out(n0, 'Mesh')],
+            'Geometry': [_out(n6, 'Geometry'), _out(n2, 'Mesh')],
         },
     )
-    n5 = nw.new_node(
+    n8 = nw.new_node(
         'GeometryNodeMergeByDistance',
         label='slab',
         input_kwargs={
-            'Geometry': _out(n4, 'Geometry'),
+            'Geometry': _out(n7, 'Geometry'),
             'Distance': 0.005,
         },
         attrs={ 'mode': 'ALL' },
     )
-    n6 = nw.new_node(
+    n9 = nw.new_node(
         Nodes.MeshCube,
+        label='box',
         input_kwargs={
-            'Size': [0.4, 0.4, 0.4],
+            'Size': [0.3, 0.3, 0.3],
             'Vertices X': 2,
             'Vertices Y': 2,
             'Vertices Z': 2,
         },
     )
-    n7 = nw.new_node(
-        Nodes.Transform,
-        input_kwargs={
-            'Geometry': _out(n6, 'Mesh'),
-            'Translation': [0.0, 0.0, 0.4],
-            'Rotation': [0.0, 0.0, 0.0],
-            'Scale': [1.0, 1.0, 1.0],
-        },
-    )
-    n8 = nw.new_node(
+    n10 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n7, 'Geometry'), _out(n6, 'Mesh')],
+            'Geometry': [_out(n9, 'Mesh'), _out(n9, 'Mesh')],
         },
     )
-    n9 = nw.new_node(
+    n11 = nw.new_node(
         'GeometryNodeMergeByDistance',
         input_kwargs={
-            'Geometry': _out(n8, 'Geometry'),
+            'Geometry': _out(n10, 'Geometry'),
             'Distance': 0.001,
         },
         attrs={ 'mode': 'ALL' },
     )
-    n10 = nw.new_node(
+    n12 = nw.new_node(
         Nodes.Transform,
-        label='stack',
         input_kwargs={
-            'Geometry': _out(n9, 'Geometry'),
-            'Translation': [0.0, 0.0, 0.5],
+            'Geometry': _out(n11, 'Geometry'),
+            'Translation': [0.0, 0.0, 1.0],
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n11 = nw.new_node(
+    n13 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n10, 'Geometry'), _out(n5, 'Geometry')],
+            'Geometry': [_out(n12, 'Geometry'), _out(n8, 'Geometry')],
         },
     )
-    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n11, 'Geometry')}, attrs={"is_active_output": True})
+    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n13, 'Geometry')}, attrs={"is_active_output": True})
 
 
 def apply(obj, **params):
