@@ -46,8 +46,10 @@ STRUCTURE_ERRORS = [p for p in ERRORS if p.stem in ("no_output", "two_outputs", 
 
 
 def test_the_corpora_are_what_the_tests_say():
-    assert len(GOLDEN) == 39  # 15 examples, 24 golden programs (mug and node_arc came with arc; side_table, lantern
-    # and node_merge_by_distance, node_subdivide_mesh, node_convex_hull, node_mesh_to_curve, node_prism with them)
+    # 15 examples, 27 golden programs: mug and node_arc came with arc; node_index, node_normal and
+    # node_position with fields; side_table, lantern and node_merge_by_distance, node_subdivide_mesh,
+    # node_convex_hull, node_mesh_to_curve, node_prism with the mesh nodes.
+    assert len(GOLDEN) == 42
     assert {p.stem for p in SYNTAX_ERRORS} >= {
         "missing_paren",
         "semicolon",

@@ -169,6 +169,7 @@ def geometry_nodes(nw: NodeWrangler):
             'Instance': _out(n13, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
+            'Selection': True,
         },
     )
     n15 = nw.new_node(
