@@ -16,7 +16,21 @@ from proc3d.ir.core import Program
 
 ATOL = 1e-5
 VOLUME_RTOL = 1e-4
-ORDER_FREE = {"extrude", "fill", "ico_sphere"}
+# Merge by Distance picks a cluster's vertex through Blender's KD-tree, Subdivide Mesh numbers
+# through OpenSubdiv and Blender's edge order: compared as sets.
+ORDER_FREE = {"extrude", "fill", "ico_sphere", "merge_by_distance", "subdivide_mesh"}
+# Convex Hull (Bullet's, exact on Blender's float32 points) decides at the last ulp whether two
+# triangles are coplanar and whether a point on an edge is a corner: Blender's quad is two
+# triangles where its float32 sines are not mirrored bit for bit. So a hull is compared by bounds,
+# volume and area (VOLUME_RTOL), and each of its vertices must be one of Blender's (within ATOL);
+# Blender may keep a point that lies on an edge, within float32 noise.
+HULL = {"convex_hull"}
+# Blender 4.2's hull does not give back the input points: its vertices come out of Bullet's
+# quantized coordinates, up to 2e-4 of the size away (measured: a hexagon's 0.5 is 0.4998). 5.0's
+# are the input points, as the evaluator's are. Against 4.2, a hull is within 1e-3 of its size.
+HULL_RTOL_42 = 1e-3
+
+
 BY_VOLUME = {"boolean"}
 
 
@@ -44,7 +58,15 @@ def volume(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> floa
     return total / 6
 
 
-def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where: str) -> None:
+def area(vertices: np.ndarray, sizes: np.ndarray, corners: np.ndarray) -> float:
+    from proc3d.geometry.data import Mesh, triangulate
+
+    tri = vertices[triangulate(Mesh(vertices, np.asarray(sizes), np.asarray(corners)))]
+    return float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / 2)
+
+
+def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where: str, blender42: bool = False) -> None:
+    """`blender42`: `theirs` comes from Blender 4.2 (Infinigen's, or BPY_VERSION=4.2.0)."""
     tv = theirs["vertices"]
     if uses(prog, BY_VOLUME):
         np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=ATOL, err_msg=where)
@@ -52,6 +74,19 @@ def assert_same(prog: Program, ours: Mesh, theirs: dict[str, np.ndarray], where:
         mine = volume(ours.vertices, ours.face_sizes, ours.corners)
         blender = volume(tv, theirs["face_sizes"], theirs["corners"])
         assert mine == pytest.approx(blender, rel=VOLUME_RTOL), where
+        return
+    if uses(prog, HULL):
+        size = float(np.linalg.norm(tv.max(0) - tv.min(0))) if len(tv) else 1.0
+        atol, rtol = (HULL_RTOL_42 * size, HULL_RTOL_42) if blender42 else (ATOL, VOLUME_RTOL)
+        np.testing.assert_allclose(ours.vertices.min(0), tv.min(0), atol=atol, err_msg=where)
+        np.testing.assert_allclose(ours.vertices.max(0), tv.max(0), atol=atol, err_msg=where)
+        mine = volume(ours.vertices, ours.face_sizes, ours.corners)
+        blender = volume(tv, theirs["face_sizes"], theirs["corners"])
+        assert mine == pytest.approx(blender, rel=rtol), where
+        assert area(ours.vertices, ours.face_sizes, ours.corners) == pytest.approx(
+            area(tv, theirs["face_sizes"], theirs["corners"]), rel=rtol
+        ), where
+        assert nearest(ours.vertices, tv) < atol, where
         return
     assert len(ours.vertices) == len(tv), where
     assert len(ours.face_sizes) == len(theirs["face_sizes"]), where
