@@ -63,13 +63,13 @@ demo: setup llm-env
 	  $(BIN)/pcgc $$f --target infinigen -o out/$$n.infinigen.py 2>/dev/null && \
 	  $(BIN)/pcgc $$f --target gltf -o out/$$n.glb && \
 	  $(BIN)/pcgc $$f --target usd -o out/$$n.usda && \
-	  { $(BIN)/pcgc $$f --target openscad -o out/$$n.scad 2>/dev/null || test $$n = lamp || test $$n = mug || test $$n = lantern; } && \
+	  { $(BIN)/pcgc $$f --target openscad -o out/$$n.scad 2>/dev/null || test $$n = lamp || test $$n = mug || test $$n = lantern || test $$n = fence || test $$n = ottoman; } && \
 	  $(BIN)/pcgc $$f --target stl -o out/$$n.stl || exit 1; \
 	done
 	@echo "demo: $(words $(EXAMPLES)) examples checked and compiled into out/:"
 	@echo "      parameters (.params.json), IR (.pcgir), Blender scripts, Infinigen code, glTF (.glb), USD, OpenSCAD, STL"
-	@echo "      (lamp, mug and lantern have no .scad: a shade without thickness, a handle swept along an arc,"
-	@echo "      a cage swept along a mesh's edges)"
+	@echo "      (lamp, mug, lantern, fence and ottoman have no .scad: a shade without thickness, a handle swept"
+	@echo "      along an arc, a cage swept along a mesh's edges, copies varied per element by fields)"
 	$(BIN)/pcgc params examples/table.pcg
 	@echo "demo: generating a program with the embedded tiny local model (offline):"
 	$(BIN)/pcgc generate "a table with four legs" -o out/generated_table.pcg --examples 1

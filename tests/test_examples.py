@@ -5,7 +5,7 @@ from __future__ import annotations
 from conftest import EXAMPLES, check, lower
 
 from proc3d.diagnostics import Diagnostics
-from proc3d.ir.passes import PipelineOptions, run_pipeline, specialize
+from proc3d.ir.passes import PipelineOptions, legalize, run_pipeline, specialize
 from proc3d.ir.table import NODES
 
 REQUIRED = {
@@ -34,7 +34,9 @@ def test_examples_have_no_warnings(example):
 def test_every_geometry_and_value_node_is_used():
     used: set[str] = set()
     for path in EXAMPLES:
-        used |= {op.name for op in lower(path.read_text()).body}
+        prog = lower(path.read_text())
+        used |= {op.name for op in prog.body}
+        used |= {op.name for op in legalize.run(prog, frozenset()).body}  # core nodes only lowerings make
     must = {n for n in NODES if not n.startswith(("math.", "vector."))}
     assert must - used == set(), sorted(must - used)
     for common in ("math.add", "math.subtract", "math.multiply", "math.divide", "math.min", "math.max"):

@@ -32,7 +32,9 @@ from proc3d.ir.core import Value
 # The lamp's shade is a sheet (a cone without caps): OpenSCAD models solids, so it is refused. The
 # mug's handle is a tube swept along an arc, and OpenSCAD's sweeps are straight lines and circles.
 # The lantern's cage is swept along a mesh's edges (mesh_to_curve), which OpenSCAD has no curve for.
-REFUSED = {"lamp", "mug", "lantern"}
+# The fence and the ottoman vary their copies per element with fields (random heights, positions,
+# normals), which the OpenSCAD writer refuses with PCG340 (only array's per-copy turn is a `for`).
+REFUSED = {"lamp", "mug", "lantern", "fence", "ottoman"}
 SOLIDS = [p for p in EXAMPLES if p.stem not in REFUSED]
 
 

@@ -50,6 +50,9 @@ EXPECTED = {
     "logic.and": "bool", "logic.or": "bool", "logic.not": "bool", "map_range": "float", "clamp": "float",
     "lerp": "float", "vector.lerp": "vector", "int": "int",
     "index": "int field", "position": "vector field", "normal": "vector field",
+    "set_position": "mesh", "delete": "mesh", "translate_instances": "mesh", "rotate_instances": "mesh",
+    "scale_instances": "mesh", "rotation.align_euler": "vector", "align_rotation": "vector",
+    "random_value": "float", "random_value.vector": "vector", "random_bool": "bool", "random_int": "int",
 }  # fmt: skip
 SCALAR_VECTOR_RESULTS = {"vector.dot", "vector.length", "vector.distance"}
 

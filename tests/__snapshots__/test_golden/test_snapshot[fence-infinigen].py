@@ -152,49 +152,73 @@ def geometry_nodes(nw: NodeWrangler):
     n11 = nw.new_node(
         Nodes.Math,
         input_kwargs={
+            0: _out(n10, 0),
+            1: 2.0,
+        },
+        attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
+    )
+    n12 = nw.new_node(
+        Nodes.CombineXYZ,
+        input_kwargs={
+            'X': _out(n10, 0),
+            'Y': _out(n11, 0),
+            'Z': 0.0,
+        },
+    )
+    n13 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: group_input.outputs['lean'],
+            1: 2.0,
+        },
+        attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
+    )
+    n14 = nw.new_node(
+        Nodes.CombineXYZ,
+        input_kwargs={
+            'X': group_input.outputs['lean'],
+            'Y': _out(n13, 0),
+            'Z': 0.0,
+        },
+    )
+    n15 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
             0: group_input.outputs['seed'],
             1: 2,
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n12 = nw.new_node(
+    n16 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': _out(n10, 0),
-            'Max_001': group_input.outputs['lean'],
-            'Seed': _out(n11, 0),
+            'Min': _out(n12, 'Vector'),
+            'Max': _out(n14, 'Vector'),
+            'Seed': _out(n15, 0),
             'ID': _out(n3, 'Index'),
         },
-        attrs={ 'data_type': 'FLOAT' },
+        attrs={ 'data_type': 'FLOAT_VECTOR' },
     )
-    n13 = nw.new_node(
-        Nodes.CombineXYZ,
-        input_kwargs={
-            'X': _out(n12, 'Value_001'),
-            'Y': 0.0,
-            'Z': 0.0,
-        },
-    )
-    n14 = nw.new_node(
+    n17 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n13, 'Vector'),
+            0: _out(n16, 'Value'),
             'Scale': 0.017453292519943295,
         },
         attrs={ 'operation': 'SCALE' },
     )
-    n15 = nw.new_node(
+    n18 = nw.new_node(
         'GeometryNodeRotateInstances',
         label='leaning',
         input_kwargs={
             'Instances': _out(n9, 'Instances'),
             'Selection': True,
-            'Rotation': _out(n14, 'Vector'),
+            'Rotation': _out(n17, 'Vector'),
             'Pivot Point': [0.0, 0.0, 0.0],
             'Local Space': True,
         },
     )
-    n16 = nw.new_node(
+    n19 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['seed'],
@@ -202,50 +226,50 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n17 = nw.new_node(
+    n20 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
             'Min_001': 0.0,
             'Max_001': 1.0,
             'Seed': _out(n3, 'Index'),
-            'ID': _out(n16, 0),
+            'ID': _out(n19, 0),
         },
         attrs={ 'data_type': 'FLOAT' },
     )
-    n18 = nw.new_node(
+    n21 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n17, 'Value_001'),
+            0: _out(n20, 'Value_001'),
             1: 4,
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n19 = nw.new_node(
+    n22 = nw.new_node(
         Nodes.FloatToInt,
         input_kwargs={
-            'Float': _out(n18, 0),
+            'Float': _out(n21, 0),
         },
         attrs={ 'rounding_mode': 'FLOOR' },
     )
-    n20 = nw.new_node(
+    n23 = nw.new_node(
         Nodes.Compare,
         input_kwargs={
-            'A': _out(n19, 'Integer'),
+            'A': _out(n22, 'Integer'),
             'B': 0,
         },
         attrs={ 'data_type': 'FLOAT', 'operation': 'EQUAL' },
     )
-    n21 = nw.new_node(
+    n24 = nw.new_node(
         'GeometryNodeTranslateInstances',
         label='capped',
         input_kwargs={
-            'Instances': _out(n15, 'Instances'),
-            'Selection': _out(n20, 'Result'),
+            'Instances': _out(n18, 'Instances'),
+            'Selection': _out(n23, 'Result'),
             'Translation': [0.0, 0.0, 0.04],
             'Local Space': True,
         },
     )
-    n22 = nw.new_node(
+    n25 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: _out(n3, 'Index'),
@@ -253,32 +277,32 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MODULO', 'use_clamp': False },
     )
-    n23 = nw.new_node(
+    n26 = nw.new_node(
         Nodes.Compare,
         input_kwargs={
-            'A': _out(n22, 0),
+            'A': _out(n25, 0),
             'B': 0,
         },
         attrs={ 'data_type': 'FLOAT', 'operation': 'EQUAL' },
     )
-    n24 = nw.new_node(
+    n27 = nw.new_node(
         'GeometryNodeScaleInstances',
         label='wide',
         input_kwargs={
-            'Instances': _out(n21, 'Instances'),
-            'Selection': _out(n23, 'Result'),
+            'Instances': _out(n24, 'Instances'),
+            'Selection': _out(n26, 'Result'),
             'Scale': [1.3, 1.0, 1.0],
             'Center': [0.0, 0.0, 0.0],
             'Local Space': True,
         },
     )
-    n25 = nw.new_node(
+    n28 = nw.new_node(
         Nodes.RealizeInstances,
         input_kwargs={
-            'Geometry': _out(n24, 'Instances'),
+            'Geometry': _out(n27, 'Instances'),
         },
     )
-    n26 = nw.new_node(
+    n29 = nw.new_node(
         Nodes.Math,
         label='length',
         input_kwargs={
@@ -287,181 +311,181 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n27 = nw.new_node(
+    n30 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
-            'X': _out(n26, 0),
+            'X': _out(n29, 0),
             'Y': 0.025,
             'Z': 0.06,
         },
     )
-    n28 = nw.new_node(
+    n31 = nw.new_node(
         Nodes.MeshCube,
         input_kwargs={
-            'Size': _out(n27, 'Vector'),
+            'Size': _out(n30, 'Vector'),
             'Vertices X': 2,
             'Vertices Y': 2,
             'Vertices Z': 2,
         },
     )
-    n29 = nw.new_node(
+    n32 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n26, 0),
+            0: _out(n29, 0),
             1: 2.0,
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n30 = nw.new_node(
+    n33 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n29, 0),
+            0: _out(n32, 0),
             1: 0.07000000029802322,
         },
         attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
     )
-    n31 = nw.new_node(
+    n34 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
-            'X': _out(n30, 0),
+            'X': _out(n33, 0),
             'Y': 0.022,
             'Z': 0.0,
         },
     )
-    n32 = nw.new_node(
+    n35 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n31, 'Vector'),
+            0: _out(n34, 'Vector'),
             1: [0.0, 0.0, 0.25],
         },
         attrs={ 'operation': 'ADD' },
     )
-    n33 = nw.new_node(
+    n36 = nw.new_node(
         Nodes.Transform,
         input_kwargs={
-            'Geometry': _out(n28, 'Mesh'),
-            'Translation': _out(n32, 'Vector'),
+            'Geometry': _out(n31, 'Mesh'),
+            'Translation': _out(n35, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n34 = nw.new_node(
+    n37 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n31, 'Vector'),
+            0: _out(n34, 'Vector'),
             1: [0.0, 0.0, 0.65],
         },
         attrs={ 'operation': 'ADD' },
     )
-    n35 = nw.new_node(
+    n38 = nw.new_node(
         Nodes.Transform,
         input_kwargs={
-            'Geometry': _out(n28, 'Mesh'),
-            'Translation': _out(n34, 'Vector'),
+            'Geometry': _out(n31, 'Mesh'),
+            'Translation': _out(n37, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n36 = nw.new_node(
+    n39 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n26, 0),
+            0: _out(n29, 0),
             1: 0.6,
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
     )
-    n37 = nw.new_node(
+    n40 = nw.new_node(
         Nodes.MeshGrid,
         input_kwargs={
-            'Size X': _out(n36, 0),
+            'Size X': _out(n39, 0),
             'Size Y': 0.8,
             'Vertices X': 24,
             'Vertices Y': 4,
         },
     )
-    n38 = nw.new_node(
+    n41 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
-            'X': _out(n30, 0),
+            'X': _out(n33, 0),
             'Y': 0.0,
             'Z': 0.0,
         },
     )
-    n39 = nw.new_node(
+    n42 = nw.new_node(
         Nodes.Transform,
         label='ground',
         input_kwargs={
-            'Geometry': _out(n37, 'Mesh'),
-            'Translation': _out(n38, 'Vector'),
+            'Geometry': _out(n40, 'Mesh'),
+            'Translation': _out(n41, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n40 = nw.new_node(
+    n43 = nw.new_node(
         'GeometryNodeInputPosition',
     )
-    n41 = nw.new_node(
+    n44 = nw.new_node(
         Nodes.SeparateXYZ,
         input_kwargs={
-            'Vector': _out(n40, 'Position'),
+            'Vector': _out(n43, 'Position'),
         },
-    )
-    n42 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n41, 'X'),
-            1: 4.0,
-        },
-        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
-    )
-    n43 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n42, 0),
-        },
-        attrs={ 'operation': 'SINE', 'use_clamp': False },
-    )
-    n44 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n43, 0),
-            1: group_input.outputs['roll'],
-        },
-        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
     n45 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n44, 0),
+            0: _out(n44, 'X'),
+            1: 4.0,
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n46 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n45, 0),
+        },
+        attrs={ 'operation': 'SINE', 'use_clamp': False },
+    )
+    n47 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n46, 0),
+            1: group_input.outputs['roll'],
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n48 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n47, 0),
             1: group_input.outputs['roll'],
         },
         attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
     )
-    n46 = nw.new_node(
+    n49 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
             'Y': 0.0,
-            'Z': _out(n45, 0),
+            'Z': _out(n48, 0),
         },
     )
-    n47 = nw.new_node(
+    n50 = nw.new_node(
         'GeometryNodeSetPosition',
         label='rolling',
         input_kwargs={
-            'Geometry': _out(n39, 'Geometry'),
+            'Geometry': _out(n42, 'Geometry'),
             'Selection': True,
-            'Position': _out(n40, 'Position'),
-            'Offset': _out(n46, 'Vector'),
+            'Position': _out(n43, 'Position'),
+            'Offset': _out(n49, 'Vector'),
         },
     )
-    n48 = nw.new_node(
+    n51 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n47, 'Geometry'), _out(n35, 'Geometry'), _out(n33, 'Geometry'), _out(n25, 'Geometry')],
+            'Geometry': [_out(n50, 'Geometry'), _out(n38, 'Geometry'), _out(n36, 'Geometry'), _out(n28, 'Geometry')],
         },
     )
-    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n48, 'Geometry')}, attrs={"is_active_output": True})
+    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n51, 'Geometry')}, attrs={"is_active_output": True})
 
 
 def apply(obj, **params):

@@ -177,67 +177,75 @@ def geometry_nodes(nw: NodeWrangler):
         },
     )
     n16 = nw.new_node(
-        Nodes.SeparateXYZ,
-        input_kwargs={
-            'Vector': _out(n6, 'Position'),
-        },
-    )
-    n17 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n16, 'X'),
-            1: _out(n16, 'X'),
-        },
-        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
-    )
-    n18 = nw.new_node(
-        Nodes.SeparateXYZ,
-        input_kwargs={
-            'Vector': _out(n6, 'Position'),
-        },
-    )
-    n19 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n18, 'Y'),
-            1: _out(n18, 'Y'),
-        },
-        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
-    )
-    n20 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n17, 0),
-            1: _out(n19, 0),
-        },
-        attrs={ 'operation': 'ADD', 'use_clamp': False },
-    )
-    n21 = nw.new_node(
-        Nodes.Compare,
-        input_kwargs={
-            'A': _out(n20, 0),
-            'B': 0.0001,
-        },
-        attrs={ 'data_type': 'FLOAT', 'operation': 'GREATER_THAN' },
-    )
-    n22 = nw.new_node(
         Nodes.InstanceOnPoints,
-        label='tufts',
         input_kwargs={
             'Points': _out(n14, 'Geometry'),
             'Instance': _out(n15, 'Mesh'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 0.5],
-            'Selection': _out(n21, 'Result'),
+            'Selection': True,
         },
+    )
+    n17 = nw.new_node(
+        Nodes.SeparateXYZ,
+        input_kwargs={
+            'Vector': _out(n6, 'Position'),
+        },
+    )
+    n18 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n17, 'X'),
+            1: _out(n17, 'X'),
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n19 = nw.new_node(
+        Nodes.SeparateXYZ,
+        input_kwargs={
+            'Vector': _out(n6, 'Position'),
+        },
+    )
+    n20 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n19, 'Y'),
+            1: _out(n19, 'Y'),
+        },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
+    )
+    n21 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n18, 0),
+            1: _out(n20, 0),
+        },
+        attrs={ 'operation': 'ADD', 'use_clamp': False },
+    )
+    n22 = nw.new_node(
+        Nodes.Compare,
+        input_kwargs={
+            'A': _out(n21, 0),
+            'B': 0.0001,
+        },
+        attrs={ 'data_type': 'FLOAT', 'operation': 'LESS_THAN' },
     )
     n23 = nw.new_node(
-        Nodes.RealizeInstances,
+        'GeometryNodeDeleteGeometry',
+        label='tufts',
         input_kwargs={
-            'Geometry': _out(n22, 'Instances'),
+            'Geometry': _out(n16, 'Instances'),
+            'Selection': _out(n22, 'Result'),
         },
+        attrs={ 'mode': 'ALL', 'domain': 'INSTANCE' },
     )
     n24 = nw.new_node(
+        Nodes.RealizeInstances,
+        input_kwargs={
+            'Geometry': _out(n23, 'Geometry'),
+        },
+    )
+    n25 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['width'],
@@ -245,58 +253,66 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
     )
-    n25 = nw.new_node(
+    n26 = nw.new_node(
         'GeometryNodeCurvePrimitiveQuadrilateral',
         input_kwargs={
-            'Width': _out(n24, 0),
-            'Height': _out(n24, 0),
+            'Width': _out(n25, 0),
+            'Height': _out(n25, 0),
         },
         attrs={ 'mode': 'RECTANGLE' },
     )
-    n26 = nw.new_node(
-        'GeometryNodeMeshCylinder',
-        input_kwargs={
-            'Radius': 0.025,
-            'Depth': 0.06,
-            'Vertices': 12,
-            'Side Segments': 1,
-            'Fill Segments': 1,
-        },
-        attrs={ 'fill_type': 'NGON' },
-    )
     n27 = nw.new_node(
-        Nodes.Transform,
+        Nodes.MeshCube,
         input_kwargs={
-            'Geometry': _out(n26, 'Mesh'),
+            'Size': [0.06, 0.03, 0.06],
+            'Vertices X': 2,
+            'Vertices Y': 2,
+            'Vertices Z': 2,
+        },
+    )
+    n28 = nw.new_node(
+        Nodes.Transform,
+        label='foot',
+        input_kwargs={
+            'Geometry': _out(n27, 'Mesh'),
             'Translation': [0.0, 0.0, 0.03],
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n28 = nw.new_node(
+    n29 = nw.new_node(
+        'FunctionNodeAlignEulerToVector',
+        input_kwargs={
+            'Rotation': [0.0, 0.0, 0.0],
+            'Factor': 1.0,
+            'Vector': _out(n6, 'Position'),
+        },
+        attrs={ 'pivot_axis': 'AUTO', 'axis': 'X' },
+    )
+    n30 = nw.new_node(
         Nodes.InstanceOnPoints,
         label='legs',
         input_kwargs={
-            'Points': _out(n25, 'Curve'),
-            'Instance': _out(n27, 'Geometry'),
-            'Rotation': [0.0, 0.0, 0.0],
+            'Points': _out(n26, 'Curve'),
+            'Instance': _out(n28, 'Geometry'),
+            'Rotation': _out(n29, 'Rotation'),
             'Scale': [1.0, 1.0, 1.0],
             'Selection': True,
         },
     )
-    n29 = nw.new_node(
+    n31 = nw.new_node(
         Nodes.RealizeInstances,
         input_kwargs={
-            'Geometry': _out(n28, 'Instances'),
+            'Geometry': _out(n30, 'Instances'),
         },
     )
-    n30 = nw.new_node(
+    n32 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n29, 'Geometry'), _out(n23, 'Geometry'), _out(n9, 'Geometry')],
+            'Geometry': [_out(n31, 'Geometry'), _out(n24, 'Geometry'), _out(n9, 'Geometry')],
         },
     )
-    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n30, 'Geometry')}, attrs={"is_active_output": True})
+    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n32, 'Geometry')}, attrs={"is_active_output": True})
 
 
 def apply(obj, **params):
