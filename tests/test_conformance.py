@@ -222,6 +222,9 @@ FIELD_CASES = [
     " pivot=(0.2, 0, 0))",
     "rotate_instances(instance(line(count=3), cube(size=(0.4, 0.1, 0.1)), rotation=(0, 30, 0)), rotation=(0, 0, 45),"
     " local_space=false)",
+    # Rotation in local space about the instance's own axes: a non-uniform scale stays along them.
+    "rotate_instances(instance(line(count=3), cube(size=0.2), rotation=(0, 30, 0), scale=(1, 3, 1)),"
+    " rotation=(20, 0, index * 30), pivot=(0.1, 0, 0))",
     "scale_instances(instance(line(count=4), cube(size=0.2), rotation=(0, 0, 30)), scale=(1, 1, index + 1),"
     " center=(0, 0, -0.1))",
     "scale_instances(instance(line(count=3), cube(size=0.2), rotation=(0, 0, 30)), scale=(2, 1, 1), local_space=false)",

@@ -51,7 +51,15 @@ NODES_ENUM = {
     "ShaderNodeVectorMath": "VectorMath",
 }
 # NodeWrangler finds inputs by their (enabled) name; the Mix node's identifiers are not names.
-_SOCKET_NAMES = {"A_Float": "A", "B_Float": "B", "Factor_Float": "Factor", "A_Vector": "A", "B_Vector": "B"}
+_SOCKET_NAMES = {
+    "A_Float": "A",
+    "B_Float": "B",
+    "Factor_Float": "Factor",
+    "A_Vector": "A",
+    "B_Vector": "B",
+    "Min_001": "Min",  # Random Value, Float (its data_type enables these under the names)
+    "Max_001": "Max",
+}
 
 
 # The group add_geomod makes already has a geometry input called "Geometry", and NodeWrangler

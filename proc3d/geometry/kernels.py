@@ -271,22 +271,26 @@ def _set_position(a: Any, o: Mapping[str, Any]) -> GeometrySet:
 @kernel("translate_instances", size=lambda a: NOTHING)
 def _translate_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return ops.change_instances(
-        a.instances, a.selection, lambda d: ops.translations(fields.values(a.translation, d, "vector")), a.local_space
+        a.instances,
+        a.selection,
+        lambda d, m: ops.translations(fields.values(a.translation, d, "vector")),
+        a.local_space,
     )
 
 
 @kernel("rotate_instances", size=lambda a: NOTHING)
 def _rotate_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
-    def change(d: fields.Domain) -> Any:
-        turn = ops.euler_matrices(np.asarray(fields.values(a.rotation, d, "vector"), dtype=np.float64))
-        return ops.about(fields.values(a.pivot, d, "vector"), turn)
+    def change(d: fields.Domain, mats: Any) -> Any:
+        euler = np.asarray(fields.values(a.rotation, d, "vector"), dtype=np.float64)
+        pivot = np.asarray(fields.values(a.pivot, d, "vector"), dtype=np.float64)
+        return ops.rotated_instances(mats, euler, pivot, a.local_space)
 
-    return ops.change_instances(a.instances, a.selection, change, a.local_space)
+    return ops.change_instances(a.instances, a.selection, change, None)
 
 
 @kernel("scale_instances", size=lambda a: NOTHING)
 def _scale_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
-    def change(d: fields.Domain) -> Any:
+    def change(d: fields.Domain, mats: Any) -> Any:
         factors = fields.values(a.scale, d, "vector")
         return ops.about(fields.values(a.center, d, "vector"), factors[:, :, None] * np.eye(3)[None])
 

@@ -128,19 +128,48 @@ def set_position(geo: GeometrySet, selection: Any, position: Any, offset: Any) -
     return GeometrySet(mesh, curves, inst)
 
 
-def change_instances(geo: GeometrySet, selection: Any, change: Any, local: bool) -> GeometrySet:
-    """Translate, Rotate or Scale Instances: `change(domain)` gives each instance's 4×4 change X,
-    applied in its own frame (M·X) when `local`, else in the world's (X·M), as Blender does."""
+def change_instances(geo: GeometrySet, selection: Any, change: Any, local: bool | None) -> GeometrySet:
+    """Translate or Scale Instances: `change(domain, mats)` gives each instance's 4×4 change X,
+    applied in its own frame (M·X) when `local`, else in the world's (X·M), as Blender does.
+    Rotate Instances passes `local=None`: its change is the whole new transform."""
     if not geo.instances:
         return geo
     mats = _instance_transforms(geo.instances)
     domain = fields.points(mats[:, :3, 3].copy(), "instances")
     keep = fields.values(selection, domain, "bool")
-    x = change(domain)
-    moved = np.matmul(mats, x) if local else np.matmul(x, mats)
+    x = change(domain, mats)
+    moved = x if local is None else np.matmul(mats, x) if local else np.matmul(x, mats)
     return GeometrySet(
         geo.mesh, geo.curves, _with_transforms(geo.instances, np.where(keep[:, None, None], moved, mats))
     )
+
+
+def rotated_instances(mats: F64, euler: F64, pivot: F64, local: bool) -> F64:
+    """Rotate Instances (node_geo_instances_rotate.cc): in local space, turns about the instance's
+    own (normalized) axes, X then Y then Z, about the pivot carried into the world by the instance;
+    else by the Euler rotation about the pivot. Either way the turn is applied on the world side,
+    so a non-uniform scale of the instance stays along its own axes."""
+    if local:
+        axes = mats[:, :3, :3] / np.maximum(np.linalg.norm(mats[:, :3, :3], axis=1, keepdims=True), 1e-30)
+        turn = _axis_angles(axes[:, :, 2], euler[:, 2]) @ _axis_angles(axes[:, :, 1], euler[:, 1])
+        turn = turn @ _axis_angles(axes[:, :, 0], euler[:, 0])
+        pivot = np.einsum("kij,kj->ki", mats[:, :3, :3], pivot) + mats[:, :3, 3]
+    else:
+        turn = euler_matrices(euler)
+    out: F64 = np.matmul(about(pivot, turn), mats)
+    return out
+
+
+def _axis_angles(axis: F64, angle: F64) -> F64:
+    """Rodrigues' rotation matrix for each (unit axis, angle) row."""
+    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
+    c, s = np.cos(angle), np.sin(angle)
+    t = 1.0 - c
+    out = np.empty((len(axis), 3, 3))
+    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = c + x * x * t, x * y * t - z * s, x * z * t + y * s
+    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = x * y * t + z * s, c + y * y * t, y * z * t - x * s
+    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = x * z * t - y * s, y * z * t + x * s, c + z * z * t
+    return out
 
 
 def _instance_transforms(inst: tuple[Instances, ...]) -> F64:

@@ -90,8 +90,8 @@ def geometry_nodes(nw: NodeWrangler):
     n4 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': group_input.outputs['low'],
-            'Max_001': group_input.outputs['high'],
+            'Min': group_input.outputs['low'],
+            'Max': group_input.outputs['high'],
             'Seed': group_input.outputs['seed'],
             'ID': _out(n3, 'Index'),
         },
@@ -229,8 +229,8 @@ def geometry_nodes(nw: NodeWrangler):
     n20 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': 0.0,
-            'Max_001': 1.0,
+            'Min': 0.0,
+            'Max': 1.0,
             'Seed': _out(n3, 'Index'),
             'ID': _out(n19, 0),
         },

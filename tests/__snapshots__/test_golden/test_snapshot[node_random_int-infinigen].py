@@ -86,8 +86,8 @@ def geometry_nodes(nw: NodeWrangler):
     n5 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': 0.0,
-            'Max_001': 1.0,
+            'Min': 0.0,
+            'Max': 1.0,
             'Seed': _out(n3, 'Index'),
             'ID': _out(n4, 0),
         },
@@ -135,8 +135,8 @@ def geometry_nodes(nw: NodeWrangler):
     n11 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': 0.0,
-            'Max_001': 1.0,
+            'Min': 0.0,
+            'Max': 1.0,
             'Seed': _out(n3, 'Index'),
             'ID': group_input.outputs['seed'],
         },

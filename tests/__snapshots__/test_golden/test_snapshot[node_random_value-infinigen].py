@@ -78,8 +78,8 @@ def geometry_nodes(nw: NodeWrangler):
     n4 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': 0.0,
-            'Max_001': 90.0,
+            'Min': 0.0,
+            'Max': 90.0,
             'Seed': group_input.outputs['seed'],
             'ID': _out(n3, 'Index'),
         },
@@ -112,8 +112,8 @@ def geometry_nodes(nw: NodeWrangler):
     n8 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': 1.0,
-            'Max_001': 4.0,
+            'Min': 1.0,
+            'Max': 4.0,
             'Seed': _out(n7, 0),
             'ID': _out(n3, 'Index'),
         },

@@ -84,8 +84,8 @@ def geometry_nodes(nw: NodeWrangler):
     n4 = nw.new_node(
         'FunctionNodeRandomValue',
         input_kwargs={
-            'Min_001': group_input.outputs['low'],
-            'Max_001': group_input.outputs['high'],
+            'Min': group_input.outputs['low'],
+            'Max': group_input.outputs['high'],
             'Seed': group_input.outputs['seed'],
             'ID': _out(n3, 'Index'),
         },
