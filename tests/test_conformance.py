@@ -127,6 +127,32 @@ NODE_CASES = [
     "prism(curve_circle(1, 12), -0.5)",
     "prism(arc(sweep_angle=-200, resolution=8), 0.2)",
     "prism(fillet(rectangle(width=2, height=1), radius=0.3, count=3))",
+    # Curves of issue 16 (also run against bpy 4.2.0 when they came).
+    "curve_to_mesh(spiral())",
+    "curve_to_mesh(spiral(resolution=7, rotations=1.3, start_radius=0.5, end_radius=0.5, height=-1, reverse=true))",
+    "curve_to_mesh(spiral(resolution=12, rotations=0.25, start_radius=2, end_radius=0))",
+    "curve_to_mesh(spiral(resolution=10, rotations=3, start_radius=1, end_radius=1, height=3), curve_circle(0.1, 6))",
+    "curve_to_mesh(star())",
+    "curve_to_mesh(star(points=5, inner_radius=0.4, outer_radius=1, twist=20))",
+    "fill(star(points=6, inner_radius=2.5, outer_radius=1, twist=-15))",
+    "fill(star(points=5, inner_radius=0.5, outer_radius=1.2)) |> extrude(0.3)",
+    "instance(star(points=3), cube(size=0.1))",
+    "curve_to_mesh(quadratic_bezier())",
+    "curve_to_mesh(quadratic_bezier(resolution=5, start=(0, 0, 0), middle=(1, 2, 3), end=(-1, 0, 2)))",
+    "curve_to_mesh(quadratic_bezier(8, (0, 0, 0), (0, 1, 1), (0, 0, 2)), star(4, 0.05, 0.1))",
+    "fill(join(quadratic_bezier(6, (0, -0.5, 0), (0.6, 0, 0), (0, 0.5, 0)), trim_curve(star(), 0.1, 0.6) |> T(3, 0, 0)))",  # noqa: E501
+    "curve_to_mesh(resample_curve(star()))",
+    "curve_to_mesh(resample_curve(quadratic_bezier(resolution=4), count=7))",
+    "curve_to_mesh(resample_curve(join(rectangle(3, 1), curve_line((0, 0, 0), (1, 1, 1))), count=5))",
+    "curve_to_mesh(resample_curve(spiral(resolution=5, rotations=1), count=2), curve_circle(0.1, 4))",
+    "curve_to_mesh(trim_curve(quadratic_bezier(resolution=6), start=0.2, end=0.7))",
+    "curve_to_mesh(trim_curve(curve_circle(radius=1, resolution=10), start=0.13, end=0.81))",
+    "curve_to_mesh(trim_curve(curve_circle(radius=1, resolution=10), start=0.83, end=0.21))",
+    "curve_to_mesh(trim_curve(rectangle(width=2, height=2), start=0.25, end=0.75))",
+    "curve_to_mesh(trim_curve(rectangle(width=2, height=1), start=0.1))",
+    "curve_to_mesh(trim_curve(star(points=4), end=0.6), curve_circle(0.05, 4))",
+    "curve_to_mesh(trim_curve(arc(resolution=9), start=0.7, end=0.3))",
+    "curve_to_mesh(trim_curve(spiral(resolution=6, rotations=1, height=0), 0.3, 0.3), curve_circle(0.1, 4))",
 ]
 
 # Inputs driven outside their range by a parameter (issue 13): the node must do what Blender does,
@@ -187,6 +213,22 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
     ("in n = 1 [-2, 8]\nout subdivide_mesh(fill(rectangle()), n)", [{"n": -1}, {"n": 7}]),
     ("in d = 0.001 [-1, 1]\nout merge_by_distance(join(cube(), cube() |> T(1.0005, 0, 0)), d)", [{"d": -0.5}]),
     ("in h = 0.5 [-1, 1]\nout prism(rectangle(), h)", [{"h": -0.5}, {"h": 0.25}]),
+    ("in n = 8 [-2, 20]\nout curve_to_mesh(spiral(resolution=n, rotations=1))", [{"n": 0}, {"n": -1}]),
+    ("in r = 1.0 [-2, 2]\nout curve_to_mesh(spiral(resolution=6, rotations=r))", [{"r": 0.0}, {"r": -0.5}, {"r": 0.1}]),
+    (
+        "in n = 5 [-2, 20]\nin a = 1.0 [-2, 3]\nin b = 2.0 [-2, 3]\nout curve_to_mesh(star(n, a, b))",
+        [{"n": 2}, {"n": -1}, {"a": -0.5}, {"b": -1.0}],
+    ),
+    ("in n = 4 [-2, 20]\nout curve_to_mesh(quadratic_bezier(resolution=n))", [{"n": 2}, {"n": 0}]),
+    ("in n = 4 [-2, 20]\nout curve_to_mesh(resample_curve(star(), count=n))", [{"n": 1}, {"n": 0}, {"n": -2}]),
+    (
+        "in s = 0.0 [-1, 2]\nin e = 1.0 [-1, 2]\nout curve_to_mesh(trim_curve(quadratic_bezier(resolution=5), s, e))",
+        [{"s": -0.5}, {"e": 1.5}, {"s": 0.6, "e": 0.4}, {"s": 1.5, "e": 1.7}, {"s": -0.5, "e": -0.2}],
+    ),
+    (
+        "in s = 0.0 [-1, 2]\nin e = 1.0 [-1, 2]\nout curve_to_mesh(trim_curve(curve_circle(resolution=8), s, e))",
+        [{"s": -0.5}, {"e": 1.5}, {"s": 0.55, "e": 0.4}, {"s": 0.3, "e": 0.3}, {"s": 0.4, "e": -0.5}],
+    ),
 ]
 
 

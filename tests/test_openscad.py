@@ -179,6 +179,8 @@ def test_a_sheet_is_refused_naming_the_node_and_no_file_is_written(tmp_path, cap
         ("extrude(cube())", "'extrude': its faces come from 'cube', and OpenSCAD extrudes only fills"),
         ("curve_to_mesh(curve_line(), curve_circle())", "without fill_caps"),
         ("curve_to_mesh(rectangle(), curve_circle(), fill_caps=true)", "along a path other than"),
+        ("curve_to_mesh(spiral(), curve_circle(0.1), fill_caps=true)", "along a path other than"),
+        ("curve_to_mesh(quadratic_bezier(), star(), fill_caps=true)", "along a path other than"),
         ("instance(cube(), cube())", "'instance': it instances on the points of 'cube'"),
         ("extrude(fill(rectangle()) |> R(90, 0, 0))", "'extrude': its faces are not flat in the XY plane"),
         (
@@ -416,3 +418,51 @@ def test_a_clockwise_outline_is_filled_facing_up(tmp_path):
     plain = tmp_path / "ccw.pcg"
     plain.write_text("out fill(rectangle()) |> extrude(0.5)\n")
     assert "pcg_fill" not in emit(plain, tmp_path).read_text()
+
+
+# The curves of issue 16 as OpenSCAD data (helper functions), each at its defaults and with its
+# parameters moved, counts below their minimum among them (Blender clamps them).
+CURVE_PROGRAMS = [
+    (
+        # Kept convex: the comparison closes an extrusion's open base with a fan.
+        "in n = 5 [-2, 12]\nin t = 10.0 [-40, 40]\nin r = 1.1 [-1, 2]\nout fill(star(n, r, 1.2, t)) |> extrude(0.3)",
+        [{}, {"n": 1, "t": -20.0}, {"r": 1.3}],
+    ),
+    (
+        "in k = 0.8 [-1, 3]\nin n = 6 [-2, 40]\n"
+        "out instance(spiral(n, k, 1, 0.4, 1.5, reverse=k > 1), cube(size=0.1)) |> realize",
+        [{}, {"k": 2.3, "n": 0}, {"k": -0.5}],
+    ),
+    (
+        "in m = (0.5, 2, 1)\nin n = 5 [-2, 40]\nout instance(quadratic_bezier(n, middle=m), cube(size=0.1)) |> realize",
+        [{}, {"n": 1, "m": (1.0, -1.0, 0.0)}],
+    ),
+    (
+        "in n = 9 [-2, 40]\nout fill(resample_curve(fillet(rectangle(2, 1), 0.3, 3), n)) |> extrude(0.2)",
+        [{}, {"n": 4}],
+    ),
+    (
+        "in n = 7 [-2, 40]\nout instance(resample_curve(spiral(8, 1.5), n), ico_sphere(0.1, 1)) |> realize",
+        [{}, {"n": 0}],
+    ),
+    (
+        "in s = 0.1 [-1, 2]\nin e = 0.8 [-1, 2]\nout instance(trim_curve(star(5), s, e), cube(size=0.1)) |> realize",
+        [{}, {"s": 0.7, "e": 0.2}, {"s": -0.5, "e": 1.5}, {"s": 0.6, "e": 0.6}],
+    ),
+    (
+        "in s = 0.2 [-1, 2]\nin e = 0.9 [-1, 2]\n"
+        "out instance(trim_curve(quadratic_bezier(7), s, e), cube(size=0.1)) |> realize",
+        [{}, {"s": 0.7, "e": 0.2}, {"e": 1.5}],
+    ),
+    ("out curve_to_mesh(curve_line((0, 0, 0), (0, 0, 1)), star(5, 0.2, 0.5, 10), fill_caps=true)", [{}]),
+]
+
+
+@pytest.mark.parametrize(("text", "settings"), CURVE_PROGRAMS, ids=[f"curves{i}" for i in range(len(CURVE_PROGRAMS))])
+def test_curves_are_data_openscad_computes_as_the_evaluator(tmp_path, text, settings):
+    src = tmp_path / "curves.pcg"
+    src.write_text(text + "\n")
+    scad = emit(src, tmp_path)
+    for values in settings:
+        defines = [a for k, v in values.items() for a in ("-D", f"{k}={scad_literal(v)}")]
+        assert_same_solid(reference(src, values), render(scad, *defines)[:2], f"{text} at {values}")

@@ -53,6 +53,8 @@ EXPECTED = {
     "set_position": "mesh", "delete": "mesh", "translate_instances": "mesh", "rotate_instances": "mesh",
     "scale_instances": "mesh", "rotation.align_euler": "vector", "align_rotation": "vector",
     "random_value": "float", "random_value.vector": "vector", "random_bool": "bool", "random_int": "int",
+    "spiral": "curve", "star": "curve", "quadratic_bezier": "curve", "resample_curve": "curve",
+    "trim_curve": "curve",
 }  # fmt: skip
 SCALAR_VECTOR_RESULTS = {"vector.dot", "vector.length", "vector.distance"}
 

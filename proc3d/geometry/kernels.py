@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from proc3d.geometry import curve_sampling as sampling
 from proc3d.geometry import fields, mesh_ops
 from proc3d.geometry import operations as ops
 from proc3d.geometry import primitives as prim
@@ -330,3 +331,31 @@ def _convex_hull(a: Any, o: Mapping[str, Any]) -> GeometrySet:
 @kernel("mesh_to_curve", size=lambda a: Size(2 * shallow(a.mesh).corners + 2 * shallow(a.mesh).vertices))
 def _mesh_to_curve(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return mesh_ops.mesh_to_curve(a.mesh)
+
+
+# ── curves of issue 16 ────────────────────────────────────────────────────────────────────────
+
+
+@kernel("spiral", size=lambda a: Size(prim.spiral_points(a.resolution, a.rotations) + 1 if a.rotations > 0 else 0))
+def _spiral(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.spiral(a.resolution, a.rotations, a.start_radius, a.end_radius, a.height, a.reverse)
+
+
+@kernel("star", size=lambda a: Size(2 * a.points))
+def _star(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.star(a.points, a.inner_radius, a.outer_radius, a.twist)
+
+
+@kernel("quadratic_bezier", size=lambda a: Size(a.resolution + 1))
+def _quadratic_bezier(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return prim.quadratic_bezier(a.resolution, a.start, a.middle, a.end)
+
+
+@kernel("resample_curve", size=lambda a: Size(len(curve_points(a.curve)) * max(a.count, 1)))
+def _resample_curve(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return sampling.resample(a.curve, a.count)
+
+
+@kernel("trim_curve", size=lambda a: Size(sum(n + 2 for n in curve_points(a.curve))))
+def _trim_curve(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return sampling.trim(a.curve, a.start, a.end)

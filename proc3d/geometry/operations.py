@@ -354,13 +354,16 @@ def _frames(s: Spline) -> tuple[F64, F64]:
     The parallel transport is sequential, so it runs on plain floats (numpy per 3-vector costs more
     than the arithmetic). Cyclic curves get no end-to-end twist correction: exact for planar ones."""
     p = s.points
-    if s.cyclic:
+    if len(p) == 1:  # Blender's tangent of a lone point (a trim to one point, say) is +Z
+        d = np.array([[0.0, 0.0, 1.0]])
+    elif s.cyclic:
         d = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
     else:
         d = np.empty_like(p)
         d[1:-1] = p[2:] - p[:-2]
         d[0] = p[1] - p[0]
         d[-1] = p[-1] - p[-2]
+    d = _bisect_uneven(p, s.cyclic, d)
     tangents = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-30)
     first = _cross(tangents[0], np.array([0.0, 0.0, 1.0]))
     if np.linalg.norm(first) < 1e-12:
@@ -384,6 +387,27 @@ def _frames(s: Spline) -> tuple[F64, F64]:
             vx, vy, vz = vx / n, vy / n, vz / n
         out.append((vx, vy, vz))
     return tangents, np.array(out)
+
+
+def _bisect_uneven(p: F64, cyclic: bool, d: F64) -> F64:
+    """Blender's poly tangent bisects the unit directions of the two segments at a point. Where they
+    are as long as each other that is the direction of the central difference `d`, kept as it is
+    (to the bit: the snapshots of programs swept along even curves); elsewhere it is the bisector
+    (a spiral widening, a trimmed or a star-shaped path)."""
+    if len(p) < 3:
+        return d
+    ahead = (np.roll(p, -1, axis=0) - p)[: len(p) if cyclic else len(p) - 1]
+    size = np.linalg.norm(ahead, axis=1)
+    before, after = (np.roll(size, 1), size) if cyclic else (size[:-1], size[1:])
+    uneven = np.abs(before - after) > 1e-9 * np.maximum(before, after)
+    if not uneven.any():
+        return d
+    unit = ahead / np.maximum(size, 1e-30)[:, None]
+    bisect = unit + np.roll(unit, 1, axis=0) if cyclic else unit[1:] + unit[:-1]
+    out = d.copy()
+    inner = out if cyclic else out[1:-1]
+    inner[uneven] = bisect[uneven]
+    return out
 
 
 def _sweep(path: Spline, profile: Spline, caps: bool) -> Mesh:

@@ -286,6 +286,48 @@ def curve_line(start: Vec, end: Vec) -> GeometrySet:
     return GeometrySet(curves=Curves((Spline(np.array([start, end], dtype=np.float64), False),)))
 
 
+def spiral_points(resolution: int, rotations: float) -> int:
+    """How many segments Blender's Spiral has: resolution × rotations truncated, in float32 as Blender
+    computes it, and at least one. The curve has one point more."""
+    return max(int(np.float32(resolution) * np.float32(rotations)), 1)
+
+
+def spiral(
+    resolution: int, rotations: float, start_radius: float, end_radius: float, height: float, reverse: bool
+) -> GeometrySet:
+    """Blender's Spiral: equal steps of angle, radius and height from (start_radius, 0, 0); the angle
+    goes clockwise (seen from +Z) unless `reverse`. No turn, no curve."""
+    if rotations <= 0:
+        return GeometrySet()
+    n = spiral_points(resolution, rotations)
+    i = np.arange(n + 1)
+    theta = i * ((2 * math.pi * rotations) / n * (1.0 if reverse else -1.0))
+    radius = start_radius + i * ((end_radius - start_radius) / n)
+    pts = np.stack([radius * np.cos(theta), radius * np.sin(theta), i * (height / n)], axis=1)
+    return GeometrySet(curves=Curves((Spline(pts, False),)))
+
+
+def star(points: int, inner_radius: float, outer_radius: float, twist: float) -> GeometrySet:
+    """Blender's Star: a closed curve through an outer point, then an inner one half a step (plus
+    `twist`, radians) further, `points` times around from +X."""
+    step = 2 * math.pi / points
+    outer = np.arange(points) * step
+    inner = outer + step * 0.5 + twist
+    angles = np.stack([outer, inner], axis=1).ravel()
+    radii = np.tile([outer_radius, inner_radius], points)
+    pts = np.stack([radii * np.cos(angles), radii * np.sin(angles), np.zeros(2 * points)], axis=1)
+    return GeometrySet(curves=Curves((Spline(pts, True),)))
+
+
+def quadratic_bezier(resolution: int, start: Vec, middle: Vec, end: Vec) -> GeometrySet:
+    """Blender's Quadratic Bézier: `resolution` + 1 points at equal steps of the parameter, each the
+    mix of the two mixes (start to middle, middle to end) at that step."""
+    t = (np.arange(resolution + 1) * (1.0 / resolution))[:, None]
+    p1, p2, p3 = (np.asarray(v, dtype=np.float64) for v in (start, middle, end))
+    q1, q2 = p1 + (p2 - p1) * t, p2 + (p3 - p2) * t
+    return GeometrySet(curves=Curves((Spline(q1 + (q2 - q1) * t, False),)))
+
+
 # Blender's icosahedron (bmesh's icovert table, for radius 200): a vertex at each pole.
 _ICO_VERTS = np.array(
     [

@@ -494,6 +494,84 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         # Mode Edges: 5.0 added the property (Edges, Faces); 4.2 has only edges.
         blender=Blender("GeometryNodeMeshToCurve", output="Curve", fixed=(("Selection", True),)),
     ),
+    # Curves of issue 16. Sockets, defaults and ranges read from Blender's source
+    # (node_geo_curve_primitive_*.cc, node_geo_curve_resample.cc, node_geo_curve_trim.cc) and
+    # measured in bpy 5.0.1 and 4.2.0: the same in both but for Resample Curve's mode, a node
+    # property in 4.2 and a menu socket in 5.0.
+    NodeDef(
+        "spiral",
+        "curve primitive",
+        "An open spiral (a poly curve) around Z, from `start_radius` at z = 0 to `end_radius` at z = `height`, "
+        "clockwise seen from above (counter-clockwise when `reverse`).",
+        (
+            In("resolution", INT, 32, min=1, max=1024, socket="Resolution", doc="points per turn", below="clamp"),
+            # No turn is no curve at all in Blender (rotations <= 0 gives nothing).
+            In("rotations", FLOAT, 2.0, min=0, socket="Rotations", doc="turns", below="empty"),
+            In("start_radius", FLOAT, 1.0, socket="Start Radius"),
+            In("end_radius", FLOAT, 2.0, socket="End Radius"),
+            In("height", FLOAT, 2.0, socket="Height"),
+            In("reverse", BOOL, False, socket="Reverse", doc="counter-clockwise"),
+        ),
+        CURVE,
+        blender=Blender("GeometryNodeCurveSpiral", output="Curve"),
+    ),
+    NodeDef(
+        "star",
+        "curve primitive",
+        "A closed star (a poly curve) in the XY plane: `points` tips on the outer circle, the first on +X, "
+        "and as many points between them on the inner circle.",
+        (
+            In("points", INT, 8, min=3, max=256, socket="Points", doc="tips", below="clamp"),
+            In("inner_radius", FLOAT, 1.0, min=0, socket="Inner Radius", below="clamp"),
+            In("outer_radius", FLOAT, 2.0, min=0, socket="Outer Radius", below="clamp"),
+            In("twist", FLOAT, 0.0, socket="Twist", angle=True, doc="degrees the inner points turn counter-clockwise"),
+        ),
+        CURVE,
+        blender=Blender("GeometryNodeCurveStar", output="Curve"),
+    ),
+    NodeDef(
+        "quadratic_bezier",
+        "curve primitive",
+        "An open parabola (a poly curve) from `start` to `end`, pulled towards `middle`.",
+        (
+            In("resolution", INT, 16, min=3, max=256, socket="Resolution", doc="number of segments", below="clamp"),
+            In("start", VECTOR, (-1.0, 0.0, 0.0), socket="Start"),
+            In("middle", VECTOR, (0.0, 2.0, 0.0), socket="Middle", doc="the control point"),
+            In("end", VECTOR, (1.0, 0.0, 0.0), socket="End"),
+        ),
+        CURVE,
+        blender=Blender("GeometryNodeCurveQuadraticBezier", output="Curve"),
+    ),
+    NodeDef(
+        "resample_curve",
+        "curve",
+        "Each spline of `curve` as `count` points evenly spaced along it (the ends kept on an open one).",
+        (
+            In("curve", CURVE, socket="Curve"),
+            In("count", INT, 10, min=1, max=100000, socket="Count", doc="points per spline", below="clamp"),
+        ),
+        CURVE,
+        traits=(Traits(empty_if=("curve",)),),
+        blender=Blender(
+            "GeometryNodeResampleCurve", output="Curve", props=(("mode", "COUNT"),), menus=(("mode", "Mode", "Count"),)
+        ),
+    ),
+    NodeDef(
+        "trim_curve",
+        "curve",
+        "The part of each spline of `curve` between the factors `start` and `end` of its length; "
+        "a closed one is opened, and wraps around when `end` is before `start`.",
+        (
+            In("curve", CURVE, socket="Curve"),
+            # Blender clamps the lengths these give to the spline's, but compares the raw factors
+            # (an open spline's end at or before its start is one point): the kernel does the same.
+            In("start", FLOAT, 0.0, min=0, max=1, socket="Start", doc="factor of the length"),
+            In("end", FLOAT, 1.0, min=0, max=1, socket="End", doc="factor of the length"),
+        ),
+        CURVE,
+        traits=(Traits(empty_if=("curve",)),),
+        blender=Blender("GeometryNodeTrimCurve", output="Curve", props=(("mode", "FACTOR"),)),
+    ),
 )
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from proc3d.backends.openscad.expressions import Expr, ExpressionWriter, inputs, is_const
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
 from proc3d.ir.core import Op, Program
+from proc3d.ir.table import NODES
 from proc3d.ir.types import GeometryType
 
 
@@ -53,7 +54,7 @@ def runs_counter_clockwise(op: Op) -> bool:
         return True
     if n == "arc":
         return is_const(a.invert, False) and a.sweep_angle.is_const and float(a.sweep_angle.value) >= 0
-    if n == "fillet":
+    if n in ("fillet", "resample_curve"):
         return runs_counter_clockwise(a.curve)
     if n == "transform":
         s = a.scale.value if a.scale.is_const else None
@@ -65,6 +66,27 @@ def runs_counter_clockwise(op: Op) -> bool:
     if n in ("realize", "flip_faces"):
         return runs_counter_clockwise(passed_on(op))
     return False
+
+
+# Curve primitives written as one call of their helper (proc3d/templates/openscad/helpers.scad),
+# with their spline kinds: a spiral and a parabola are open.
+CURVE_HELPERS = {
+    "spiral": frozenset({"other"}),
+    "star": frozenset({"closed"}),
+    "quadratic_bezier": frozenset({"other"}),
+}
+
+
+def _flat(op: Op) -> bool:
+    """Does the curve primitive lie in a plane z = const whatever its parameters: a star always, a
+    spiral without height, a parabola whose three points are constants at one height."""
+    a = inputs(op)
+    if op.name == "spiral":
+        return is_const(a.height, 0.0)
+    if op.name == "quadratic_bezier":
+        points = (a.start, a.middle, a.end)
+        return all(p.is_const for p in points) and len({p.value[2] for p in points}) == 1
+    return True
 
 
 def passed_on(op: Op) -> Op:
@@ -122,6 +144,16 @@ class CurveWriter(ExpressionWriter):
             return Expr(f"[[[{self.arg(a.start)}, {self.arg(a.end)}], false]]", True), CurveInfo(
                 frozenset({"segment"}), False
             )
+        if n in CURVE_HELPERS:
+            return self._curve_helper(op)
+        if n in ("resample_curve", "trim_curve"):
+            inner, info = self.curve(a.curve)
+            self.use(f"pcg_{n}")
+            rest = [self.ranged(op, "count")] if n == "resample_curve" else [self.arg(a.start), self.arg(a.end)]
+            # A resampled circle is a polygon of other points; a trimmed curve is open.
+            opened = {"ring": "closed", "segment": "other"} if n == "resample_curve" else {}
+            kinds = frozenset(opened.get(k, k) if opened else "other" for k in info.kinds)
+            return Expr(f"pcg_{n}({', '.join([inner.text, *rest])})", True), CurveInfo(kinds, info.flat)
         if n == "fillet":
             inner, info = self.curve(a.curve)
             self.use("pcg_fillet_curve")
@@ -132,6 +164,22 @@ class CurveWriter(ExpressionWriter):
                 fillet = f"({self.operand(a.count)} >= 1 ? {fillet} : {inner.text})"
             return Expr(fillet, True), CurveInfo(kinds, info.flat)
         return self._structural(op, self.curve, "curve")
+
+    def _curve_helper(self, op: Op) -> tuple[Expr, CurveInfo]:
+        """A curve primitive the helper library computes from the node's inputs, in table order,
+        ranged ones clamped as Blender clamps them and angles in degrees."""
+        nd, a = NODES[op.name], inputs(op)
+        args = [
+            self.degrees(getattr(a, i.name))
+            if i.angle
+            else self.ranged(op, i.name)
+            if i.below == "clamp"
+            else self.arg(getattr(a, i.name))
+            for i in nd.inputs
+        ]
+        self.use(f"pcg_{op.name}")
+        kinds = CURVE_HELPERS[op.name]
+        return Expr(f"pcg_{op.name}({', '.join(args)})", True), CurveInfo(kinds, _flat(op))
 
     def _structural(self, op: Op, part: Callable[[Op], tuple[Expr, CurveInfo]], role: str) -> tuple[Expr, CurveInfo]:
         """transform, join, switch, realize and flip_faces, shared by curves and flat faces."""

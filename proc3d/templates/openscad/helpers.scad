@@ -221,3 +221,66 @@ module pcg_uv_sphere(r, segments, rings) {
 module pcg_torus(major, minor, major_segments, minor_segments) {
     rotate(180) rotate_extrude($fn = major_segments) translate([major, 0]) circle(r = minor, $fn = minor_segments);
 }
+
+//@ pcg_spiral: pcg_f32
+// Blender's Spiral as a curve: resolution × rotations segments (in float32, truncated, at least
+// one), clockwise seen from +Z unless reversed, radius and height in equal steps; no turn, no curve.
+function pcg_spiral(res, rot, r0, r1, h, reverse) = rot <= 0 ? [] :
+    let(n = max(floor(pcg_f32(res * pcg_f32(rot))), 1), s = reverse ? 1 : -1)
+    [[[for (i = [0 : n]) let(t = s * 360 * rot * i / n, r = r0 + i * (r1 - r0) / n) [r * cos(t), r * sin(t), i * h / n]], false]];
+
+//@ pcg_star:
+// Blender's Star as a curve: an outer point every 360/n degrees from +X, each followed by an inner
+// one half a step (plus the twist) further; closed.
+function pcg_star(n, inner, outer, twist) = let(step = 360 / n)
+    [[[for (i = [0 : n - 1]) each [[outer * cos(step * i), outer * sin(step * i), 0],
+        let(t = step * i + step / 2 + twist) [inner * cos(t), inner * sin(t), 0]]], true]];
+
+//@ pcg_quadratic_bezier:
+// Blender's Quadratic Bézier as a curve: n + 1 points, each the mix of the mixes a→b and b→c.
+function pcg_quadratic_bezier(n, a, b, c) =
+    [[[for (i = [0 : n]) let(t = i / n, q1 = a + (b - a) * t, q2 = b + (c - b) * t) q1 + (q2 - q1) * t], false]];
+
+//@ pcg_lengths: pcg_cumsum
+// The accumulated length of a spline at the end of each segment (the closing one when cyclic).
+function pcg_lengths(p, cyclic) = let(m = cyclic ? len(p) : len(p) - 1)
+    pcg_cumsum([for (i = [0 : m - 1]) norm(p[(i + 1) % len(p)] - p[i])]);
+
+//@ pcg_cumsum:
+function pcg_cumsum(v, i = 0, out = []) = i >= len(v) ? out : pcg_cumsum(v, i + 1, concat(out, [(i == 0 ? 0 : out[i - 1]) + v[i]]));
+
+//@ pcg_at_length: pcg_upper
+// The point at length s along a spline of accumulated lengths L: on the first segment whose end is
+// past s; at or past the whole length, the end of the last segment (Blender's sample_at_length).
+function pcg_at_length(p, cyclic, L, s) = let(m = len(L))
+    s >= L[m - 1] ? p[cyclic ? 0 : m] :
+    let(k = pcg_upper(L, s), a = k == 0 ? 0 : L[k - 1], seg = L[k] - a, f = seg > 0 ? (s - a) / seg : 0)
+    p[k] + (p[(k + 1) % len(p)] - p[k]) * f;
+
+//@ pcg_upper:
+function pcg_upper(L, s, k = 0) = k >= len(L) - 1 || L[k] > s ? k : pcg_upper(L, s, k + 1);
+
+//@ pcg_resample_curve: pcg_lengths pcg_at_length
+// Blender's Resample Curve (count mode): count points at equal lengths along each spline, an open
+// one from end to end, a closed one around its loop (still closed).
+function pcg_resample_curve(c, count) = [for (sp = c) let(p = sp[0], cyclic = sp[1])
+    len(p) < 2 || count == 1 ? [[for (i = [0 : count - 1]) p[0]], cyclic] :
+    let(L = pcg_lengths(p, cyclic), total = L[len(L) - 1], step = total / (count - (cyclic ? 0 : 1)))
+    [[for (i = [0 : count - 1]) pcg_at_length(p, cyclic, L, min(total, i * step))], cyclic]];
+
+//@ pcg_trim_curve: pcg_lengths pcg_at_length
+// Blender's Trim Curve (factor mode): each spline between the lengths the factors give (clamped),
+// opened; a closed one wraps round when the end comes before the start. An open spline whose end
+// factor is not after its start is one point.
+function pcg_trim_curve(c, start, end) = [for (sp = c) let(p = sp[0], cyclic = sp[1])
+    len(p) < 2 ? [p, false] :
+    let(L = pcg_lengths(p, cyclic), total = L[len(L) - 1],
+        a = min(max(start * total, 0), total),
+        b0 = !cyclic && end <= start ? a : min(max(end * total, 0), total),
+        same = cyclic ? (a == total ? 0 : a) == (b0 == total ? 0 : b0) : a == b0)
+    same && b0 <= a ? [[pcg_at_length(p, cyclic, L, a)], false] :
+    let(b = b0 < a ? b0 + total : b0,
+        marks = concat([0], cyclic ? [for (i = [0 : len(L) - 2]) L[i]] : L),
+        inside = [for (turn = cyclic ? [0, 1] : [0]) for (i = [0 : len(p) - 1])
+            let(t = marks[i] + turn * total) if (t > a && t < b) p[i]])
+    [concat([pcg_at_length(p, cyclic, L, a)], inside, [pcg_at_length(p, cyclic, L, b > total ? b - total : b)]), false]];

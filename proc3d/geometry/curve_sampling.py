@@ -1,0 +1,95 @@
+"""Curves sampled along their length: Resample Curve (count mode) and Trim Curve (factor mode).
+
+Both follow Blender's poly-curve code (geometry/intern/resample_curves.cc, trim_curves.cc and
+BLI_length_parameterize.hh): a spline's length is the sum of its segments (with the closing one
+when it is cyclic), and a point at a length lies on the segment whose end is the first one past
+it; at or past the total length it is the end of the last segment.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from proc3d.geometry.data import F64, Curves, GeometrySet, Spline
+
+
+def _segments(s: Spline) -> tuple[F64, F64]:
+    """Each segment's end point and the accumulated length at it (Blender's `lengths`)."""
+    p = s.points
+    ends = np.concatenate([p[1:], p[:1]]) if s.cyclic else p[1:]
+    starts = p[: len(ends)]
+    return ends, np.cumsum(np.linalg.norm(ends - starts, axis=1))
+
+
+def _at(s: Spline, ends: F64, lengths: F64, at: F64) -> F64:
+    """The points at the lengths `at` along the spline (Blender's sample_at_length)."""
+    seg = np.searchsorted(lengths, at, side="right")  # upper_bound: the segment whose end is past
+    past = at >= lengths[-1]
+    seg = np.where(past, len(lengths) - 1, seg)
+    start_len = np.where(seg > 0, lengths[np.maximum(seg - 1, 0)], 0.0)
+    seg_len = lengths[seg] - start_len
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(seg_len > 0, (at - start_len) / np.where(seg_len > 0, seg_len, 1.0), 0.0)
+    factor = np.where(past, 1.0, factor)[:, None]
+    a, b = s.points[seg], ends[seg]
+    out: F64 = a + (b - a) * factor
+    return out
+
+
+def resample(geo: GeometrySet, count: int) -> GeometrySet:
+    """Every spline as `count` points at equal lengths: an open one from its start to its end, a
+    closed one around its whole loop (and still closed)."""
+    if geo.curves is None:
+        return geo
+    count = max(count, 1)
+    splines = tuple(_resample(s, count) for s in geo.curves.splines)
+    return GeometrySet(geo.mesh, Curves(splines), geo.instances)
+
+
+def _resample(s: Spline, count: int) -> Spline:
+    if len(s.points) < 2 or count == 1:  # Blender: one point, the first
+        return Spline(np.repeat(s.points[:1], count, axis=0), s.cyclic, s.part)
+    ends, lengths = _segments(s)
+    total = float(lengths[-1])
+    step = total / (count - (0 if s.cyclic else 1))
+    at = np.minimum(total, np.arange(count) * step)
+    return Spline(_at(s, ends, lengths, at), s.cyclic, s.part)
+
+
+def trim(geo: GeometrySet, start: float, end: float) -> GeometrySet:
+    """Every spline cut to the part between the factors `start` and `end` of its length, opened."""
+    if geo.curves is None:
+        return geo
+    splines = tuple(_trim(s, start, end) for s in geo.curves.splines)
+    return GeometrySet(geo.mesh, Curves(splines), geo.instances)
+
+
+def _trim(s: Spline, start: float, end: float) -> Spline:
+    if len(s.points) < 2:
+        return Spline(s.points, False, s.part)
+    ends, lengths = _segments(s)
+    total = float(lengths[-1])
+
+    def length_of(factor: float) -> float:  # Blender clamps the length, not the factor
+        return min(max(factor * total, 0.0), total)
+
+    a = length_of(start)
+    if s.cyclic:
+        b = length_of(end)
+        same = (0.0 if a == total else a) == (0.0 if b == total else b)
+    else:
+        b = a if end <= start else length_of(end)  # the raw factors are compared
+        same = a == b
+    if same and b <= a:  # one point
+        return Spline(_at(s, ends, lengths, np.array([a])), False, s.part)
+    if b < a:  # a closed spline, cut across its first point: go on round the loop
+        b += total
+    # The control points strictly inside (a, b), going round a closed spline a second time.
+    marks = np.concatenate([[0.0], lengths[:-1] if s.cyclic else lengths])  # where each point is
+    index = np.arange(len(s.points))
+    if s.cyclic:
+        marks, index = np.concatenate([marks, marks + total, [2 * total]]), np.concatenate([index, index, [0]])
+    inside = index[(marks > a) & (marks < b)]
+    ends_at = _at(s, ends, lengths, np.array([a, b if b <= total else b - total]))
+    pts = np.concatenate([ends_at[:1], s.points[inside], ends_at[1:]])
+    return Spline(pts, False, s.part)
