@@ -155,7 +155,7 @@ def build():
     require_version()
     group = new_group(GROUP_NAME)
     add_input(group, 'tips', 'NodeSocketInt', 6, 3, 12, 'Of the plate')
-    add_input(group, 'twist', 'NodeSocketFloat', 0.0, -30.0, 30.0, "Degrees the plate's inner points turn")
+    add_input(group, 'twist', 'NodeSocketFloat', 0.0, -10.0, 10.0, "Degrees the plate's inner points turn (within half a step between tips: the outline never crosses itself)")
     add_output(group)
     group_input = new_node(group, "NodeGroupInput", "", (0.0, 0.0))
     n0 = new_node(group, 'ShaderNodeMath', '', (260.0, 0.0))

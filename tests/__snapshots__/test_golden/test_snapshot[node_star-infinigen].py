@@ -11,7 +11,7 @@ from infinigen.core.nodes.node_wrangler import Nodes, NodeWrangler
 GROUP_NAME = 'node_star'
 PARAMS = {
     'tips': {"socket": 'tips', "type": 'NodeSocketInt', "default": 6, "min": 3, "max": 12, "description": 'Of the plate'},
-    'twist': {"socket": 'twist', "type": 'NodeSocketFloat', "default": 0.0, "min": -30.0, "max": 30.0, "description": "Degrees the plate's inner points turn"},
+    'twist': {"socket": 'twist', "type": 'NodeSocketFloat', "default": 0.0, "min": -10.0, "max": 10.0, "description": "Degrees the plate's inner points turn (within half a step between tips: the outline never crosses itself)"},
 }
 
 

@@ -7,8 +7,8 @@
 // Tips: Of the plate
 tips = 6; // [3:1:12]
 
-// Twist: Degrees the plate's inner points turn
-twist = 0; // [-30:0.1:30]
+// Twist: Degrees the plate's inner points turn (within half a step between tips: the outline never crosses itself)
+twist = 0; // [-10:0.1:10]
 
 /* [Hidden] */
 

@@ -157,7 +157,7 @@ def build():
     add_input(group, 'tips', 'NodeSocketInt', 6, 3, 12, 'Tips')
     add_input(group, 'outer', 'NodeSocketFloat', 1.0, 0.6, 1.6, "Of the star's tips")
     add_input(group, 'inner', 'NodeSocketFloat', 0.75, 0.4, 1.2, 'Of the points between the tips')
-    add_input(group, 'twist', 'NodeSocketFloat', 0.0, -20.0, 20.0, 'Degrees the inner points turn')
+    add_input(group, 'twist', 'NodeSocketFloat', 0.0, -10.0, 10.0, 'Degrees the inner points turn (at 12 tips, 15 would cross the outline)')
     add_input(group, 'thickness', 'NodeSocketFloat', 0.06, 0.03, 0.15, 'Thickness')
     add_input(group, 'studs', 'NodeSocketInt', 48, 12, 160, 'How many, evenly round the edge')
     add_input(group, 'turns', 'NodeSocketFloat', 2.0, 0.5, 4.0, 'Spiral turns')

@@ -13,7 +13,7 @@ PARAMS = {
     'tips': {"socket": 'tips', "type": 'NodeSocketInt', "default": 6, "min": 3, "max": 12, "description": 'Tips'},
     'outer': {"socket": 'outer', "type": 'NodeSocketFloat', "default": 1.0, "min": 0.6, "max": 1.6, "description": "Of the star's tips"},
     'inner': {"socket": 'inner', "type": 'NodeSocketFloat', "default": 0.75, "min": 0.4, "max": 1.2, "description": 'Of the points between the tips'},
-    'twist': {"socket": 'twist', "type": 'NodeSocketFloat', "default": 0.0, "min": -20.0, "max": 20.0, "description": 'Degrees the inner points turn'},
+    'twist': {"socket": 'twist', "type": 'NodeSocketFloat', "default": 0.0, "min": -10.0, "max": 10.0, "description": 'Degrees the inner points turn (at 12 tips, 15 would cross the outline)'},
     'thickness': {"socket": 'thickness', "type": 'NodeSocketFloat', "default": 0.06, "min": 0.03, "max": 0.15, "description": 'Thickness'},
     'studs': {"socket": 'studs', "type": 'NodeSocketInt', "default": 48, "min": 12, "max": 160, "description": 'How many, evenly round the edge'},
     'turns': {"socket": 'turns', "type": 'NodeSocketFloat', "default": 2.0, "min": 0.5, "max": 4.0, "description": 'Spiral turns'},

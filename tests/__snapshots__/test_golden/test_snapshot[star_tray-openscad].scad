@@ -13,8 +13,8 @@ outer = 1; // [0.6:0.01:1.6]
 // Inner radius: Of the points between the tips
 inner = 0.75; // [0.4:0.001:1.2]
 
-// Twist: Degrees the inner points turn
-twist = 0; // [-20:0.1:20]
+// Twist: Degrees the inner points turn (at 12 tips, 15 would cross the outline)
+twist = 0; // [-10:0.1:10]
 
 // Thickness
 thickness = 0.06; // [0.03:0.001:0.15]
