@@ -27,7 +27,7 @@ HINTS = {
     "flat": "extrude faces that lie in the XY plane, and turn them in place afterwards",
     "sweep": "sweep a closed flat profile along curve_line segments or a curve_circle",
     "points": "instance on a line, grid, circle, curve, or a transform or join of those",
-    "curve": "a curve here must be built from curve primitives, fillet, resample_curve and trim_curve",
+    "curve": "a curve here must be built from rectangle, curve_circle, curve_line and fillet",
     "faces": "extrude fills of curves, grids and filled circles",
     "hull": "hull solids (a cube, a sphere, an extrusion), or take the hull of points in Blender",
     "ico": "write the subdivisions as a number; OpenSCAD bakes the icosphere into a polyhedron",
