@@ -282,8 +282,12 @@ class _Builder:
             positional = [x for x in given if x.input.required or x.input.optional_geometry]
             keywords = [x for x in given if x not in positional]
             options = [seq(o.name, "=", words(format_option(c) for c in o.choices)) for o in s.options]
+            # Not past a left-out input, though: curve_to_mesh(c, true) would give `true` as the profile.
+            slots = list(s.slots)
+            gap = next((i for i, x in enumerate(slots) if x.cls == NONE), len(slots))
+            movable = len([x for x in keywords[:2] if slots.index(x) < gap])
             forms = []
-            for k in range(min(2, len(keywords)) + 1):
+            for k in range(min(2, movable) + 1):
                 by_position = [self.slot(x, d + 1) for x in positional + keywords[:k]]
                 kws = [seq(x.input.name, "=", self.slot(x, d + 1)) for x in keywords[k:]] + options
                 forms.append(seq(*_commas(by_position), _keyword_tail(kws, first=not by_position)))
