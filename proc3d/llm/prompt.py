@@ -30,11 +30,14 @@ Answer with the program only: no explanations, no code fences."""
 
 
 def _arg(i: In) -> str:
+    if i.implicit is not None:
+        return f"{i.name}={i.implicit}"
+    each = "*" if i.field else ""  # takes a field: a value per element
     if i.required:
-        return i.name
+        return i.name + each
     if i.default is None:
         return f"{i.name}=nothing"
-    return f"{i.name}={format_value(i.default)}"
+    return f"{i.name}{each}={format_value(i.default)}"
 
 
 def _choices(choices: tuple[str, ...] | tuple[bool, ...]) -> str:
@@ -57,11 +60,19 @@ def _signature(name: str, node: NodeDef) -> str:
 def function_reference() -> str:
     """One line per geometry and value node, then the shorthands and the math functions."""
     lines = []
-    for node in (*table.GEOMETRY_NODES, *table.LOWERED_NODES, *table.VALUE_NODES):
+    nodes = (*table.GEOMETRY_NODES, *table.FIELD_NODES, *table.LOWERED_NODES, *table.VALUE_NODES)
+    for node in (*nodes, *table.ROTATION_NODES, *table.RANDOM_NODES):
         if "." in node.name:
             continue
         lines.append(_signature(node.name, node))
     lines += [s.doc.replace("`", "") for s in table.SUGAR]
+    lines.append(
+        "Fields: "
+        + ", ".join(table.FIELD_INPUTS)
+        + " are names with a value per element (point, face, instance) of the geometry the node"
+        " taking them works on; arithmetic on them gives fields. Only inputs marked * take a field,"
+        " e.g. instance(line(count=n), step, rotation=(0, 0, index * 20))."
+    )
     math = sorted({n.overload or n.name for n in (*table.MATH_NODES, *table.VECTOR_NODES)})
     lines.append("Math on numbers (and vectors where it makes sense): " + ", ".join(math))
     return "\n".join(lines)
