@@ -9,7 +9,14 @@ from proc3d.diagnostics import PCGError
 from proc3d.ir import table
 from proc3d.llm import prompt
 from proc3d.llm.edit import apply_values, parameter_table, rewrite_defaults, values_grammar
-from proc3d.llm.generate import compile_errors, extract_program, fallback_output, repair_request, scope_of
+from proc3d.llm.generate import (
+    compile_errors,
+    extract_program,
+    fallback_output,
+    repair_request,
+    scope_of,
+    shown_output,
+)
 from proc3d.llm.store import Store
 
 TABLE = (ROOT / "examples" / "table.pcg").read_text(encoding="utf-8")
@@ -72,6 +79,13 @@ def test_scope_and_fallback_output():
     assert "seat2" in scope.taken  # the same value as seat: not offered for use, still taken
     assert fallback_output(scope) == "out join(seat, legs)\n"
     check("seat = cube()\nlegs = curve_circle()\n" + fallback_output(scope))
+
+
+def test_an_output_that_shows_no_part_shows_them_all():
+    scope = scope_of("in h = 1.0\ntop = cube()\nlegs = cylinder(depth=h)\n")
+    assert shown_output(scope, "out join(top, legs |> T(0, 0, 1))\n") == "out join(top, legs |> T(0, 0, 1))\n"
+    assert shown_output(scope, "out line(1, 2)\n") == "out join(top, legs)\n"
+    assert shown_output(scope_of("w = 2.0\n"), "out cube(size=w)\n") == "out cube(size=w)\n"  # no parts yet
 
 
 def test_parametric_edit_changes_only_defaults():

@@ -57,7 +57,8 @@ def retyped(old: Op, new: Op) -> Op:
     """A geometry op whose operands were narrowed (a switch folded to one branch) gets the narrower
     type its node's result rule gives; the stale wider one would fail verification downstream.
     The rewrite engine's `retype` hook for the passes (it knows no table itself)."""
-    if not isinstance(new.type, GeometryType) or [a.type for a in old.operands] == [b.type for b in new.operands]:
+    # A field whose operands folded to constants (index ** 0 is 1.0) is one value again, too.
+    if [a.type for a in old.operands] == [b.type for b in new.operands]:
         return new
     from proc3d.ir.table import NODES
 
@@ -65,4 +66,4 @@ def retyped(old: Op, new: Op) -> Op:
     if nd is None:
         return new
     want = result_type(nd, [o.type for o in new.operands], dict(new.attrs))
-    return new.replace(type=want) if isinstance(want, GeometryType) and want != new.type else new
+    return new.replace(type=want) if isinstance(want, GeometryType | ScalarType) and want != new.type else new

@@ -91,7 +91,8 @@ _TOKEN = re.compile(
     re.X,
 )
 _OP_LINE = re.compile(
-    r"^%(?P<id>[A-Za-z0-9_]+) = (?P<name>[a-z_][a-z_.0-9]*)\((?P<args>.*?)\)(?P<attrs> \{.*\})? : (?P<type>\S+)$"
+    r"^%(?P<id>[A-Za-z0-9_]+) = (?P<name>[a-z_][a-z_.0-9]*)\((?P<args>.*?)\)(?P<attrs> \{.*\})?"
+    r" : (?P<type>\S+(?: field)?)$"
 )
 _PARAM_LINE = re.compile(r"^param @(?P<name>[A-Za-z_][A-Za-z0-9_]*) : (?P<type>\w+) = (?P<rest>.*)$")
 

@@ -178,7 +178,8 @@ class Generator:
                 result.dropped_lines += 1
                 break
             if line.startswith("out "):
-                lines.append(line)
+                lines.append(shown_output(scope, line))
+                result.dropped_lines += lines[-1] != line
                 break
             grown = scope_of("".join(lines) + line)
             repeated = _value_text(line) in {_value_text(x) for x in lines}
@@ -249,6 +250,15 @@ def scope_of(text: str) -> Scope:
         s.name for s in parse_source(Source(text, "generated.pcg")).statements if isinstance(s, ast.Param | ast.Assign)
     )
     return Scope(types, frozenset(n for op, n in program.names.items() if op in dynamic), taken)
+
+
+def shown_output(scope: Scope, line: str) -> str:
+    """The model's `out` line, unless it shows none of the parts the program built (a tiny model
+    writes `out line(1, 2)` after a table's top and legs): then every part, joined. Every line
+    above would otherwise be unused (PCG101) and the shape not the one described."""
+    parts = {n for n, t in scope.types.items() if isinstance(t, GeometryType)}
+    used = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", line.split("#")[0]))
+    return line if not parts or parts & used else fallback_output(scope)
 
 
 def fallback_output(scope: Scope) -> str:

@@ -30,6 +30,7 @@ HINTS = {
     "curve": "a curve here must be built from rectangle, curve_circle, curve_line and fillet",
     "faces": "extrude fills of curves, grids and filled circles",
     "hull": "hull solids (a cube, a sphere, an extrusion), or take the hull of points in Blender",
+    "statement": "--unsupported warn bakes it where its inputs are constant (docs/targets.md: what OpenSCAD writes)",
     "ico": "write the subdivisions as a number; OpenSCAD bakes the icosphere into a polyhedron",
 }
 

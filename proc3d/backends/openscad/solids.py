@@ -180,7 +180,7 @@ class SolidWriter(CurveWriter):
             return [Stmt("hull()", tuple(body))] if len(body) > 1 else wrap("hull()", body)
         if n in ("grid", "circle", "fill"):
             raise UnsupportedError(op, "a flat surface has no volume", HINTS["surface"], bakeable=False)
-        raise UnsupportedError(op, "OpenSCAD has no statement for it yet", "")
+        raise UnsupportedError(op, "OpenSCAD has no statement for it yet", HINTS["statement"])
 
     def placement(self, t: Op, r: Op, s: Op) -> str:
         parts = []

@@ -19,7 +19,7 @@ from proc3d.ir.core import Op, Program, const, empty
 from proc3d.ir.rewrite import Pat, Rule, cst, graph_rewrite, var
 from proc3d.ir.schema import EMPTY_GEOMETRY, NodeDef, Traits
 from proc3d.ir.table import NODES, ONE3, ZERO3
-from proc3d.ir.types import FLOAT, INT, GeometryType, ScalarType
+from proc3d.ir.types import FLOAT, INT, GeometryType, ScalarType, single
 
 NAME = "fold"
 
@@ -60,6 +60,13 @@ def _join(op: Op) -> Op | None:
     if not parts:
         return empty()
     return parts[0] if len(parts) == 1 else node("join", parts)
+
+
+def _one_value(op: Op) -> ScalarType:
+    # The constant a field folds to is one value (a field of a constant is that constant).
+    t = single(op.type)
+    assert isinstance(t, ScalarType)
+    return t
 
 
 def _compose_scales(v: Op, a: Op, b: Op) -> Op:
@@ -108,7 +115,7 @@ def _rules_of(nd: NodeDef, t: Traits) -> Iterator[tuple[str, Rule]]:
     if t.absorbs is not None:
         name, value, result = t.absorbs
         pat = Pat(nd.name, _two(nd, name, cst(value)), name="op", commutative=t.commutative)
-        yield "value", Rule(f"{tag}-absorbs", pat, _chosen(lambda op, x, r=result: const(r, op.type), t.when))
+        yield "value", Rule(f"{tag}-absorbs", pat, _chosen(lambda op, x, r=result: const(r, _one_value(op)), t.when))
     if t.involution:
         inner = Pat(nd.name, (Pat(nd.name, (var("x"),)),), name="op")
         yield "value", Rule(f"{tag}-involution", inner, _chosen(lambda op, x: x, t.when))
