@@ -253,8 +253,10 @@ def gltf_column(cases: list[Case], tmp: pathlib.Path) -> dict[str, Cell]:
         z_up = verts[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0]) if len(verts) else verts
         drawn = ours.vertices[np.unique(ours.corners)]  # glTF holds faces: loose points and edges go
         gap = bounds_gap(z_up, drawn)
-        ok = gap <= 1e-5 and len(verts) == len(drawn)
-        note = "" if ok else f"bounds {gap:.1e}, vertices {len(verts)} vs {len(drawn)}"
+        # One primitive per part: a vertex two parts share is written once for each; compare positions.
+        theirs, mine = len(np.unique(np.round(z_up, 5), axis=0)), len(np.unique(np.round(drawn, 5), axis=0))
+        ok = gap <= 1e-5 and theirs == mine
+        note = "" if ok else f"bounds {gap:.1e}, vertices {theirs} vs {mine}"
         rows.setdefault(c.name, []).append((ok, gap, note))
     return {name: combine(r) for name, r in rows.items()}
 

@@ -45,7 +45,6 @@ def geometry_nodes(nw: NodeWrangler):
     _describe_inputs(nw)
     n0 = nw.new_node(
         Nodes.MeshGrid,
-        label='sheet',
         input_kwargs={
             'Size X': 2.0,
             'Size Y': 2.0,
@@ -111,32 +110,24 @@ def geometry_nodes(nw: NodeWrangler):
         attrs={ 'data_type': 'FLOAT', 'operation': 'GREATER_THAN' },
     )
     n9 = nw.new_node(
-        Nodes.VectorMath,
-        input_kwargs={
-            0: _out(n1, 'Position'),
-            1: [0.0, 0.0, 0.2],
-        },
-        attrs={ 'operation': 'ADD' },
-    )
-    n10 = nw.new_node(
         'GeometryNodeSetPosition',
         input_kwargs={
             'Geometry': _out(n7, 'Geometry'),
             'Selection': _out(n8, 'Result'),
-            'Position': _out(n9, 'Vector'),
-            'Offset': [0.0, 0.0, 0.0],
+            'Position': _out(n1, 'Position'),
+            'Offset': [0.0, 0.0, 0.2],
         },
     )
-    n11 = nw.new_node(
+    n10 = nw.new_node(
         Nodes.ExtrudeMesh,
         input_kwargs={
-            'Mesh': _out(n10, 'Geometry'),
+            'Mesh': _out(n9, 'Geometry'),
             'Offset Scale': 0.05,
             'Individual': False,
         },
         attrs={ 'mode': 'FACES' },
     )
-    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n11, 'Mesh')}, attrs={"is_active_output": True})
+    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n10, 'Mesh')}, attrs={"is_active_output": True})
 
 
 def apply(obj, **params):

@@ -166,7 +166,7 @@ def build():
     set_input(n0, 1, 0.017453292519943295)
     n1 = new_node(group, 'GeometryNodeCurveStar', '', (520.0, 0.0))
     link(group, group_input, 'tips', n1, 'Points')
-    set_input(n1, 'Inner Radius', 0.6)
+    set_input(n1, 'Inner Radius', 0.85)
     set_input(n1, 'Outer Radius', 1.0)
     link(group, n0, 0, n1, 'Twist')
     n2 = new_node(group, 'GeometryNodeFillCurve', '', (780.0, 0.0))

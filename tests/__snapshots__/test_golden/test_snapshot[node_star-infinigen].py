@@ -57,7 +57,7 @@ def geometry_nodes(nw: NodeWrangler):
         'GeometryNodeCurveStar',
         input_kwargs={
             'Points': group_input.outputs['tips'],
-            'Inner Radius': 0.6,
+            'Inner Radius': 0.85,
             'Outer Radius': 1.0,
             'Twist': _out(n0, 0),
         },

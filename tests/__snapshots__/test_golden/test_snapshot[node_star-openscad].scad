@@ -21,7 +21,7 @@ module node_star() {
 }
 
 module plate() {
-    pcg_extrude(pcg_fill(pcg_star(tips, 0.6, 1, twist)), 0.15);
+    pcg_extrude(pcg_fill(pcg_star(tips, 0.85, 1, twist)), 0.15);
 }
 
 module rod() {
