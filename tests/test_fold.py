@@ -180,3 +180,12 @@ def test_a_folded_switch_narrows_the_types_downstream(after: str):
 
     program = check(f"outline = curve_circle()\nout switch(false, cube(), outline) |> {after}\n")
     assert str(program.output.type) == "curve"
+
+
+def test_a_field_that_folds_to_a_constant_is_one_value_downstream():
+    # index ** 0 is 1.0 for every element: the constant is one value, and the ops it feeds (a * 1.0,
+    # the scale vector) are retyped from fields to single values, or verification fails (PCG061).
+    from conftest import check
+
+    program = check("in a = 1.0 [0, 2]\nout instance(line(count=3), cube(), scale=(index ** 0) * a) |> realize\n")
+    assert not any("field" in str(op.type) for op in program.body)

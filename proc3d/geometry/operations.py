@@ -117,7 +117,7 @@ def set_position(geo: GeometrySet, selection: Any, position: Any, offset: Any) -
     if mesh is not None and len(mesh.vertices):
         mesh = mesh.with_vertices(moved(mesh_points(mesh)))
     if curves is not None and curves.splines:
-        flat = moved(fields.points(np.concatenate([s.points for s in curves.splines]), "curve points"))
+        flat = moved(curve_point_domain(curves))
         cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
         splines = zip(curves.splines, np.split(flat, cuts), strict=True)
         curves = Curves(tuple(Spline(p, s.cyclic, s.part) for s, p in splines))
@@ -201,8 +201,13 @@ def _point_domains(geo: GeometrySet) -> list[fields.Domain]:
     if geo.mesh is not None and len(geo.mesh.vertices):
         out.append(mesh_points(geo.mesh))
     if geo.curves is not None and geo.curves.splines:
-        out.append(fields.points(np.concatenate([s.points for s in geo.curves.splines]), "curve points"))
+        out.append(curve_point_domain(geo.curves))
     return out
+
+
+def curve_point_domain(curves: Curves) -> fields.Domain:
+    """The control points of every spline, in order: a curve component's point domain."""
+    return fields.points(np.concatenate([s.points for s in curves.splines]), "curve points")
 
 
 def mesh_points(mesh: Mesh) -> fields.Domain:
@@ -549,13 +554,11 @@ def _corner_rings(sizes: I64, corners: I64) -> tuple[I64, I64, I64]:
     return corners[starts + (local + 1) % n], corners[starts + (local - 1) % n], face
 
 
-def face_normals(m: Mesh) -> F64:
-    """Unit Newell normal of each face."""
-    if not len(m.face_sizes):
-        return np.zeros((0, 3))
+def _newell_terms(m: Mesh) -> tuple[F64, I64]:
+    """Each corner's term of its face's Newell normal, and the face of each corner."""
     nxt, _, face = _CORNER_RINGS.get((m.face_sizes, m.corners), None, lambda: _corner_rings(m.face_sizes, m.corners))
     p, pn = m.vertices[m.corners], m.vertices[nxt]
-    newell = np.stack(
+    terms: F64 = np.stack(
         [
             (p[:, 1] - pn[:, 1]) * (p[:, 2] + pn[:, 2]),
             (p[:, 2] - pn[:, 2]) * (p[:, 0] + pn[:, 0]),
@@ -563,8 +566,16 @@ def face_normals(m: Mesh) -> F64:
         ],
         axis=1,
     )
+    return terms, face
+
+
+def face_normals(m: Mesh) -> F64:
+    """Unit Newell normal of each face."""
+    if not len(m.face_sizes):
+        return np.zeros((0, 3))
+    terms, face = _newell_terms(m)
     fn = np.zeros((len(m.face_sizes), 3))
-    np.add.at(fn, face, newell)
+    np.add.at(fn, face, terms)
     out: F64 = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-30)
     return out
 
@@ -577,7 +588,7 @@ def delete(geo: GeometrySet, selection: Any, domain: str) -> GeometrySet:
         if mesh is not None and len(mesh.vertices):
             mesh = _delete_vertices(mesh, fields.values(selection, mesh_points(mesh), "bool"))
         if curves is not None and curves.splines:
-            flat = fields.points(np.concatenate([s.points for s in curves.splines]), "curve points")
+            flat = curve_point_domain(curves)
             gone = fields.values(selection, flat, "bool")
             cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
             kept = [
@@ -659,25 +670,15 @@ def vertex_normals(m: Mesh) -> F64:
     """Angle-weighted vertex normals (Blender's), from Newell face normals; vectorised over corners."""
     if not len(m.face_sizes):
         return np.zeros_like(m.vertices)
-    nxt, prv, face = _CORNER_RINGS.get((m.face_sizes, m.corners), None, lambda: _corner_rings(m.face_sizes, m.corners))
-    p, pn, pp = m.vertices[m.corners], m.vertices[nxt], m.vertices[prv]
-    newell = np.stack(
-        [
-            (p[:, 1] - pn[:, 1]) * (p[:, 2] + pn[:, 2]),
-            (p[:, 2] - pn[:, 2]) * (p[:, 0] + pn[:, 0]),
-            (p[:, 0] - pn[:, 0]) * (p[:, 1] + pn[:, 1]),
-        ],
-        axis=1,
-    )
     if len(m.face_sizes) == 1:  # one face (a filled outline): every vertex has its normal
-        fn1 = newell.sum(axis=0)
+        fn1 = _newell_terms(m)[0].sum(axis=0)
         fn1 /= max(float(np.linalg.norm(fn1)), 1e-30)
         out1: F64 = np.zeros_like(m.vertices)
         out1[m.corners] = fn1
         return out1
-    fn = np.zeros((len(m.face_sizes), 3))
-    np.add.at(fn, face, newell)
-    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-30)
+    nxt, prv, face = _CORNER_RINGS.get((m.face_sizes, m.corners), None, lambda: _corner_rings(m.face_sizes, m.corners))
+    p, pn, pp = m.vertices[m.corners], m.vertices[nxt], m.vertices[prv]
+    fn = face_normals(m)
     e1, e2 = pn - p, pp - p
     denom = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
     cos = np.clip(np.einsum("ij,ij->i", e1, e2) / np.maximum(denom, 1e-30), -1.0, 1.0)
