@@ -462,7 +462,10 @@ def _llm_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--examples", type=int, default=20, help="examples retrieved by BM25 for the prompt (default 20)")
     g.add_argument("--repairs", type=int, default=3, help="rounds of repair from diagnostics (default 3)")
     g.add_argument(
-        "--example-chars", type=int, default=14000, help="characters of examples the prompt may hold (default 14000)"
+        "--example-chars",
+        type=int,
+        default=14000,
+        help="characters of examples the prompt may hold (default 14000; less where the model's window is known)",
     )
     g.add_argument("--store", action="append", default=[], metavar="JSONL", help="more examples: `pcgc dataset` output")
 

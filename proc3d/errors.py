@@ -494,6 +494,13 @@ LLM_CATALOGUE: tuple[Entry, ...] = (
         kind="llm-broken",
     ),
     Entry(
+        "PCG609",
+        "empty answer",
+        "The endpoint answered a constrained completion (scoped decoding, a structural edit) with no text at all, which no grammar pcgc sends admits. llama.cpp's server does so when the prompt does not fit the model's context window: fewer examples (--example-chars) make room. The embedded model's window is known, and its prompt is fitted to it. The example is a server that streams an answer without a piece of text.",
+        None,
+        kind="llm-empty",
+    ),
+    Entry(
         "PCG610",
         "generated program does not compile",
         "Without a grammar the model's program still failed to compile after the repair rounds (--repairs). Nothing is written, and an edited file is left as it was. The example is the model's last program: its `(` is never closed.",

@@ -76,6 +76,9 @@ NODE_CASES = [
     "fill(fillet(rectangle(width=2, height=1), radius=0.3, count=5))",
     "fill(rectangle()) |> extrude(0.5)",
     "grid(vertices_x=3, vertices_y=3) |> extrude(-0.2)",
+    # A region's vertex moves by the mean of its faces' normals, neither angle-weighted nor unit:
+    # a cube's corner by h·(1, 1, 1)/3 (a bent grid's crease: in FIELD_CASES).
+    "cube() |> extrude(0.3)",
     "torus()",
     "torus(2, 0.5, 12, 6)",
     'mirror(cube() |> T(1, 0, 0), axis="x")',
@@ -235,6 +238,8 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
 # Fields (issue 16): evaluated per element by the consuming node, compared with Blender 5.0 here and
 # with Blender 4.2 in test_fields_match_blender_4_2 (same tolerances).
 FIELD_CASES = [
+    # A region extruded across a crease: the crease moves by the mean of its faces' normals.
+    "set_position(grid(vertices_x=5, vertices_y=3), selection=position.x > 0.4, offset=(0, 0, 0.3)) |> extrude(0.1)",
     "instance(line(count=6, offset=(0, 0, 0.2)), cube(size=(1, 0.2, 0.05)), rotation=(0, 0, index * 25))",
     "instance(grid(vertices_x=3, vertices_y=4), cone(vertices=4), scale=(1, 1, 1 + index * 0.5),"
     " rotation=(index * 10, 0, 45))",

@@ -362,7 +362,9 @@ def test_generate_with_the_embedded_model_puts_a_compiling_program_on_screen(bro
         page.until("() => window.pcgcEditor.connected")
         page.page.fill("#generate-input", "a table with four legs")
         page.page.click("#generate-button")
-        page.until("() => window.pcgcEditor.triangleCount() > 0", timeout=600)
+        # The tiny model may answer with curves alone (spirals for a table): drawn as lines.
+        drawn = "() => window.pcgcEditor.triangleCount() + window.pcgcEditor.segmentCount() > 0"
+        page.until(drawn, timeout=600)
         text = page.eval("() => window.pcgcEditor.getText()")
         check_source(Source(text, "generated.pcg"))  # the model's reply, compiled, is what is shown
         assert page.errors == []

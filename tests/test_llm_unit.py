@@ -41,6 +41,26 @@ def test_messages_put_examples_as_turns():
     assert text.endswith("<|im_start|>assistant\n") and text.count("<|im_end|>") == 6
 
 
+@pytest.mark.parametrize(
+    "request_text", ["a table with four legs", "an office chair with wheels", TABLE + "make it taller"]
+)
+def test_the_embedded_models_prompt_fits_its_window(request_text):
+    # SmolLM2's server answers a prompt over its 8k tokens with nothing (PCG609): the examples are
+    # cut to what the system prompt and the program leave, at 2.2 characters a token (PCG measures
+    # 2.4 in SmolLM2's tokenizer).
+    from proc3d.llm.client import Client, Endpoint
+    from proc3d.llm.generate import CHARS_PER_TOKEN, PROGRAM_ROOM, Generator
+    from proc3d.llm.local import CONTEXT
+
+    store = Store.default()
+    small = Generator(Client(Endpoint("http://127.0.0.1:1/v1", "m", context=CONTEXT)), store)
+    head = prompt.chatml(prompt.messages(request_text, small.examples_for(request_text)))
+    assert (CONTEXT - PROGRAM_ROOM) * CHARS_PER_TOKEN * 0.9 < len(head) <= (CONTEXT - PROGRAM_ROOM) * CHARS_PER_TOKEN
+    # A window nobody declared takes --example-chars as it is.
+    large = Generator(Client(Endpoint("http://127.0.0.1:1/v1", "m")), store, example_chars=14000)
+    assert sum(len(e.program) + len(e.instruction) for e in large.examples_for(request_text)) > 12000
+
+
 def test_retrieval_is_bm25_and_deterministic():
     store = Store.default()
     assert {e.id for e in store.examples} >= {"table", "office_chair", "bunk_bed", "pedal_bin"}

@@ -21,10 +21,11 @@ from proc3d.ir.types import INT
 
 def test_every_ranged_count_says_what_happens_below_its_minimum():
     # A count is never handed to a kernel below its minimum as it is: Blender refuses, clamps or
-    # passes through there, and a kernel given -5 vertices would crash.
+    # passes through there, and a kernel given -5 vertices would crash. A count's minimum is never
+    # negative; an int ranged below zero (a random seed, hashed as it is) is no count.
     for node in ALL:
         for i in node.inputs:
-            if i.type == INT and i.min is not None:
+            if i.type == INT and i.min is not None and i.min >= 0:
                 assert i.below != "raw", f"{node.name}.{i.name}"
 
 

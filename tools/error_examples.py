@@ -39,6 +39,27 @@ def _answer_one_piece(listener: socket.socket) -> None:
         conn.sendall(head + f"{len(piece):x}\r\n".encode() + piece + b"\r\n")
 
 
+def _answer_nothing(listener: socket.socket) -> None:
+    """A server that streams a completion without a piece of text, as llama.cpp's server answers a
+    prompt that overflows its window."""
+    conn, _ = listener.accept()
+    with conn:
+        data = b""
+        while b"\r\n\r\n" not in data:
+            data += conn.recv(65536)
+        head, _, body = data.partition(b"\r\n\r\n")
+        length = next(int(h.split(b":")[1]) for h in head.split(b"\r\n") if h.lower().startswith(b"content-length"))
+        while len(body) < length:
+            body += conn.recv(65536)
+        events = (
+            b'data: {"id":"x","object":"text_completion","created":1,"model":"m",'
+            b'"choices":[{"index":0,"text":"","finish_reason":"stop"}]}\n\n'
+            b"data: [DONE]\n\n"
+        )
+        head = b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nContent-Length: "
+        conn.sendall(head + str(len(events)).encode() + b"\r\n\r\n" + events)
+
+
 def _trigger_llm(entry: Entry) -> None:
     import json
 
@@ -90,6 +111,17 @@ def _trigger_llm(entry: Entry) -> None:
             threading.Thread(target=_answer_one_piece, args=(listener,), daemon=True).start()
             url = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
             Client(Endpoint(url, "default", timeout=10, retries=0)).complete("a chair", 8)
+    elif entry.kind == "llm-empty":
+        import threading
+
+        with socket.socket() as listener:
+            listener.bind(("127.0.0.1", 0))
+            listener.listen()
+            threading.Thread(target=_answer_nothing, args=(listener,), daemon=True).start()
+            url = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
+            Client(Endpoint(url, "default", timeout=10, retries=0, grammar=True)).complete(
+                "a chair", 8, grammar='root ::= "x"'
+            )
     elif entry.kind == "llm-repair":
         from proc3d.llm.generate import Result, compile_errors, require_compiled
 

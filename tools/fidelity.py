@@ -162,7 +162,7 @@ def blender_column(cases: list[Case], target: str, python: str, tmp: pathlib.Pat
                 assert_same(c.program, ours, theirs, f"{c.name} {setting}", blender42=target == "infinigen")
                 rows.append((True, gap, ""))
             except AssertionError as err:
-                rows.append((False, gap, str(err).splitlines()[0][:200]))
+                rows.append((False, gap, " ".join(str(err).split())[:200]))  # the message's first line names the case
         cells[c.name] = combine(rows)
     return cells
 

@@ -10,7 +10,8 @@ prim hierarchy follows the program's structure, evaluated at the parameter value
 - a cube, a cylinder or cone with flat n-gon caps, and a UV sphere are native gprims (Cube,
   Cylinder, Cone, Sphere) carrying their PCG resolution as `pcg:vertices` (or `pcg:segments`,
   `pcg:rings`);
-- any other geometry is a `Mesh`, from the reference evaluator.
+- any other geometry is a `Mesh` per PCG part in it (named after the part), from the reference
+  evaluator.
 Prims are named after their PCG names (an unnamed part after its node and a counter); siblings that
 want the same name get `name_N` suffixes that no sibling wants (`templating.unique_names`), so names are unique
 by construction. Parameters are custom attributes `userProperties:NAME` holding the value, with
@@ -65,12 +66,27 @@ class Prim:
     metadata: list[str] = field(default_factory=list)
 
 
-def _mesh_prim(name: str, mesh: Mesh) -> Prim:
-    used, local = np.unique(mesh.corners, return_inverse=True)
-    points = mesh.vertices[used]
+def _mesh_prims(name: str, mesh: Mesh) -> list[Prim]:
+    """One `Mesh` per part of the evaluated mesh, named after the part (faces of no part after
+    `name`), in order of first appearance: the stage keeps the PCG names a `set_position` or a
+    realized instance carries, as the glTF nodes do."""
+    corner_part = np.repeat(mesh.face_part, mesh.face_sizes)
+    prims = []
+    for index in dict.fromkeys(mesh.face_part.tolist()):
+        faces = mesh.face_part == index
+        part = mesh.parts[index] if index >= 0 else name
+        prims.append(_mesh_prim(part, mesh.vertices, mesh.face_sizes[faces], mesh.corners[corner_part == index]))
+    return prims
+
+
+def _mesh_prim(
+    name: str, vertices: np.ndarray[Any, Any], sizes: np.ndarray[Any, Any], corners: np.ndarray[Any, Any]
+) -> Prim:
+    used, local = np.unique(corners, return_inverse=True)
+    points = vertices[used]
     attrs = [
         f"float3[] extent = [{_vec3(np.stack([points.min(axis=0), points.max(axis=0)]))}]",
-        f"int[] faceVertexCounts = [{', '.join(str(int(n)) for n in mesh.face_sizes)}]",
+        f"int[] faceVertexCounts = [{', '.join(str(int(n)) for n in sizes)}]",
         f"int[] faceVertexIndices = [{', '.join(str(int(i)) for i in local.ravel())}]",
         f"point3f[] points = [{_vec3(points)}]",
         'uniform token subdivisionScheme = "none"',
@@ -217,7 +233,7 @@ class _Builder:
         mesh = realize(self.geometry(op)).mesh
         if mesh is None or not len(mesh.face_sizes):
             return []
-        return [_mesh_prim(self.name(op), mesh)]
+        return _mesh_prims(self.name(op), mesh)
 
     def _gprim(self, op: Op) -> Prim | None:
         """A native gprim where one has the primitive's exact shape; its PCG resolution rides along

@@ -694,7 +694,7 @@ _EXTRUSIONS = IdentityCache(1024)
 
 
 def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
-    """Extrude every face as one region along the vertex normals (Blender's Extrude Mesh, Faces).
+    """Extrude every face as one region along its faces' normals (Blender's Extrude Mesh, Faces).
 
     The result has Blender's vertices, faces and windings, but new vertices are numbered in the
     order of the vertices they copy and side faces in face-corner order, where Blender numbers
@@ -704,7 +704,7 @@ def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
         return geo
     if individual:
         return join([extrude(GeometrySet(_single_face(m, i)), height, False) for i in range(len(m.face_sizes))])
-    offsets = vertex_normals(m) * height
+    offsets = _face_normal_means(m) * height
     boundary, interior, sizes, corners, parts = _EXTRUSIONS.get(
         (m.face_sizes, m.corners, m.face_part), len(m.vertices), lambda: _extrude_topology(m)
     )
@@ -713,6 +713,17 @@ def extrude(geo: GeometrySet, height: float, individual: bool) -> GeometrySet:
     verts = np.concatenate([moved, m.vertices[boundary] + offsets[boundary]])
     mesh = Mesh(verts, sizes, corners, m.edges, parts, m.parts)
     return GeometrySet(mesh, geo.curves, geo.instances)
+
+
+def _face_normal_means(m: Mesh) -> F64:
+    """Per vertex, the mean of the unit normals of its faces, one per corner: Blender's region
+    extrude evaluates its offset (the normal) on faces and mixes it onto the vertices so, neither
+    weighting by angle nor normalising (a vertex on a bend moves less than the height)."""
+    sums = np.zeros_like(m.vertices)
+    np.add.at(sums, m.corners, face_normals(m)[_face_index(m)])
+    counts = np.bincount(m.corners, minlength=len(m.vertices))[:, None]
+    out: F64 = sums / np.maximum(counts, 1)
+    return out
 
 
 def _extrude_topology(m: Mesh) -> tuple[I64, I64, I64, I64, I64]:

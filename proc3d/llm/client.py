@@ -37,6 +37,7 @@ class Endpoint:
     retries: int = DEFAULT_RETRIES
     grammar: bool = False  # the server takes a GBNF `grammar` field (llama.cpp's servers do)
     local: bool = False  # the embedded tiny model that pcgc started itself
+    context: int | None = None  # tokens the model's window holds, where known (the embedded model's)
     # For a server pcgc started itself: says why it is gone (a crash, an exit) or None while it runs.
     # Asked whenever a request fails, so a dead server is never reported as unreachable (PCG600).
     health: Callable[[], PCGError | None] | None = field(default=None, compare=False, repr=False)
@@ -107,7 +108,16 @@ class Client:
         self, prompt: str, max_tokens: int, grammar: str | None = None, stop: Sequence[str] = ()
     ) -> Completion:
         """A raw text completion (the scoped generator continues its own prompt line by line)."""
-        return self._stream(False, {"prompt": prompt}, max_tokens, grammar, stop)
+        c = self._stream(False, {"prompt": prompt}, max_tokens, grammar, stop)
+        if grammar is not None and self.endpoint.grammar and not c.text and not c.cut:
+            # No grammar pcgc sends admits an empty text: llama.cpp's server answers a prompt that
+            # overflows its window with nothing at all, which must not pass for an empty line.
+            raise llm_error(
+                "PCG609",
+                f"the LLM server gave an empty answer to a prompt of {len(prompt):,} characters",
+                "the prompt may not fit the model's context window: fewer examples with --example-chars",
+            )
+        return c
 
     def _stream(
         self, chat: bool, what: dict[str, Any], max_tokens: int, grammar: str | None, stop: Sequence[str]

@@ -38,7 +38,12 @@ DEFAULT_EXAMPLES = 20  # the paper's setting; the context budget trims it for sm
 MAX_LINES = 24  # lines of a scoped program, the output line included
 LINE_TOKENS = 160  # tokens one line may take before it is cut
 PROGRAM_TOKENS = 1024  # tokens one whole-program answer may take before it is cut
-CONTEXT_CHARS = 14000  # examples' share of the prompt (~4k tokens: SmolLM2's window is 8k)
+CONTEXT_CHARS = 14000  # examples' share of the prompt where the model's window is not known
+# PCG is dense in tokens: SmolLM2's tokenizer makes 2.4 characters of an example a token, 3.0 of
+# the system prompt (measured on the embedded prompt for "a table with four legs"). A window the
+# endpoint declares holds the prompt at 2.2 characters a token, and the scoped program's lines.
+CHARS_PER_TOKEN = 2.2
+PROGRAM_ROOM = MAX_LINES * 40 + LINE_TOKENS  # tokens: a long program's lines, and the one being written
 
 
 @dataclass
@@ -122,13 +127,23 @@ class Generator:
         self.client, self.store, self.n_examples, self.max_repairs = client, store, examples, repairs
         self.example_chars = example_chars
 
-    def examples_for(self, instruction: str, exclude: str | None = None) -> list[Example]:
-        return prompts.fit_examples(self.store.retrieve(instruction, self.n_examples, exclude), self.example_chars)
+    def examples_for(self, instruction: str, exclude: str | None = None, context: str = "") -> list[Example]:
+        found = self.store.retrieve(instruction, self.n_examples, exclude)
+        return prompts.fit_examples(found, self.example_budget(context + instruction))
+
+    def example_budget(self, request: str) -> int:
+        """Characters of examples: --example-chars, less where the model's window is known and the
+        system prompt, the request and the program leave less room (SmolLM2's 8k tokens)."""
+        window = self.client.endpoint.context
+        if window is None:
+            return self.example_chars
+        fixed = len(prompts.chatml(prompts.messages(request, [])))
+        return max(0, min(self.example_chars, int((window - PROGRAM_ROOM) * CHARS_PER_TOKEN) - fixed))
 
     def generate(self, instruction: str, mode: str, context: str = "", exclude: str | None = None) -> Result:
         """`context` is prepended to the instruction (the edit command puts the current program there)."""
         start = time.monotonic()
-        examples = self.examples_for(instruction, exclude)
+        examples = self.examples_for(instruction, exclude, context)
         msgs = prompts.messages(context + instruction, examples)
         if mode == "scoped":
             result = self._scoped(instruction, msgs)
@@ -247,7 +262,11 @@ def scope_of(text: str) -> Scope:
     # Two lines with the same value share one op, so one of the names is missing from program.names:
     # it is not offered for use, but it is still taken.
     taken = frozenset(
-        s.name for s in parse_source(Source(text, "generated.pcg")).statements if isinstance(s, ast.Param | ast.Assign)
+        s.name
+        for s in parse_source(
+            Source(text + "out cube()\n", "generated.pcg")
+        ).statements  # a comment alone is no program
+        if isinstance(s, ast.Param | ast.Assign)
     )
     return Scope(types, frozenset(n for op, n in program.names.items() if op in dynamic), taken)
 

@@ -120,6 +120,7 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
                 timeout=timeout,
                 grammar=True,
                 local=True,
+                context=CONTEXT,
                 health=lambda: _crashed(proc, log, "while answering"),
             )
         finally:
