@@ -43,6 +43,8 @@ def build(bpy: Any, graph: dict[str, Any]) -> Any:
                 bs.set_input(node, i["socket"], i["value"])
             elif "param" in i:
                 bs.link(group, gin, i["param"], node, i["socket"])
+            elif i.get("if_present"):
+                bs.link_if_present(group, made[i["link"]], i["output"], node, i["socket"])
             elif bs.input_socket(node, i["socket"]).is_multi_input:
                 multi.setdefault(i["socket"], []).append((made[i["link"]], i["output"]))
             else:

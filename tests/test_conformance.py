@@ -238,6 +238,18 @@ RANGE_CASES: list[tuple[str, list[dict[str, Value]]]] = [
 # Fields (issue 16): evaluated per element by the consuming node, compared with Blender 5.0 here and
 # with Blender 4.2 in test_fields_match_blender_4_2 (same tolerances).
 FIELD_CASES = [
+    # Curve radii: Curve to Mesh scales the profile by them (4.2 natively, 5.0 through its Scale),
+    # and resample, trim and fillet carry them as Blender carries point attributes.
+    "curve_to_mesh(set_curve_radius(resample_curve(quadratic_bezier(start=(0, 0, 0), middle=(0.3, 0, 0.8),"
+    " end=(0, 0, 1.4)), 12), radius=1 - index / 14), curve_circle(radius=0.03, resolution=8), fill_caps=true)",
+    "curve_to_mesh(trim_curve(set_curve_radius(resample_curve(curve_line(end=(0, 0, 2)), 5), selection=index > 1,"
+    " radius=2) |> T(1, 0, 0) |> S(2, 2, 2), 0.1, 0.9), curve_circle(radius=0.1, resolution=6))",
+    "curve_to_mesh(join(set_curve_radius(curve_line(), radius=0.5), curve_line(start=(0, 1, 0), end=(1, 1, 0))),"
+    " curve_circle(radius=0.2, resolution=4))",
+    "curve_to_mesh(fillet(set_curve_radius(rectangle(), radius=index * 0.5 + 0.5), radius=0.2, count=3),"
+    " curve_circle(radius=0.05, resolution=4))",
+    "curve_to_mesh(resample_curve(set_curve_radius(curve_circle(resolution=4), radius=index + 1), 9),"
+    " curve_circle(radius=0.1, resolution=4))",
     # A region extruded across a crease: the crease moves by the mean of its faces' normals.
     "set_position(grid(vertices_x=5, vertices_y=3), selection=position.x > 0.4, offset=(0, 0, 0.3)) |> extrude(0.1)",
     "instance(line(count=6, offset=(0, 0, 0.2)), cube(size=(1, 0.2, 0.05)), rotation=(0, 0, index * 25))",

@@ -51,6 +51,7 @@ CASES: dict[str, tuple[str, str]] = {
     "transform-empty-input": (f"join(cube(), {EMPTY} |> T(w, 0, 0))", CUBE),
     "instance-empty-input": (f"join(cube(), instance({EMPTY}, uv_sphere()))", CUBE),
     "set_position-empty-input": (f"join(cube(), set_position({EMPTY}, offset=(w, 0, 0)))", CUBE),
+    "set_curve_radius-empty-input": (f"join(cube(), curve_to_mesh(set_curve_radius({NO_CURVE}, radius=w)))", CUBE),
     "delete-empty-input": (f"join(cube(), delete({EMPTY}, selection=index > 2))", CUBE),
     "translate_instances-empty-input": (
         f"join(cube(), realize(translate_instances({EMPTY}, translation=(w, 0, 0))))",

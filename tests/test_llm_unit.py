@@ -55,7 +55,7 @@ def test_the_embedded_models_prompt_fits_its_window(request_text):
     store = Store.default()
     small = Generator(Client(Endpoint("http://127.0.0.1:1/v1", "m", context=CONTEXT)), store)
     head = prompt.chatml(prompt.messages(request_text, small.examples_for(request_text)))
-    assert (CONTEXT - PROGRAM_ROOM) * CHARS_PER_TOKEN * 0.9 < len(head) <= (CONTEXT - PROGRAM_ROOM) * CHARS_PER_TOKEN
+    assert (CONTEXT - PROGRAM_ROOM) * CHARS_PER_TOKEN * 0.8 < len(head) <= (CONTEXT - PROGRAM_ROOM) * CHARS_PER_TOKEN
     # A window nobody declared takes --example-chars as it is.
     large = Generator(Client(Endpoint("http://127.0.0.1:1/v1", "m")), store, example_chars=14000)
     assert sum(len(e.program) + len(e.instruction) for e in large.examples_for(request_text)) > 12000

@@ -54,7 +54,7 @@ EXPECTED = {
     "scale_instances": "mesh", "rotation.align_euler": "vector", "align_rotation": "vector",
     "random_value": "float", "random_value.vector": "vector", "random_bool": "bool", "random_int": "int",
     "spiral": "curve", "star": "curve", "quadratic_bezier": "curve", "resample_curve": "curve",
-    "trim_curve": "curve",
+    "trim_curve": "curve", "set_curve_radius": "curve",
 }  # fmt: skip
 SCALAR_VECTOR_RESULTS = {"vector.dot", "vector.length", "vector.distance"}
 

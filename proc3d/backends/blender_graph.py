@@ -87,6 +87,49 @@ class GraphBuilder(Generator[None]):
         self.default(op)
         self.nodes[-1]["props"].append({"prop": "input_type", "value": _switch_type(op)})
 
+    def node_curve_to_mesh(self, op: Op) -> None:
+        self.default(op)
+        if _radius_upstream(NODES["curve_to_mesh"].bind(op).curve):
+            node = self.nodes.pop()  # after the nodes it links from
+            node["inputs"].append(self.radius_scale(op))
+            self.nodes.append(node)
+
+    def radius_scale(self, op: Op) -> dict[str, Any]:
+        """Blender 5.0's Curve to Mesh no longer scales the profile by the curve's radius, as 4.2's
+        does: its `Scale` input reads the radius, or 1 where the curve has none (the Radius node
+        would read 0 there). 4.2 has no such socket: the nodes are made, the link only where it is."""
+        col = self.depth[op] - 1
+        top = self.column_height.get(col, 0.0)
+        self.column_height[col] = top + 2 * (_NODE_BASE_HEIGHT + _NODE_GAP)
+        at = (col * _COLUMN_WIDTH, -top if top else 0.0)
+        named, switch = f"{self.ids[op]}_radius", f"{self.ids[op]}_scale"
+        common = {"label": "", "size": (_NODE_WIDTH, _NODE_BASE_HEIGHT), "optional": True}
+        self.nodes.append(
+            {
+                "id": named,
+                "idname": "GeometryNodeInputNamedAttribute",
+                "props": [{"prop": "data_type", "value": "FLOAT"}],
+                "inputs": [{"socket": "Name", "value": "radius"}],
+                "location": (at[0] - _COLUMN_WIDTH / 2, at[1]),
+                **common,
+            }
+        )
+        self.nodes.append(
+            {
+                "id": switch,
+                "idname": "GeometryNodeSwitch",
+                "props": [{"prop": "input_type", "value": "FLOAT"}],
+                "inputs": [
+                    {"socket": "Switch", "link": named, "output": "Exists"},
+                    {"socket": "False", "value": 1.0},
+                    {"socket": "True", "link": named, "output": "Attribute"},
+                ],
+                "location": at,
+                **common,
+            }
+        )
+        return {"socket": "Scale", "link": switch, "output": "Output", "if_present": True}
+
     def default(self, op: Op) -> None:
         nd = NODES[op.name]
         bl = nd.blender
@@ -153,6 +196,20 @@ class GraphBuilder(Generator[None]):
             }
         )
         return {"socket": socket, "link": ident, "output": "Integer"}
+
+
+def _radius_upstream(op: Op) -> bool:
+    """Whether a set_curve_radius may have set the radius of the curve `op` makes."""
+    seen: set[Op] = set()
+    stack = [op]
+    while stack:
+        o = stack.pop()
+        if o.name == "set_curve_radius":
+            return True
+        if o not in seen:
+            seen.add(o)
+            stack.extend(x for x in o.operands if isinstance(x.type, GeometryType))
+    return False
 
 
 def _props(op: Op, nd: NodeDef, bl: Blender) -> list[dict[str, Any]]:

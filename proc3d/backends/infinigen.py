@@ -75,8 +75,10 @@ def _node(n: dict[str, Any], sockets: dict[str, str]) -> dict[str, Any]:
     inputs: list[dict[str, Any]] = []
     multi: dict[Any, list[Code]] = {}
     for i in n["inputs"]:
-        if i.get("fixed"):
-            continue  # hidden inputs at Blender's defaults: Infinigen's style leaves them out
+        if i.get("fixed") or i.get("if_present"):
+            # Hidden inputs at Blender's defaults: Infinigen's style leaves them out. A socket only
+            # newer Blenders have is not in Infinigen's 4.2 (where Curve to Mesh reads the radius).
+            continue
         key = _SOCKET_NAMES.get(i["socket"], i["socket"]) if isinstance(i["socket"], str) else i["socket"]
         if "value" in i:
             inputs.append({"key": key, "value": py(i["value"])})
@@ -120,7 +122,7 @@ def emit(program: Program) -> str:
         example_kwarg=example,
         name=graph["name"],
         params=params,
-        nodes=[_node(n, sockets) for n in graph["nodes"]],
+        nodes=[_node(n, sockets) for n in graph["nodes"] if not n.get("optional")],  # see _node
         output=output,
     )
 

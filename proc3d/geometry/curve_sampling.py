@@ -21,8 +21,19 @@ def _segments(s: Spline) -> tuple[F64, F64]:
     return ends, np.cumsum(np.linalg.norm(ends - starts, axis=1))
 
 
+def _values(s: Spline) -> F64:
+    """The point values sampled along a spline: its positions, and its radii when set (Blender
+    interpolates every point attribute at the same segment and factor)."""
+    return s.points if s.radius is None else np.column_stack([s.points, s.radius])
+
+
+def _spline(s: Spline, values: F64, cyclic: bool) -> Spline:
+    radius = None if s.radius is None else np.ascontiguousarray(values[:, 3])
+    return Spline(np.ascontiguousarray(values[:, :3]), cyclic, s.part, radius)
+
+
 def _at(s: Spline, ends: F64, lengths: F64, at: F64) -> F64:
-    """The points at the lengths `at` along the spline (Blender's sample_at_length)."""
+    """The point values (`_values`) at the lengths `at` along the spline (Blender's sample_at_length)."""
     seg = np.searchsorted(lengths, at, side="right")  # upper_bound: the segment whose end is past
     past = at >= lengths[-1]
     seg = np.where(past, len(lengths) - 1, seg)
@@ -31,7 +42,11 @@ def _at(s: Spline, ends: F64, lengths: F64, at: F64) -> F64:
     with np.errstate(divide="ignore", invalid="ignore"):
         factor = np.where(seg_len > 0, (at - start_len) / np.where(seg_len > 0, seg_len, 1.0), 0.0)
     factor = np.where(past, 1.0, factor)[:, None]
-    a, b = s.points[seg], ends[seg]
+    values, value_ends = s.points, ends
+    if s.radius is not None:
+        r = s.radius
+        values, value_ends = _values(s), np.column_stack([ends, np.concatenate([r[1:], r[:1]]) if s.cyclic else r[1:]])
+    a, b = values[seg], value_ends[seg]
     out: F64 = a + (b - a) * factor
     return out
 
@@ -48,12 +63,12 @@ def resample(geo: GeometrySet, count: int) -> GeometrySet:
 
 def _resample(s: Spline, count: int) -> Spline:
     if len(s.points) < 2 or count == 1:  # Blender: one point, the first
-        return Spline(np.repeat(s.points[:1], count, axis=0), s.cyclic, s.part)
+        return s.kept(np.zeros(count, dtype=np.int64))
     ends, lengths = _segments(s)
     total = float(lengths[-1])
     step = total / (count - (0 if s.cyclic else 1))
     at = np.minimum(total, np.arange(count) * step)
-    return Spline(_at(s, ends, lengths, at), s.cyclic, s.part)
+    return _spline(s, _at(s, ends, lengths, at), s.cyclic)
 
 
 def trim(geo: GeometrySet, start: float, end: float) -> GeometrySet:
@@ -66,7 +81,7 @@ def trim(geo: GeometrySet, start: float, end: float) -> GeometrySet:
 
 def _trim(s: Spline, start: float, end: float) -> Spline:
     if len(s.points) < 2:
-        return Spline(s.points, False, s.part)
+        return s.kept(np.arange(len(s.points)), cyclic=False)
     ends, lengths = _segments(s)
     total = float(lengths[-1])
 
@@ -81,7 +96,7 @@ def _trim(s: Spline, start: float, end: float) -> Spline:
         b = a if end <= start else length_of(end)  # the raw factors are compared
         same = a == b
     if same and b <= a:  # one point
-        return Spline(_at(s, ends, lengths, np.array([a])), False, s.part)
+        return _spline(s, _at(s, ends, lengths, np.array([a])), False)
     if b < a:  # a closed spline, cut across its first point: go on round the loop
         b += total
     # The control points strictly inside (a, b), going round a closed spline a second time.
@@ -91,5 +106,5 @@ def _trim(s: Spline, start: float, end: float) -> Spline:
         marks, index = np.concatenate([marks, marks + total, [2 * total]]), np.concatenate([index, index, [0]])
     inside = index[(marks > a) & (marks < b)]
     ends_at = _at(s, ends, lengths, np.array([a, b if b <= total else b - total]))
-    pts = np.concatenate([ends_at[:1], s.points[inside], ends_at[1:]])
-    return Spline(pts, False, s.part)
+    values = np.concatenate([ends_at[:1], _values(s)[inside], ends_at[1:]])
+    return _spline(s, values, False)

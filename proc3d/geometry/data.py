@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -111,6 +112,18 @@ class Spline:
     points: F64
     cyclic: bool
     part: str = ""  # the named line that made it, as a mesh face's part (the editor colours by it)
+    # Per point, from set_curve_radius; None where it was never set (a sweep's profile is then at
+    # scale 1, as in Blender). Nodes that make points from points carry it as Blender does.
+    radius: F64 | None = None
+
+    def moved(self, points: F64) -> Spline:
+        """The same spline (its points' radii too) at new positions."""
+        return Spline(points, self.cyclic, self.part, self.radius)
+
+    def kept(self, keep: np.ndarray[Any, Any], cyclic: bool | None = None) -> Spline:
+        """The points `keep` selects or indexes, with their radii."""
+        radius = None if self.radius is None else self.radius[keep]
+        return Spline(self.points[keep], self.cyclic if cyclic is None else cyclic, self.part, radius)
 
 
 @dataclass(frozen=True, eq=False)

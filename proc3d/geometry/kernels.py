@@ -269,6 +269,11 @@ def _set_position(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return ops.set_position(a.geometry, a.selection, a.position, a.offset)
 
 
+@kernel("set_curve_radius", size=lambda a: shallow(a.curve))
+def _set_curve_radius(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return ops.set_curve_radius(a.curve, a.selection, a.radius)
+
+
 @kernel("translate_instances", size=lambda a: NOTHING)
 def _translate_instances(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return ops.change_instances(

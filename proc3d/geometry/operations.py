@@ -44,7 +44,7 @@ def transform_matrix(geo: GeometrySet, m: F64) -> GeometrySet:
     mesh = geo.mesh.with_vertices(_apply(geo.mesh.vertices, m)) if geo.mesh is not None else None
     curves = None
     if geo.curves is not None:
-        curves = Curves(tuple(Spline(_apply(s.points, m), s.cyclic, s.part) for s in geo.curves.splines))
+        curves = Curves(tuple(s.moved(_apply(s.points, m)) for s in geo.curves.splines))
     inst = tuple(Instances(i.geometry, np.einsum("ij,kjl->kil", m, i.transforms)) for i in geo.instances)
     return GeometrySet(mesh, curves, inst)
 
@@ -120,12 +120,30 @@ def set_position(geo: GeometrySet, selection: Any, position: Any, offset: Any) -
         flat = moved(curve_point_domain(curves))
         cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
         splines = zip(curves.splines, np.split(flat, cuts), strict=True)
-        curves = Curves(tuple(Spline(p, s.cyclic, s.part) for s, p in splines))
+        curves = Curves(tuple(s.moved(p) for s, p in splines))
     if inst:
         mats = _instance_transforms(inst)
         mats[:, :3, 3] = moved(fields.points(mats[:, :3, 3], "instances"))
         inst = _with_transforms(inst, mats)
     return GeometrySet(mesh, curves, inst)
+
+
+def set_curve_radius(geo: GeometrySet, selection: Any, radius: Any) -> GeometrySet:
+    """Set Curve Radius: each selected curve point's radius. The others keep theirs, or get 0 on a
+    spline that had none (Blender makes the attribute at 0, measured in 4.2 and 5.0)."""
+    curves = geo.curves
+    if curves is None or not curves.splines:
+        return geo
+    domain = curve_point_domain(curves)
+    keep = fields.values(selection, domain, "bool")
+    new = np.broadcast_to(np.asarray(fields.values(radius, domain, "float"), dtype=np.float64), keep.shape)
+    old = np.concatenate([np.zeros(len(s.points)) if s.radius is None else s.radius for s in curves.splines])
+    flat = np.where(keep, new, old)
+    cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
+    splines = zip(curves.splines, np.split(flat, cuts), strict=True)
+    return GeometrySet(
+        geo.mesh, Curves(tuple(Spline(s.points, s.cyclic, s.part, r) for s, r in splines)), geo.instances
+    )
 
 
 def change_instances(geo: GeometrySet, selection: Any, change: Any, local: bool | None) -> GeometrySet:
@@ -448,11 +466,15 @@ def _sweep(path: Spline, profile: Spline, caps: bool) -> Mesh:
     tangents, normals = _frames(path)
     binormals = _cross(tangents, normals)
     px, py, pz = profile.points[:, 0], profile.points[:, 1], profile.points[:, 2]
+    if path.radius is not None:  # the profile at each path point scaled by its radius
+        px, py, pz = (path.radius[:, None] * c[None, :] for c in (px, py, pz))
+    else:
+        px, py, pz = px[None, :], py[None, :], pz[None, :]
     verts = (
         path.points[:, None, :]
-        + px[None, :, None] * normals[:, None, :]
-        + py[None, :, None] * binormals[:, None, :]
-        + pz[None, :, None] * tangents[:, None, :]
+        + px[:, :, None] * normals[:, None, :]
+        + py[:, :, None] * binormals[:, None, :]
+        + pz[:, :, None] * tangents[:, None, :]
     ).reshape(-1, 3)
     sizes, corners, parts = _sweep_topology(len(path.points), path.cyclic, len(profile.points), profile.cyclic, caps)
     return Mesh(verts, sizes, corners, face_part=parts)
@@ -526,7 +548,11 @@ def _fillet_spline(s: Spline, radius: float, count: int, limit: bool) -> Spline:
     arcs = np.where(ok[:, None, None], arcs, p[:, None, :])  # straight or degenerate corners repeat the point
     # An open spline's ends stay single points.
     pts = arcs.reshape(-1, 3) if s.cyclic else np.concatenate([p[:1], arcs[1:-1].reshape(-1, 3), p[-1:]])
-    return Spline(pts, s.cyclic, s.part)
+    radii = None
+    if s.radius is not None:  # an arc's points take its corner's radius (Blender copies point attributes)
+        copies = np.full(n, count + 1) if s.cyclic else np.concatenate([[1], np.full(n - 2, count + 1), [1]])
+        radii = np.repeat(s.radius, copies)
+    return Spline(pts, s.cyclic, s.part, radii)
 
 
 def _cross(a: F64, b: F64) -> F64:
@@ -591,10 +617,7 @@ def delete(geo: GeometrySet, selection: Any, domain: str) -> GeometrySet:
             flat = curve_point_domain(curves)
             gone = fields.values(selection, flat, "bool")
             cuts = np.cumsum([len(s.points) for s in curves.splines])[:-1]
-            kept = [
-                Spline(s.points[~g], s.cyclic, s.part)
-                for s, g in zip(curves.splines, np.split(gone, cuts), strict=True)
-            ]
+            kept = [s.kept(~g) for s, g in zip(curves.splines, np.split(gone, cuts), strict=True)]
             curves = Curves(tuple(s for s in kept if len(s.points)))
     elif domain == "face" and mesh is not None and len(mesh.face_sizes):
         m = mesh

@@ -600,6 +600,21 @@ FIELD_NODES: tuple[NodeDef, ...] = (
         blender=Blender("GeometryNodeSetPosition", output="Geometry"),
     ),
     NodeDef(
+        "set_curve_radius",
+        "fields",
+        "Sets the radius of each selected point of `curve`: `curve_to_mesh` scales its profile by it "
+        "there, so a field tapers a tube. A curve whose radius was never set sweeps at scale 1; once "
+        "set, a point left out of `selection` has radius 0 (Blender's).",
+        (
+            In("curve", CURVE, socket="Curve"),
+            In("radius", FLOAT, socket="Radius", doc="the profile's scale at the point", field=True),
+            _SELECTION,
+        ),
+        CURVE,
+        traits=(Traits(empty_if=("curve",)),),
+        blender=Blender("GeometryNodeSetCurveRadius", output="Curve"),
+    ),
+    NodeDef(
         "delete",
         "fields",
         "Deletes the selected elements of `domain` and what only they used (Blender's Delete Geometry, All).",

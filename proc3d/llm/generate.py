@@ -138,6 +138,8 @@ class Generator:
         if window is None:
             return self.example_chars
         fixed = len(prompts.chatml(prompts.messages(request, [])))
+        turns = len(prompts.chatml([{"role": "user", "content": ""}, {"role": "assistant", "content": "\n"}]))
+        fixed += self.n_examples * turns  # each example's two turns around its text
         return max(0, min(self.example_chars, int((window - PROGRAM_ROOM) * CHARS_PER_TOKEN) - fixed))
 
     def generate(self, instruction: str, mode: str, context: str = "", exclude: str | None = None) -> Result:

@@ -122,6 +122,13 @@ def link(group: Any, source: Any, source_key: str | int, node: Any, key: str | i
     group.links.new(output_socket(source, source_key), input_socket(node, key))
 
 
+def link_if_present(group: Any, source: Any, source_key: str | int, node: Any, key: str) -> None:
+    """A link into a socket one Blender version has and another has not (Curve to Mesh's Scale,
+    new in 5.0): made where the socket is."""
+    if any(sock.identifier == key or sock.name == key for sock in node.inputs):
+        link(group, source, source_key, node, key)
+
+
 def link_all(group: Any, sources: list[tuple[Any, str | int]], node: Any, key: str | int) -> None:
     """Several links into one multi-input socket, kept in the given order."""
     for source, source_key in reversed(sources):  # each new link goes first

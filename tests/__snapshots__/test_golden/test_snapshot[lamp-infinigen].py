@@ -12,10 +12,11 @@ GROUP_NAME = 'lamp'
 PARAMS = {
     'base_radius': {"socket": 'base_radius', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.05, "max": 0.15, "description": "Radius for an upright arm; grows with the arm's reach"},
     'post_height': {"socket": 'post_height', "type": 'NodeSocketFloat', "default": 0.25, "min": 0.1, "max": 0.5, "description": 'Post height'},
-    'rod_radius': {"socket": 'rod_radius', "type": 'NodeSocketFloat', "default": 0.008, "min": 0.004, "max": 0.02, "description": 'Radius of the post and the arm'},
+    'rod_radius': {"socket": 'rod_radius', "type": 'NodeSocketFloat', "default": 0.008, "min": 0.004, "max": 0.02, "description": 'Radius of the post and of the arm where it leaves the post'},
     'arm_length': {"socket": 'arm_length', "type": 'NodeSocketFloat', "default": 0.3, "min": 0.1, "max": 0.5, "description": 'Arm length'},
     'arm_angle': {"socket": 'arm_angle', "type": 'NodeSocketFloat', "default": 35.0, "min": -60.0, "max": 60.0, "description": 'Lean of the arm from vertical in degrees, forwards or backwards'},
-    'elbow_lift': {"socket": 'elbow_lift', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.0, "max": 0.15, "description": 'How far the elbow joint rises above the straight line from post to head'},
+    'elbow_lift': {"socket": 'elbow_lift', "type": 'NodeSocketFloat', "default": 0.05, "min": 0.0, "max": 0.15, "description": "How far the arm's curve is pulled up above the straight line from post to head"},
+    'arm_taper': {"socket": 'arm_taper', "type": 'NodeSocketFloat', "default": 0.6, "min": 0.3, "max": 1.0, "description": "The arm's width at its head, a share of its width at the post"},
     'aim_distance': {"socket": 'aim_distance', "type": 'NodeSocketFloat', "default": 0.35, "min": -0.5, "max": 0.6, "description": 'Where on the desk the shade points, measured forwards from the base'},
     'shade_radius': {"socket": 'shade_radius', "type": 'NodeSocketFloat', "default": 0.08, "min": 0.04, "max": 0.15, "description": 'Shade radius'},
     'shade_depth': {"socket": 'shade_depth', "type": 'NodeSocketFloat', "default": 0.12, "min": 0.05, "max": 0.25, "description": 'Shade depth'},
@@ -55,6 +56,7 @@ def geometry_nodes(nw: NodeWrangler):
             ('NodeSocketFloat', 'arm_length', 0.3),
             ('NodeSocketFloat', 'arm_angle', 35.0),
             ('NodeSocketFloat', 'elbow_lift', 0.05),
+            ('NodeSocketFloat', 'arm_taper', 0.6),
             ('NodeSocketFloat', 'aim_distance', 0.35),
             ('NodeSocketFloat', 'shade_radius', 0.08),
             ('NodeSocketFloat', 'shade_depth', 0.12),
@@ -240,6 +242,7 @@ def geometry_nodes(nw: NodeWrangler):
     )
     n21 = nw.new_node(
         Nodes.Transform,
+        label='joints',
         input_kwargs={
             'Geometry': _out(n20, 'Mesh'),
             'Translation': _out(n1, 'Vector'),
@@ -274,44 +277,59 @@ def geometry_nodes(nw: NodeWrangler):
         attrs={ 'operation': 'ADD' },
     )
     n25 = nw.new_node(
-        Nodes.Transform,
+        'GeometryNodeCurveQuadraticBezier',
+        label='arm_path',
         input_kwargs={
-            'Geometry': _out(n20, 'Mesh'),
-            'Translation': _out(n24, 'Vector'),
-            'Rotation': [0.0, 0.0, 0.0],
-            'Scale': [1.0, 1.0, 1.0],
+            'Resolution': 16,
+            'Start': _out(n1, 'Vector'),
+            'Middle': _out(n24, 'Vector'),
+            'End': _out(n7, 'Vector'),
         },
     )
     n26 = nw.new_node(
-        Nodes.JoinGeometry,
-        label='joints',
+        Nodes.Math,
         input_kwargs={
-            'Geometry': [_out(n25, 'Geometry'), _out(n21, 'Geometry')],
+            0: 1.0,
+            1: group_input.outputs['arm_taper'],
         },
+        attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
     )
     n27 = nw.new_node(
-        Nodes.CurveLine,
-        input_kwargs={
-            'Start': _out(n1, 'Vector'),
-            'End': _out(n24, 'Vector'),
-        },
-        attrs={ 'mode': 'POINTS' },
+        'GeometryNodeInputIndex',
     )
     n28 = nw.new_node(
-        Nodes.CurveLine,
+        Nodes.Math,
         input_kwargs={
-            'Start': _out(n24, 'Vector'),
-            'End': _out(n7, 'Vector'),
+            0: _out(n26, 0),
+            1: _out(n27, 'Index'),
         },
-        attrs={ 'mode': 'POINTS' },
+        attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
     n29 = nw.new_node(
-        Nodes.JoinGeometry,
+        Nodes.Math,
         input_kwargs={
-            'Geometry': [_out(n28, 'Curve'), _out(n27, 'Curve')],
+            0: _out(n28, 0),
+            1: 16.0,
         },
+        attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
     n30 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: 1.0,
+            1: _out(n29, 0),
+        },
+        attrs={ 'operation': 'SUBTRACT', 'use_clamp': False },
+    )
+    n31 = nw.new_node(
+        'GeometryNodeSetCurveRadius',
+        input_kwargs={
+            'Curve': _out(n25, 'Curve'),
+            'Radius': _out(n30, 0),
+            'Selection': True,
+        },
+    )
+    n32 = nw.new_node(
         Nodes.CurveCircle,
         label='rod',
         input_kwargs={
@@ -320,16 +338,16 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'mode': 'RADIUS' },
     )
-    n31 = nw.new_node(
+    n33 = nw.new_node(
         Nodes.CurveToMesh,
         label='arm',
         input_kwargs={
-            'Curve': _out(n29, 'Geometry'),
-            'Profile Curve': _out(n30, 'Curve'),
+            'Curve': _out(n31, 'Curve'),
+            'Profile Curve': _out(n32, 'Curve'),
             'Fill Caps': True,
         },
     )
-    n32 = nw.new_node(
+    n36 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['rod_radius'],
@@ -337,34 +355,34 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n33 = nw.new_node(
+    n37 = nw.new_node(
         Nodes.Mix,
         label='shade_top',
         input_kwargs={
             'A': group_input.outputs['shade_radius'],
-            'B': _out(n32, 0),
+            'B': _out(n36, 0),
             'Factor': group_input.outputs['shade_taper'],
         },
         attrs={ 'data_type': 'FLOAT', 'clamp_factor': True },
     )
-    n34 = nw.new_node(
+    n38 = nw.new_node(
         'GeometryNodeMeshCone',
         input_kwargs={
             'Radius Bottom': group_input.outputs['shade_radius'],
-            'Radius Top': _out(n33, 'Result_Float'),
+            'Radius Top': _out(n37, 'Result_Float'),
             'Depth': group_input.outputs['shade_depth'],
             'Vertices': 32,
             'Side Segments': 1,
         },
         attrs={ 'fill_type': 'NONE' },
     )
-    n35 = nw.new_node(
+    n39 = nw.new_node(
         Nodes.FlipFaces,
         input_kwargs={
-            'Mesh': _out(n34, 'Mesh'),
+            'Mesh': _out(n38, 'Mesh'),
         },
     )
-    n36 = nw.new_node(
+    n40 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['shade_depth'],
@@ -372,33 +390,33 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n37 = nw.new_node(
+    n41 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: _out(n36, 0),
+            0: _out(n40, 0),
             1: 2.0,
         },
         attrs={ 'operation': 'DIVIDE', 'use_clamp': False },
     )
-    n38 = nw.new_node(
+    n42 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': 0.0,
             'Y': 0.0,
-            'Z': _out(n37, 0),
+            'Z': _out(n41, 0),
         },
     )
-    n39 = nw.new_node(
+    n43 = nw.new_node(
         Nodes.Transform,
         label='shade',
         input_kwargs={
-            'Geometry': _out(n35, 'Mesh'),
-            'Translation': _out(n38, 'Vector'),
+            'Geometry': _out(n39, 'Mesh'),
+            'Translation': _out(n42, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n40 = nw.new_node(
+    n44 = nw.new_node(
         Nodes.CombineXYZ,
         input_kwargs={
             'X': group_input.outputs['aim_distance'],
@@ -406,96 +424,96 @@ def geometry_nodes(nw: NodeWrangler):
             'Z': 0.0,
         },
     )
-    n41 = nw.new_node(
+    n45 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n40, 'Vector'),
+            0: _out(n44, 'Vector'),
             1: _out(n7, 'Vector'),
         },
         attrs={ 'operation': 'SUBTRACT' },
     )
-    n42 = nw.new_node(
+    n46 = nw.new_node(
         Nodes.VectorMath,
         label='aim_dir',
         input_kwargs={
-            0: _out(n41, 'Vector'),
+            0: _out(n45, 'Vector'),
         },
         attrs={ 'operation': 'NORMALIZE' },
     )
-    n43 = nw.new_node(
+    n47 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
             0: [0.0, 0.0, -1.0],
-            1: _out(n42, 'Vector'),
+            1: _out(n46, 'Vector'),
         },
         attrs={ 'operation': 'CROSS_PRODUCT' },
     )
-    n44 = nw.new_node(
+    n48 = nw.new_node(
         Nodes.SeparateXYZ,
         input_kwargs={
-            'Vector': _out(n43, 'Vector'),
-        },
-    )
-    n45 = nw.new_node(
-        Nodes.VectorMath,
-        input_kwargs={
-            0: [0.0, 0.0, -1.0],
-            1: _out(n42, 'Vector'),
-        },
-        attrs={ 'operation': 'DOT_PRODUCT' },
-    )
-    n46 = nw.new_node(
-        Nodes.Math,
-        input_kwargs={
-            0: _out(n44, 'Y'),
-            1: _out(n45, 'Value'),
-        },
-        attrs={ 'operation': 'ARCTAN2', 'use_clamp': False },
-    )
-    n47 = nw.new_node(
-        Nodes.Math,
-        label='tilt',
-        input_kwargs={
-            0: _out(n46, 0),
-        },
-        attrs={ 'operation': 'DEGREES', 'use_clamp': False },
-    )
-    n48 = nw.new_node(
-        Nodes.CombineXYZ,
-        input_kwargs={
-            'X': 0.0,
-            'Y': _out(n47, 0),
-            'Z': 0.0,
+            'Vector': _out(n47, 'Vector'),
         },
     )
     n49 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n48, 'Vector'),
+            0: [0.0, 0.0, -1.0],
+            1: _out(n46, 'Vector'),
+        },
+        attrs={ 'operation': 'DOT_PRODUCT' },
+    )
+    n50 = nw.new_node(
+        Nodes.Math,
+        input_kwargs={
+            0: _out(n48, 'Y'),
+            1: _out(n49, 'Value'),
+        },
+        attrs={ 'operation': 'ARCTAN2', 'use_clamp': False },
+    )
+    n51 = nw.new_node(
+        Nodes.Math,
+        label='tilt',
+        input_kwargs={
+            0: _out(n50, 0),
+        },
+        attrs={ 'operation': 'DEGREES', 'use_clamp': False },
+    )
+    n52 = nw.new_node(
+        Nodes.CombineXYZ,
+        input_kwargs={
+            'X': 0.0,
+            'Y': _out(n51, 0),
+            'Z': 0.0,
+        },
+    )
+    n53 = nw.new_node(
+        Nodes.VectorMath,
+        input_kwargs={
+            0: _out(n52, 'Vector'),
             'Scale': 0.017453292519943295,
         },
         attrs={ 'operation': 'SCALE' },
     )
-    n50 = nw.new_node(
+    n54 = nw.new_node(
         Nodes.Transform,
         input_kwargs={
-            'Geometry': _out(n39, 'Geometry'),
+            'Geometry': _out(n43, 'Geometry'),
             'Translation': [0.0, 0.0, 0.0],
-            'Rotation': _out(n49, 'Vector'),
+            'Rotation': _out(n53, 'Vector'),
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n51 = nw.new_node(
+    n55 = nw.new_node(
         Nodes.Transform,
         label='shade_aimed',
         input_kwargs={
-            'Geometry': _out(n50, 'Geometry'),
+            'Geometry': _out(n54, 'Geometry'),
             'Translation': _out(n7, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n52 = nw.new_node(
+    n56 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['shade_radius'],
@@ -503,15 +521,15 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n53 = nw.new_node(
+    n57 = nw.new_node(
         Nodes.MeshUVSphere,
         input_kwargs={
-            'Radius': _out(n52, 0),
+            'Radius': _out(n56, 0),
             'Segments': 16,
             'Rings': 8,
         },
     )
-    n54 = nw.new_node(
+    n58 = nw.new_node(
         Nodes.Math,
         input_kwargs={
             0: group_input.outputs['shade_depth'],
@@ -519,47 +537,47 @@ def geometry_nodes(nw: NodeWrangler):
         },
         attrs={ 'operation': 'MULTIPLY', 'use_clamp': False },
     )
-    n55 = nw.new_node(
+    n59 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
-            0: _out(n42, 'Vector'),
-            'Scale': _out(n54, 0),
+            0: _out(n46, 'Vector'),
+            'Scale': _out(n58, 0),
         },
         attrs={ 'operation': 'SCALE' },
     )
-    n56 = nw.new_node(
+    n60 = nw.new_node(
         Nodes.VectorMath,
         input_kwargs={
             0: _out(n7, 'Vector'),
-            1: _out(n55, 'Vector'),
+            1: _out(n59, 'Vector'),
         },
         attrs={ 'operation': 'ADD' },
     )
-    n57 = nw.new_node(
+    n61 = nw.new_node(
         Nodes.Transform,
         label='bulb',
         input_kwargs={
-            'Geometry': _out(n53, 'Mesh'),
-            'Translation': _out(n56, 'Vector'),
+            'Geometry': _out(n57, 'Mesh'),
+            'Translation': _out(n60, 'Vector'),
             'Rotation': [0.0, 0.0, 0.0],
             'Scale': [1.0, 1.0, 1.0],
         },
     )
-    n58 = nw.new_node(
+    n62 = nw.new_node(
         Nodes.Switch,
         input_kwargs={
             'Switch': group_input.outputs['bulb_on'],
-            'True': _out(n57, 'Geometry'),
+            'True': _out(n61, 'Geometry'),
         },
         attrs={ 'input_type': 'GEOMETRY' },
     )
-    n59 = nw.new_node(
+    n63 = nw.new_node(
         Nodes.JoinGeometry,
         input_kwargs={
-            'Geometry': [_out(n58, 'Output'), _out(n51, 'Geometry'), _out(n31, 'Mesh'), _out(n26, 'Geometry'), _out(n18, 'Geometry'), _out(n13, 'Geometry')],
+            'Geometry': [_out(n62, 'Output'), _out(n55, 'Geometry'), _out(n33, 'Mesh'), _out(n21, 'Geometry'), _out(n18, 'Geometry'), _out(n13, 'Geometry')],
         },
     )
-    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n59, 'Geometry')}, attrs={"is_active_output": True})
+    nw.new_node(Nodes.GroupOutput, input_kwargs={"Geometry": _out(n63, 'Geometry')}, attrs={"is_active_output": True})
 
 
 def apply(obj, **params):
