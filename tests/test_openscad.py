@@ -167,8 +167,9 @@ def test_a_sheet_is_refused_naming_the_node_and_no_file_is_written(tmp_path, cap
     code = main([str(ROOT / "examples" / "lamp.pcg"), "--target", "openscad", "-o", str(out)])
     err = capsys.readouterr().err
     assert code != 0 and not out.exists()
-    assert err.count("error[PCG340]") == 1 and "target openscad cannot express 'cone'" in err
-    assert "lamp.pcg:29:" in err  # the line of the shade
+    # The shade, and the arm tapered by set_curve_radius (OpenSCAD sweeps only a fixed profile).
+    assert err.count("error[PCG340]") == 2 and "target openscad cannot express 'cone'" in err
+    assert "lamp.pcg:32:" in err and "comes from 'set_curve_radius'" in err
 
 
 @pytest.mark.parametrize(

@@ -98,19 +98,19 @@ class GraphBuilder(Generator[None]):
         """Blender 5.0's Curve to Mesh no longer scales the profile by the curve's radius, as 4.2's
         does: its `Scale` input reads the radius, or 1 where the curve has none (the Radius node
         would read 0 there). 4.2 has no such socket: the nodes are made, the link only where it is."""
-        col = self.depth[op] - 1
+        col = self.depth[op] - 1  # both in the column before, one above the other
+        height = _NODE_BASE_HEIGHT + 4 * _SOCKET_HEIGHT
         top = self.column_height.get(col, 0.0)
-        self.column_height[col] = top + 2 * (_NODE_BASE_HEIGHT + _NODE_GAP)
-        at = (col * _COLUMN_WIDTH, -top if top else 0.0)
+        self.column_height[col] = top + 2 * (height + _NODE_GAP)
         named, switch = f"{self.ids[op]}_radius", f"{self.ids[op]}_scale"
-        common = {"label": "", "size": (_NODE_WIDTH, _NODE_BASE_HEIGHT), "optional": True}
+        common = {"label": "", "size": (_NODE_WIDTH, height), "optional": True}
         self.nodes.append(
             {
                 "id": named,
                 "idname": "GeometryNodeInputNamedAttribute",
                 "props": [{"prop": "data_type", "value": "FLOAT"}],
                 "inputs": [{"socket": "Name", "value": "radius"}],
-                "location": (at[0] - _COLUMN_WIDTH / 2, at[1]),
+                "location": (col * _COLUMN_WIDTH, -top if top else 0.0),
                 **common,
             }
         )
@@ -124,7 +124,7 @@ class GraphBuilder(Generator[None]):
                     {"socket": "False", "value": 1.0},
                     {"socket": "True", "link": named, "output": "Attribute"},
                 ],
-                "location": at,
+                "location": (col * _COLUMN_WIDTH, -(top + height + _NODE_GAP)),
                 **common,
             }
         )
