@@ -72,6 +72,8 @@ NODE_CASES = [
     "curve_to_mesh(curve_circle(radius=2, resolution=12), curve_circle(radius=0.3, resolution=6))",
     "curve_to_mesh(curve_line(start=(0, 0, 0), end=(1, 0, 0)), curve_circle(radius=0.3, resolution=5), fill_caps=true)",
     "curve_to_mesh(curve_line(start=(0, 0, 0), end=(0, 0, 2)), rectangle(width=0.2, height=0.1))",
+    # A path straight down: Blender's first normal is +X whichever way a tangent along Z points.
+    "curve_to_mesh(curve_line(start=(0, 0, 2), end=(0, 0, 0)), rectangle(width=0.2, height=0.1))",
     "fill(rectangle(width=2, height=1))",
     "fill(fillet(rectangle(width=2, height=1), radius=0.3, count=5))",
     "fill(rectangle()) |> extrude(0.5)",

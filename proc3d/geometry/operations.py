@@ -417,11 +417,14 @@ def _frames(s: Spline) -> tuple[F64, F64]:
         d[-1] = p[-1] - p[-2]
     d = _bisect_uneven(p, s.cyclic, d)
     tangents = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-30)
-    first = _cross(tangents[0], np.array([0.0, 0.0, 1.0]))
-    if np.linalg.norm(first) < 1e-12:
-        first = _cross(tangents[0], np.array([0.0, 1.0, 0.0]))  # a tangent along Z
-        first = np.array([1.0, 0.0, 0.0]) if np.linalg.norm(first) < 1e-12 else -first
-    first = first / np.linalg.norm(first)
+    # Blender's first normal (calculate_normals_minimum): (t.y, -t.x, 0) normalised, or +X where the
+    # tangent is within 1e-4 of ±Z (|t.x| + |t.y|), whichever way it points.
+    tx, ty = float(tangents[0][0]), float(tangents[0][1])
+    if abs(tx) + abs(ty) < 1e-4:
+        first = np.array([1.0, 0.0, 0.0])
+    else:
+        first = _cross(tangents[0], np.array([0.0, 0.0, 1.0]))
+        first = first / np.linalg.norm(first)
     t = tangents.tolist()
     vx, vy, vz = first.tolist()
     out = [(vx, vy, vz)]
