@@ -12,6 +12,7 @@ import pathlib
 import socket
 import sys
 import tempfile
+from collections.abc import Callable
 from unittest import mock
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
@@ -20,44 +21,55 @@ from proc3d.diagnostics import PCGError, Source
 from proc3d.errors import Entry
 
 
-def _answer_one_piece(listener: socket.socket) -> None:
-    """A server that streams one piece of a completion, then hangs up."""
-    conn, _ = listener.accept()
-    with conn:
-        data = b""
-        while b"\r\n\r\n" not in data:
-            data += conn.recv(65536)
-        head, _, body = data.partition(b"\r\n\r\n")
-        length = next(int(h.split(b":")[1]) for h in head.split(b"\r\n") if h.lower().startswith(b"content-length"))
-        while len(body) < length:
-            body += conn.recv(65536)
-        piece = (
-            b'data: {"id":"x","object":"text_completion","created":1,"model":"m",'
-            b'"choices":[{"index":0,"text":"out","finish_reason":null}]}\n\n'
-        )
-        head = b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nTransfer-Encoding: chunked\r\n\r\n"
-        conn.sendall(head + f"{len(piece):x}\r\n".encode() + piece + b"\r\n")
+def _read_request(conn: socket.socket) -> None:
+    """Reads one HTTP request (head and body) off the connection, so the answer comes after it."""
+    data = b""
+    while b"\r\n\r\n" not in data:
+        data += conn.recv(65536)
+    head, _, body = data.partition(b"\r\n\r\n")
+    length = next(int(h.split(b":")[1]) for h in head.split(b"\r\n") if h.lower().startswith(b"content-length"))
+    while len(body) < length:
+        body += conn.recv(65536)
 
 
-def _answer_nothing(listener: socket.socket) -> None:
-    """A server that streams a completion without a piece of text, as llama.cpp's server answers a
-    prompt that overflows its window."""
-    conn, _ = listener.accept()
-    with conn:
-        data = b""
-        while b"\r\n\r\n" not in data:
-            data += conn.recv(65536)
-        head, _, body = data.partition(b"\r\n\r\n")
-        length = next(int(h.split(b":")[1]) for h in head.split(b"\r\n") if h.lower().startswith(b"content-length"))
-        while len(body) < length:
-            body += conn.recv(65536)
-        events = (
-            b'data: {"id":"x","object":"text_completion","created":1,"model":"m",'
-            b'"choices":[{"index":0,"text":"","finish_reason":"stop"}]}\n\n'
-            b"data: [DONE]\n\n"
+_CHUNK = b'data: {"id":"x","object":"text_completion","created":1,"model":"m","choices":[{"index":0,'
+
+
+def _answer_one_piece(conn: socket.socket) -> None:
+    """Streams one piece of a completion, then hangs up."""
+    piece = _CHUNK + b'"text":"out","finish_reason":null}]}\n\n'
+    head = b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nTransfer-Encoding: chunked\r\n\r\n"
+    conn.sendall(head + f"{len(piece):x}\r\n".encode() + piece + b"\r\n")
+
+
+def _answer_nothing(conn: socket.socket) -> None:
+    """Streams a completion without a piece of text, as llama.cpp's server answers a prompt that
+    overflows its window."""
+    events = _CHUNK + b'"text":"","finish_reason":"stop"}]}\n\ndata: [DONE]\n\n'
+    head = b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nContent-Length: "
+    conn.sendall(head + str(len(events)).encode() + b"\r\n\r\n" + events)
+
+
+def _complete_against(answer: Callable[[socket.socket], None], grammar: str | None = None) -> None:
+    """One completion from a server on 127.0.0.1 that reads the request and answers it with `answer`."""
+    import threading
+
+    from proc3d.llm.client import Client, Endpoint
+
+    def serve(listener: socket.socket) -> None:
+        conn, _ = listener.accept()
+        with conn:
+            _read_request(conn)
+            answer(conn)
+
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        threading.Thread(target=serve, args=(listener,), daemon=True).start()
+        url = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
+        Client(Endpoint(url, "default", timeout=10, retries=0, grammar=grammar is not None)).complete(
+            "a chair", 8, grammar=grammar
         )
-        head = b"HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nContent-Length: "
-        conn.sendall(head + str(len(events)).encode() + b"\r\n\r\n" + events)
 
 
 def _trigger_llm(entry: Entry) -> None:
@@ -103,25 +115,9 @@ def _trigger_llm(entry: Entry) -> None:
         assert dead is not None
         raise dead
     elif entry.kind == "llm-broken":
-        import threading
-
-        with socket.socket() as listener:
-            listener.bind(("127.0.0.1", 0))
-            listener.listen()
-            threading.Thread(target=_answer_one_piece, args=(listener,), daemon=True).start()
-            url = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
-            Client(Endpoint(url, "default", timeout=10, retries=0)).complete("a chair", 8)
+        _complete_against(_answer_one_piece)
     elif entry.kind == "llm-empty":
-        import threading
-
-        with socket.socket() as listener:
-            listener.bind(("127.0.0.1", 0))
-            listener.listen()
-            threading.Thread(target=_answer_nothing, args=(listener,), daemon=True).start()
-            url = f"http://127.0.0.1:{listener.getsockname()[1]}/v1"
-            Client(Endpoint(url, "default", timeout=10, retries=0, grammar=True)).complete(
-                "a chair", 8, grammar='root ::= "x"'
-            )
+        _complete_against(_answer_nothing, grammar='root ::= "x"')
     elif entry.kind == "llm-repair":
         from proc3d.llm.generate import Result, compile_errors, require_compiled
 
