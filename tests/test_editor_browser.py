@@ -362,10 +362,14 @@ def test_generate_with_the_embedded_model_puts_a_compiling_program_on_screen(bro
         page.until("() => window.pcgcEditor.connected")
         page.page.fill("#generate-input", "a table with four legs")
         page.page.click("#generate-button")
-        # The tiny model may answer with curves alone (spirals for a table): drawn as lines.
-        drawn = "() => window.pcgcEditor.triangleCount() + window.pcgcEditor.segmentCount() > 0"
-        page.until(drawn, timeout=600)
+        # The new file's empty program does not compile: no frame until the model's program does.
+        assert page.eval("() => window.pcgcEditor.frames") == 0
+        # What the tiny model draws is its own affair (spirals, or a line of bare points, for a table):
+        # the test asks for its program, compiled, and that program's frame applied to the view.
+        shown = "() => { const e = window.pcgcEditor; return !!(e.lastProgram && e.lastProgram.ok) && e.frames > 0; }"
+        page.until(shown, timeout=600)
         text = page.eval("() => window.pcgcEditor.getText()")
+        assert text.strip() and page.eval("() => window.pcgcEditor.lastProgram.ok") is True
         check_source(Source(text, "generated.pcg"))  # the model's reply, compiled, is what is shown
         assert page.errors == []
     finally:

@@ -38,7 +38,6 @@ const hooks = {
   frames: 0,
   positions: () => (view ? view.positions() : new Float32Array(0)),
   triangleCount: () => (view ? view.triangleCount() : 0),
-  segmentCount: () => (view ? view.segmentCount() : 0), // curve segments drawn as lines
   visibleParts: () => (view ? view.visibleParts() : []),
   setParam: (name, value, options) => panel.input(name, value, options),
   getText: () => editor.getText(),

@@ -322,11 +322,6 @@ export class ShapeView {
     return index ? index.count / 3 : 0;
   }
 
-  segmentCount() {
-    const index = this.curves.geometry.getIndex();
-    return index ? index.count / 2 : 0;
-  }
-
   visibleParts() {
     const names = new Set();
     for (const geometry of [this.mesh.geometry, this.curves.geometry]) {
