@@ -32,8 +32,8 @@ from proc3d.ir.core import Value
 # The lamp's shade is a sheet (a cone without caps): OpenSCAD models solids, so it is refused. The
 # mug's handle is a tube swept along an arc, and OpenSCAD's sweeps are straight lines and circles.
 # The lantern's cage is swept along a mesh's edges (mesh_to_curve), which OpenSCAD has no curve for.
-# The fence and the ottoman vary their copies per element with fields (random heights, positions,
-# normals), which the OpenSCAD writer refuses with PCG340 (only array's per-copy turn is a `for`).
+# The fence's ground and the ottoman's cushion are moved vertex by vertex (set_position), which a
+# solid modeller has no form for (their copies, which vary per element, OpenSCAD writes).
 REFUSED = {"lamp", "mug", "lantern", "fence", "ottoman"}
 SOLIDS = [p for p in EXAMPLES if p.stem not in REFUSED]
 
@@ -188,6 +188,19 @@ def test_a_sheet_is_refused_naming_the_node_and_no_file_is_written(tmp_path, cap
             "extrude(fill(realize(instance(line(), rectangle()))))",
             "'extrude': a curve it takes comes from 'instance', which OpenSCAD cannot hold as a curve",
         ),
+        # Fields: OpenSCAD's points have no normal; indices restart per component, which one list
+        # of points cannot show; copies of two instance nodes have no one body to draw.
+        ("instance(grid(), cube(), scale=normal)", "'instance': it reads the normal of a point"),
+        (
+            "instance(join(line(), curve_line()), cube(), rotation=(0, 0, index * 10))",
+            "'instance': its points are mesh vertices and curve points",
+        ),
+        (
+            "rotate_instances(join(instance(line(), cube()), instance(grid(), cube())), rotation=(0, 0, 9))",
+            "'rotate_instances': its copies come from 'join'",
+        ),
+        ('delete(join(instance(line(), cube()), cube()), domain="instance")', "joined with other geometry"),
+        ("set_position(cube(), offset=(0, 0, 1))", "'set_position': it moves the vertices"),
     ],
 )
 def test_inexpressible_nodes_get_pcg340(expr, what):
@@ -464,6 +477,97 @@ def test_curves_are_data_openscad_computes_as_the_evaluator(tmp_path, text, sett
     src = tmp_path / "curves.pcg"
     src.write_text(text + "\n")
     scad = emit(src, tmp_path)
+    for values in settings:
+        defines = [a for k, v in values.items() for a in ("-D", f"{k}={scad_literal(v)}")]
+        assert_same_solid(reference(src, values), render(scad, *defines)[:2], f"{text} at {values}")
+
+
+def test_blenders_hash_is_computed_by_openscad_bit_for_bit(tmp_path):
+    """The random helpers (lookup3 in uint32 arithmetic, float32 steps) give exactly the numbers
+    of proc3d.ir.blender_hash, itself checked against bpy: seeds stay sliders in OpenSCAD."""
+    import random
+
+    from proc3d.backends.openscad.helpers import helper_text
+    from proc3d.ir import blender_hash as bh
+
+    rng = random.Random(16)
+    cases = [(rng.randint(-10000, 10000), rng.randint(0, 100000)) for _ in range(150)] + [(0, 0), (-1, 2**31 - 1)]
+    lines = [helper_text(["pcg_hash", "pcg_random_float", "pcg_random_vector", "pcg_random_bool"])]
+    for seed, ident in cases:
+        f, v = bh.random_float(-0.3, 2.7, ident, seed), bh.random_vector((-1, 0, 2), (1, 5, 3), ident, seed)
+        b = "true" if bh.random_bool(0.4, ident, seed) else "false"
+        checks = (
+            f"pcg_hash([{seed}, {ident}]) == {bh.hash_uint(seed % 2**32, ident)}",
+            f"pcg_hash([{ident}, {seed}, 2]) == {bh.hash_uint(ident, seed % 2**32, 2)}",
+            f"pcg_random_float(-0.3, 2.7, {ident}, {seed}) == {f!r}",
+            f"pcg_random_vector([-1, 0, 2], [1, 5, 3], {ident}, {seed}) == [{', '.join(repr(c) for c in v)}]",
+            f"pcg_random_bool(0.4, {ident}, {seed}) == {b}",
+        )
+        lines.append(f'echo("{seed},{ident}", {" && ".join(checks)});')
+    scad = tmp_path / "hash.scad"
+    scad.write_text("\n".join(lines) + "\n")
+    done = subprocess.run([openscad(), "-o", str(tmp_path / "hash.echo"), str(scad)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    echoed = [line for line in (tmp_path / "hash.echo").read_text().splitlines() if line.startswith("ECHO")]
+    assert len(echoed) == len(cases)
+    wrong = [line for line in echoed if not line.endswith(", true")]
+    assert wrong == []
+
+
+# Per-copy variation (fields) as OpenSCAD `for` loops over the copies, each program at its defaults
+# and with its sliders moved (counts to 0 among them). Each source of points is here, since a field
+# of the index needs the points in Blender's order.
+FIELD_PROGRAMS = [
+    (
+        "in n = 9 [0, 30]\nin turn = 20.0 [0, 90]\n"
+        "out instance(line(n, offset=(0.3, 0, 0)), cube(size=(0.2, 0.05, 0.1)), rotation=(0, 0, index * turn),"
+        " scale=(1, 1, 1 + index * 0.2), selection=index % 3 != 1) |> realize",
+        [{}, {"n": 0}, {"n": 2, "turn": 45.0}],
+    ),
+    (
+        "in seed = 3 [0, 100]\nin k = 5 [2, 9]\n"
+        "out instance(grid(2, 1, k, 3), cube(size=0.15), rotation=random_value((0, 0, 0), (0, 30, 90), seed=seed),"
+        " selection=random_bool(0.7, seed=seed + 1)) |> realize",
+        [{}, {"seed": 57, "k": 2}],
+    ),
+    (
+        "in n = 7 [3, 20]\nin f = 1.0 [0, 1]\n"
+        "out instance(circle(1, n), cube(size=(0.4, 0.05, 0.1)) |> T(0.2, 0, 0),"
+        " rotation=align_rotation(position, factor=f)) |> realize",
+        [{}, {"n": 3, "f": 0.4}],
+    ),
+    (
+        "in seed = 1 [0, 50]\n"
+        "out instance(fillet(rectangle(2, 1), 0.3, 2), cube(size=0.1), scale=(1, 1, 1 + index * 0.3),"
+        " rotation=(0, 0, random_int(0, 3, seed=seed) * 30)) |> realize",
+        [{}, {"seed": 9}],
+    ),
+    (
+        "in n = 6 [1, 12]\n"
+        "out instance(join(star(n, 0.5, 1) |> T(0, 0, 1), spiral(8, 1)), ico_sphere(0.06, 1),"
+        " scale=0.5 + index * 0.05) |> realize",
+        [{}, {"n": 3}],
+    ),
+    (
+        "in local = true\nin twist = 12.0 [0, 45]\n"
+        "rows = instance(line(6, offset=(0, 0, 0.2)), cube(size=(1, 0.1, 0.05)), rotation=(10, 0, 0)) |> T(0.5, 0, 0)\n"
+        "turned = rotate_instances(rows, rotation=(0, index * twist, index * twist), pivot=(0.3, 0, 0),"
+        " local_space=local)\n"
+        "moved = translate_instances(turned, translation=(0.1 * index, 0, 0), local_space=local, selection=index > 1)\n"
+        "grown = scale_instances(moved, scale=(1, 1 + index * 0.3, 1), center=position * 0.1, local_space=local)\n"
+        'kept = delete(grown, selection=index == 2, domain="instance")\n'
+        "out realize(rotate_instances(kept, rotation=(0, 0, index * 5)))",
+        [{}, {"local": False}, {"twist": 40.0}],
+    ),
+]
+
+
+@pytest.mark.parametrize(("text", "settings"), FIELD_PROGRAMS, ids=[f"fields{i}" for i in range(len(FIELD_PROGRAMS))])
+def test_fields_are_loops_openscad_computes_as_the_evaluator(tmp_path, text, settings):
+    src = tmp_path / "fields.pcg"
+    src.write_text(text + "\n")
+    scad = emit(src, tmp_path)
+    assert "for (pcg_m = " in scad.read_text()
     for values in settings:
         defines = [a for k, v in values.items() for a in ("-D", f"{k}={scad_literal(v)}")]
         assert_same_solid(reference(src, values), render(scad, *defines)[:2], f"{text} at {values}")

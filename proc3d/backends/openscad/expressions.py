@@ -2,13 +2,19 @@
 
 A value used more than once, or named in the program, becomes a variable of the Hidden section
 (`var_name`, `var_rhs`); the inputs of a result that jumps (a floor, a comparison) are rounded to
-float32 as Blender holds them (the package docstring)."""
+float32 as Blender holds them (the package docstring).
+
+A field (a value per element) has an expression only inside the `for` over the elements that
+evaluates it (copies.py): a `Scope` names that loop's index and position, and a field's expression
+is written afresh in each scope, never hoisted. Random values are Blender's hash computed by the
+helpers (`pcg_hash`, in uint32 arithmetic without bitwise operators), so a seed stays a slider."""
 
 from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import cast
 
@@ -19,7 +25,7 @@ from proc3d.ir import ranges
 from proc3d.ir.core import Op, Program, Value
 from proc3d.ir.schema import Bound
 from proc3d.ir.table import NODES
-from proc3d.ir.types import VECTOR, GeometryType, is_field
+from proc3d.ir.types import VECTOR, GeometryType, is_field, single
 
 # ── literals ─────────────────────────────────────────────────────────────────────────────────
 
@@ -114,8 +120,31 @@ TEMPLATES: dict[str, tuple[str, bool]] = {
     "logic.not": ("!{a}", True),
 }
 NO_EXPRESSION = "no OpenSCAD expression for this node yet"
-FIELD = "compile with --unsupported warn to bake the copies into a polyhedron, or give one value for every copy"
+FIELD = (
+    "OpenSCAD evaluates fields on the copies of instance, translate/rotate/scale_instances and "
+    'delete(domain="instance"); elsewhere give one value, or bake with --unsupported warn where the inputs '
+    "are constant"
+)
+NORMAL = "compute the direction from position (align_rotation(position) faces copies outward on a circle)"
 INT_MODES = {"truncate": "pcg_trunc({})", "round": "floor({} + 0.5)", "floor": "floor({})", "ceil": "ceil({})"}
+
+
+@dataclass(frozen=True)
+class Scope:
+    """The loop a field is evaluated in: its element's index and position, and what the elements
+    are (for a refusal's message)."""
+
+    index: str
+    position: str
+    elements: str
+
+
+RANDOM = {
+    "random_value": "pcg_random_float",
+    "random_value.vector": "pcg_random_vector",
+    "random_bool": "pcg_random_bool",
+}
+AXES = {"x": 0, "y": 1, "z": 2}
 
 
 @dataclass(frozen=True)
@@ -167,6 +196,20 @@ class ExpressionWriter:
         self.var_rhs: dict[Op, str] = {}
         self.cache: dict[Op, Expr] = {}
         self.f32 = self._f32_cone()
+        self.scope: Scope | None = None
+        self.scoped: dict[Op, Expr] = {}  # the fields written in the current scope
+        self.evaluator: Op | None = None  # the node whose scope it is: a refusal inside is its own
+
+    @contextmanager
+    def evaluating_in(self, scope: Scope, evaluator: Op) -> Iterator[None]:
+        """Write fields as `evaluator` evaluates them in `scope` (a loop over elements) while the
+        block runs."""
+        outer = self.scope, self.scoped, self.evaluator
+        self.scope, self.scoped, self.evaluator = scope, {}, evaluator
+        try:
+            yield
+        finally:
+            self.scope, self.scoped, self.evaluator = outer
 
     def _f32_cone(self) -> set[Op]:
         cone: set[Op] = set()
@@ -226,19 +269,58 @@ class ExpressionWriter:
         return e.text if e.atomic else f"({e.text})"
 
     def expr(self, op: Op) -> Expr:
+        if is_field(op.type):
+            return self._field(op)
         if op in self.cache:
             return self.cache[op]
-        e = self._expr(op)
-        if op in self.f32 and not op.is_const:
-            fn = "pcg_f32v" if op.type == VECTOR else "pcg_f32"
-            self.use(fn)
-            e = Expr(f"{fn}({e.text})", True)
+        e = self._rounded(op, self._expr(op))
         if op.name not in ("const", "param") and (op in self.program.names or self.uses[op] > 1):
             name = self.values(self.program.names.get(op) or f"v{self.order.get(op, len(self.var_name))}")
             self.var_name[op], self.var_rhs[op] = name, e.text
             e = Expr(name, True)
         self.cache[op] = e
         return e
+
+    def _rounded(self, op: Op, e: Expr) -> Expr:
+        if op in self.f32 and not op.is_const:
+            fn = "pcg_f32v" if single(op.type) == VECTOR else "pcg_f32"
+            self.use(fn)
+            return Expr(f"{fn}({e.text})", True)
+        return e
+
+    def _field(self, op: Op) -> Expr:
+        """A field's expression in the current scope: inline, since it changes with the element."""
+        if self.scope is None:
+            raise UnsupportedError(op, "it is a value per element (a field), which this writer has no form for", FIELD)
+        if op not in self.scoped:
+            self.scoped[op] = self._rounded(op, self._field_input(op) or self._expr(op))
+        return self.scoped[op]
+
+    def _field_input(self, op: Op) -> Expr | None:
+        scope, n = self.scope, op.name
+        assert scope is not None
+        if n == "index":
+            return Expr(scope.index, True)
+        if n == "position":
+            return Expr(scope.position, True)
+        if n == "normal":  # one op for every use of `normal`: the refusal is at the node reading it
+            why = f"it reads the normal of {scope.elements}, which OpenSCAD's data does not hold"
+            raise UnsupportedError(self.evaluator or op, why, NORMAL)
+        if n in RANDOM:  # the helpers take (…, id, seed), as blender_hash does
+            a = inputs(op)
+            self.use(RANDOM[n])
+            first = (a.probability,) if n == "random_bool" else (a.min, a.max)
+            return self.call(RANDOM[n], [*first, a.id, a.seed])
+        if n == "rotation.align_euler":
+            return Expr(f"{self.align(op)} * PI / 180", False)
+        return None
+
+    def align(self, op: Op) -> str:
+        """Align Euler to Vector, in degrees (the helper's unit)."""
+        a = inputs(op)
+        self.use("pcg_align_euler")
+        args = (self.degrees(a.rotation), self.arg(a.factor), self.arg(a.vector), str(AXES[str(op.attr("axis"))]))
+        return f"pcg_align_euler({', '.join(args)})"
 
     def _expr(self, op: Op) -> Expr:
         n = op.name
@@ -320,6 +402,8 @@ class ExpressionWriter:
             )
         if op.name == "math.radians":
             return self.arg(inputs(op).a)
+        if op.name == "rotation.align_euler":
+            return self.align(op)
         if op.name == "vector.scale":
             scaled = inputs(op)
             if scaled.s.is_const and scaled.s.value == DEG2RAD:

@@ -32,6 +32,7 @@ HINTS = {
     "hull": "hull solids (a cube, a sphere, an extrusion), or take the hull of points in Blender",
     "statement": "--unsupported warn bakes it where its inputs are constant (docs/targets.md: what OpenSCAD writes)",
     "ico": "write the subdivisions as a number; OpenSCAD bakes the icosphere into a polyhedron",
+    "copies": "change the copies of each instance node before joining them",
 }
 
 # Why a user of an input in each role is refused, the input's node named.
@@ -39,4 +40,5 @@ ROLES = {
     "curve": "a curve it takes comes from '{node}', which OpenSCAD cannot hold as a curve",
     "faces": "its faces come from '{node}', and OpenSCAD extrudes only fills, grids and filled circles",
     "points": "it instances on the points of '{node}', which OpenSCAD has only for lines, grids, circles and curves",
+    "copies": "its copies come from '{node}', and OpenSCAD changes the copies of one instance node at a time",
 }

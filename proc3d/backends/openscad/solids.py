@@ -7,7 +7,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from proc3d.backends.openscad.curves import CurveWriter, passed_on, runs_counter_clockwise
+from proc3d.backends.openscad.copies import CopyWriter
+from proc3d.backends.openscad.curves import passed_on, runs_counter_clockwise
 from proc3d.backends.openscad.expressions import Expr, inputs, is_const
 from proc3d.backends.openscad.names import BUILTIN_MODULES, KEYWORDS, Namer
 from proc3d.backends.openscad.refusals import HINTS, UnsupportedError
@@ -42,7 +43,7 @@ def wrap(head: str, body: list[Stmt]) -> list[Stmt]:
     return [Stmt(head, tuple(body))] if body else []
 
 
-class SolidWriter(CurveWriter):
+class SolidWriter(CopyWriter):
     """The solids of one program: statements, and the modules of its named parts."""
 
     def __init__(self, program: Program) -> None:
@@ -103,6 +104,10 @@ class SolidWriter(CurveWriter):
             body = self.solid(a.geometry)
             prefix = self.placement(a.translation, a.rotation, a.scale)
             return wrap(prefix, body) if prefix else body
+        if self.written_as_copies(op):  # copies that differ: each drawn by its own matrix
+            copies = self.copies(op)
+            body = self.solid(inputs(copies.root).instance)
+            return wrap(f"for (pcg_m = {copies.matrices}) multmatrix(pcg_m)", body)
         if n == "instance":
             body = self.solid(a.instance)
             if not body:
@@ -180,6 +185,12 @@ class SolidWriter(CurveWriter):
             return [Stmt("hull()", tuple(body))] if len(body) > 1 else wrap("hull()", body)
         if n in ("grid", "circle", "fill"):
             raise UnsupportedError(op, "a flat surface has no volume", HINTS["surface"], bakeable=False)
+        if n == "set_position":
+            why = "it moves the vertices of a mesh one by one, and OpenSCAD builds solids whole"
+            raise UnsupportedError(op, why, HINTS["statement"])
+        if n == "delete":  # of instances it is a list of copies (copies.py); of a mesh, elements
+            why = f"it deletes a mesh's {op.attr('domain')}s one by one, and OpenSCAD builds solids whole"
+            raise UnsupportedError(op, why, HINTS["statement"])
         raise UnsupportedError(op, "OpenSCAD has no statement for it yet", HINTS["statement"])
 
     def placement(self, t: Op, r: Op, s: Op) -> str:

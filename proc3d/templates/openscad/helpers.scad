@@ -284,3 +284,106 @@ function pcg_trim_curve(c, start, end) = [for (sp = c) let(p = sp[0], cyclic = s
         inside = [for (turn = cyclic ? [0, 1] : [0]) for (i = [0 : len(p) - 1])
             let(t = marks[i] + turn * total) if (t > a && t < b) p[i]])
     [concat([pcg_at_length(p, cyclic, L, a)], inside, [pcg_at_length(p, cyclic, L, b > total ? b - total : b)]), false]];
+
+//@ pcg_xor:
+// uint32 exclusive or, a bit at a time: OpenSCAD 2021 has no bitwise operators, and its doubles
+// hold every uint32 exactly.
+function pcg_xor(a, b, bit = 1, acc = 0) = bit > 2147483648 ? acc
+    : pcg_xor(a, b, bit * 2, acc + (floor(a / bit) % 2 != floor(b / bit) % 2 ? bit : 0));
+
+//@ pcg_hash: pcg_xor
+// Blender's noise::hash of one to three keys (Bob Jenkins' lookup3 final mix) in uint32
+// arithmetic: a rotation and a wrapping subtraction written with exact multiples of powers of 2.
+function pcg_hash(keys) = let(
+    m = 4294967296,
+    u = function(k) (k % m + m) % m,
+    rot = function(x, k) (x % pow(2, 32 - k)) * pow(2, k) + floor(x / pow(2, 32 - k)),
+    mix = function(x, y, z, k) (pcg_xor(x, y) - rot(z, k) + m) % m,
+    init = (3735928559 + 13 + 4 * len(keys)) % m,
+    a0 = (init + u(keys[0])) % m,
+    b0 = len(keys) > 1 ? (init + u(keys[1])) % m : init,
+    c0 = len(keys) > 2 ? (init + u(keys[2])) % m : init,
+    c1 = mix(c0, b0, b0, 14), a1 = mix(a0, c1, c1, 11), b1 = mix(b0, a1, a1, 25),
+    c2 = mix(c1, b1, b1, 16), a2 = mix(a1, c2, c2, 4), b2 = mix(b1, a2, a2, 14),
+    c3 = mix(c2, b2, b2, 24))
+    c3;
+
+//@ pcg_hash_float: pcg_hash pcg_f32
+// noise::hash_to_float: the hash as a float32 over 2^32 (exact: a power of two).
+function pcg_hash_float(keys) = pcg_f32(pcg_hash(keys)) / 4294967296;
+
+//@ pcg_random_float: pcg_hash_float pcg_f32
+// Random Value, Float, bit for bit: every step in float32 as Blender computes it.
+function pcg_random_float(lo, hi, id, seed) =
+    let(l = pcg_f32(lo), h = pcg_f32(hi)) pcg_f32(pcg_f32(pcg_hash_float([seed, id]) * pcg_f32(h - l)) + l);
+
+//@ pcg_random_vector: pcg_hash_float pcg_f32
+// Random Value, Vector: component k hashes (seed, id, k).
+function pcg_random_vector(lo, hi, id, seed) = [for (k = [0 : 2])
+    let(l = pcg_f32(lo[k]), h = pcg_f32(hi[k])) pcg_f32(pcg_f32(pcg_hash_float([seed, id, k]) * pcg_f32(h - l)) + l)];
+
+//@ pcg_random_bool: pcg_hash_float pcg_f32
+// Random Value, Boolean: the hash of (id, seed) at most the probability.
+function pcg_random_bool(p, id, seed) = pcg_hash_float([id, seed]) <= pcg_f32(p);
+
+//@ pcg_euler:
+// Blender's Euler XYZ (degrees) as a 3×3 matrix: Rz · Ry · Rx.
+function pcg_euler(r) = let(cx = cos(r[0]), cy = cos(r[1]), cz = cos(r[2]), sx = sin(r[0]), sy = sin(r[1]), sz = sin(r[2]))
+    [[cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz],
+     [cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz],
+     [-sy, sx * cy, cx * cy]];
+
+//@ pcg_affine:
+// A 4×4 matrix from a 3×3 linear part and a translation.
+function pcg_affine(l, t) = [[l[0][0], l[0][1], l[0][2], t[0]], [l[1][0], l[1][1], l[1][2], t[1]],
+    [l[2][0], l[2][1], l[2][2], t[2]], [0, 0, 0, 1]];
+
+//@ pcg_trs: pcg_euler pcg_affine
+// An instance's transform: translate, rotate (degrees), scale, as Instance on Points sets it.
+function pcg_trs(t, r, s) = let(e = pcg_euler(r))
+    pcg_affine([for (i = [0 : 2]) [for (j = [0 : 2]) e[i][j] * s[j]]], t);
+
+//@ pcg_origin:
+// Where an instance is: its transform's translation.
+function pcg_origin(m) = [m[0][3], m[1][3], m[2][3]];
+
+//@ pcg_about: pcg_affine
+// T(c) · L · T(-c): a linear map about a point.
+function pcg_about(c, l) = pcg_affine(l, c - l * c);
+
+//@ pcg_axis_angle:
+// Rodrigues' rotation matrix about a unit axis, the angle in degrees.
+function pcg_axis_angle(k, angle) = let(x = k[0], y = k[1], z = k[2], c = cos(angle), s = sin(angle), t = 1 - c)
+    [[c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+     [x * y * t + z * s, c + y * y * t, y * z * t - x * s],
+     [x * z * t - y * s, y * z * t + x * s, c + z * z * t]];
+
+//@ pcg_rotate_copy: pcg_euler pcg_about pcg_axis_angle pcg_origin
+// Rotate Instances on one transform m (node_geo_instances_rotate.cc): in local space it turns about
+// the instance's own normalized axes, X then Y then Z, about the pivot carried by the instance;
+// else by the Euler rotation about the pivot. The turn goes on the world side either way.
+function pcg_rotate_copy(m, r, pivot, local) =
+    let(l = [for (i = [0 : 2]) [m[i][0], m[i][1], m[i][2]]],
+        col = function(j) let(v = [l[0][j], l[1][j], l[2][j]]) v / max(norm(v), 1e-30),
+        turn = local ? pcg_axis_angle(col(2), r[2]) * pcg_axis_angle(col(1), r[1]) * pcg_axis_angle(col(0), r[0])
+                     : pcg_euler(r),
+        at = local ? l * pivot + pcg_origin(m) : pivot)
+    pcg_about(at, turn) * m;
+
+//@ pcg_align_euler: pcg_euler pcg_axis_angle
+// Align Euler to Vector, pivot Auto (node_fn_align_euler_to_vector.cc), degrees in and out: the
+// rotation turned by `factor` of the way so that its local axis (0, 1, 2) points along v, and
+// mat3_normalized_to_eul's choice of the smaller of its two solutions.
+function pcg_align_euler(r, factor, v, axis) = norm(v) == 0 ? r : let(
+    old = pcg_euler(r),
+    from = [old[0][axis], old[1][axis], old[2][axis]],
+    to = v / norm(v),
+    k0 = cross(from, to),
+    k1 = norm(k0) != 0 ? k0 : norm(cross(from, [1, 0, 0])) != 0 ? cross(from, [1, 0, 0]) : cross(from, [0, 1, 0]),
+    full = from * to >= 0 ? 2 * asin(min(1, norm(from - to) / 2)) : 180 - 2 * asin(min(1, norm(-from - to) / 2)),
+    m = pcg_axis_angle(k1 / norm(k1), factor * full) * old,
+    cy = sqrt(m[0][0] * m[0][0] + m[1][0] * m[1][0]),
+    e1 = cy > 16 * 1.1920929e-07 ? [atan2(m[2][1], m[2][2]), atan2(-m[2][0], cy), atan2(m[1][0], m[0][0])]
+        : [atan2(-m[1][2], m[1][1]), atan2(-m[2][0], cy), 0],
+    e2 = cy > 16 * 1.1920929e-07 ? [atan2(-m[2][1], -m[2][2]), atan2(-m[2][0], -cy), atan2(-m[1][0], -m[0][0])] : e1)
+    abs(e1[0]) + abs(e1[1]) + abs(e1[2]) > abs(e2[0]) + abs(e2[1]) + abs(e2[2]) ? e2 : e1;

@@ -193,7 +193,7 @@ def build():
     set_prop(n6, 'operation', 'ADD')
     set_prop(n6, 'use_clamp', False)
     set_input(n6, 2, 0.0)
-    set_input(n6, 0, 1.0)
+    set_input(n6, 0, 1.5)
     link(group, n5, 'X', n6, 1)
     n7 = new_node(group, 'ShaderNodeCombineXYZ', '', (1040.0, 0.0))
     set_input(n7, 'X', 1.0)

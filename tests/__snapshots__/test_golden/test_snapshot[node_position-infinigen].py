@@ -95,7 +95,7 @@ def geometry_nodes(nw: NodeWrangler):
     n6 = nw.new_node(
         Nodes.Math,
         input_kwargs={
-            0: 1.0,
+            0: 1.5,
             1: _out(n5, 'X'),
         },
         attrs={ 'operation': 'ADD', 'use_clamp': False },
