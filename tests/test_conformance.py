@@ -305,6 +305,16 @@ FIELD_CASES = [
     ' domain="spline"))',
     "curve_to_mesh(delete(curve_circle(resolution=8), selection=index % 3 == 0))",
     'delete(instance(line(count=5), cube(size=0.2)), selection=index == 1 or index == 3, domain="instance")',
+    # Curve to Points: the points, and the rotation they keep (+Z along the curve, +X along its
+    # normal) read after a transform, a join with points that have none (0) and a set_position.
+    "instance(curve_to_points(quadratic_bezier(6, middle=(0.5, 2, 1)), 7), cube(size=(0.3, 0.1, 0.05)),"
+    " rotation=rotation)",
+    "instance(curve_to_points(curve_circle(radius=1.5, resolution=8), 12), cone(vertices=4), rotation=rotation)",
+    "set_position(curve_to_points(spiral(8, 1.5, 1, 0.5, 1), 9), offset=rotation * 0.1)",
+    "instance(join(curve_to_points(star(5), 10) |> T(0, 0, 1), line(count=3)), cube(size=0.1),"
+    " rotation=rotation + (0, 0, 10))",
+    "instance(curve_to_points(join(curve_line(end=(0, 1, 1)), rectangle() |> T(2, 0, 0)), 5), cube(size=0.1),"
+    " rotation=rotation, scale=(1, 2, 0.5))",
 ]
 
 

@@ -82,6 +82,16 @@ def test_did_you_mean_for_keywords_names_and_nodes():
     assert "did you mean 'cube'?" in helps
 
 
+def test_a_signature_hint_shows_an_implicit_input_as_the_field_it_reads():
+    import proc3d
+
+    # random_value's ID has no default: left out, it is each element's index (found by the fuzzer).
+    with pytest.raises(PCGError) as err:
+        proc3d.check("out realize(random_value(grid(), cube(), scale=(1, 1, 2)))\n")
+    [d] = err.value.diagnostics
+    assert d.code == "PCG013" and d.help is not None and d.help.endswith(", seed=0, id=index)")
+
+
 def test_caret_width_and_tabs():
     src = Source("x =\tcube(size=zz)\nout x\n", "t.pcg")
     d = Diagnostic("PCG010", "unknown name 'zz'", Span(1, 15, 1, 17), None)

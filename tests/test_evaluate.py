@@ -7,6 +7,7 @@ import pytest
 from conftest import ROOT, check
 
 import proc3d
+from proc3d.geometry import fields
 from proc3d.geometry.evaluate import Evaluator, evaluate
 from proc3d.geometry.kernels import KERNELS
 from proc3d.ir.table import NODES
@@ -20,7 +21,9 @@ def test_every_geometry_node_has_a_kernel_or_a_lowering():
     geometry = {
         n.name
         for n in NODES.values()
-        if (isinstance(n.result, GeometryType) or n.fold is None) and n.category != "field input"
+        if (isinstance(n.result, GeometryType) or n.fold is None)
+        and n.category != "field input"
+        and n.name not in fields.INPUTS  # the stored rotation, which the PCG name `rotation` reads
     }
     missing = {n for n in geometry if n not in KERNELS and NODES[n].lowering is None}
     assert missing == set()

@@ -65,6 +65,7 @@ CASES: dict[str, tuple[str, str]] = {
     "curve_to_mesh-empty-input": (f"join(cube(), curve_to_mesh({NO_CURVE}, rectangle()))", CUBE),
     "resample_curve-empty-input": (f"join(cube(), curve_to_mesh(resample_curve({NO_CURVE}, 4), rectangle()))", CUBE),
     "trim_curve-empty-input": (f"join(cube(), curve_to_mesh(trim_curve({NO_CURVE}, w), rectangle()))", CUBE),
+    "curve_to_points-empty-input": (f"join(cube(), curve_to_points({NO_CURVE}, 4))", CUBE),
     "boolean[difference]-empty-input": (f"join(cube(), difference({EMPTY}, uv_sphere()))", CUBE),
     "boolean[intersect]-empty-input": (f"join(cube(), intersect(uv_sphere(), {EMPTY}))", CUBE),
     "flip_faces-empty-input": (f"join(cube(), flip_faces({EMPTY}))", CUBE),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pathlib
 import random
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import pytest
 from conftest import EXAMPLES, ROOT
@@ -208,5 +208,13 @@ def test_one_lowering_serves_every_target(path: pathlib.Path) -> None:
 
     source = Source(path.read_text(), str(path))
     lowered = lower_source(source)
+
+    def output(compile: Callable[[], tuple[object, object]]) -> object:
+        try:
+            return compile()[1]
+        except PCGError as err:  # a target that refuses the program refuses it the same way
+            return err.render()
+
     for target in backends.available():
-        assert compile_lowered(lowered, target)[1] == compile_program(source, target)[1], target
+        alone = output(lambda t=target: compile_program(source, t))
+        assert output(lambda t=target: compile_lowered(lowered, t)) == alone, target

@@ -46,10 +46,10 @@ STRUCTURE_ERRORS = [p for p in ERRORS if p.stem in ("no_output", "two_outputs", 
 
 
 def test_the_corpora_are_what_the_tests_say():
-    # 18 examples, 47 golden programs: mug and node_arc came with arc; with fields (issue 16) the
-    # examples fence and ottoman, 5 acceptance programs and 15 node_*.pcg; with the mesh nodes
-    # side_table, lantern and 5 node_*.pcg; with the curves star_tray and 5 node_*.pcg.
-    assert len(GOLDEN) == 66
+    # 19 examples, 50 golden programs: mug and node_arc came with arc; with fields (issue 16) the
+    # examples fence, ottoman and chain (curve_to_points), 5 acceptance programs and 18 node_*.pcg;
+    # with the mesh nodes side_table, lantern and 5 node_*.pcg; with the curves star_tray and 5 more.
+    assert len(GOLDEN) == 69
     assert {p.stem for p in SYNTAX_ERRORS} >= {
         "missing_paren",
         "semicolon",

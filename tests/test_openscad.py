@@ -34,7 +34,8 @@ from proc3d.ir.core import Value
 # The lantern's cage is swept along a mesh's edges (mesh_to_curve), which OpenSCAD has no curve for.
 # The fence's ground and the ottoman's cushion are moved vertex by vertex (set_position), which a
 # solid modeller has no form for (their copies, which vary per element, OpenSCAD writes).
-REFUSED = {"lamp", "mug", "lantern", "fence", "ottoman"}
+# The chain turns each link by the rotation curve_to_points keeps, which OpenSCAD's points lack.
+REFUSED = {"lamp", "mug", "lantern", "fence", "ottoman", "chain"}
 SOLIDS = [p for p in EXAMPLES if p.stem not in REFUSED]
 
 

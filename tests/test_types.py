@@ -54,7 +54,8 @@ EXPECTED = {
     "scale_instances": "mesh", "rotation.align_euler": "vector", "align_rotation": "vector",
     "random_value": "float", "random_value.vector": "vector", "random_bool": "bool", "random_int": "int",
     "spiral": "curve", "star": "curve", "quadratic_bezier": "curve", "resample_curve": "curve",
-    "trim_curve": "curve", "set_curve_radius": "curve",
+    "trim_curve": "curve", "set_curve_radius": "curve", "curve_to_points": "mesh", "rotation": "vector field",
+    "rotation.stored": "vector field",
 }  # fmt: skip
 SCALAR_VECTOR_RESULTS = {"vector.dot", "vector.length", "vector.distance"}
 

@@ -77,6 +77,10 @@ class GraphBuilder(Generator[None]):
         self.nodes: list[dict[str, Any]] = []
         self.depth: dict[Op, int] = {}
         self.column_height: dict[int, float] = {}
+        self.outputs: dict[Op, str] = {}  # an op whose value comes out of another node than its own
+
+    def output_of(self, op: Op) -> str | int:
+        return self.outputs.get(op) or output_socket(op)
 
     def node_const(self, op: Op) -> None:
         self.depth[op] = 0  # an input value, a group input or nothing: no node of its own
@@ -93,6 +97,46 @@ class GraphBuilder(Generator[None]):
             node = self.nodes.pop()  # after the nodes it links from
             node["inputs"].append(self.radius_scale(op))
             self.nodes.append(node)
+
+    def node_curve_to_points(self, op: Op) -> None:
+        """Curve to Points, its Rotation output stored as the named attribute "rotation" (which the
+        field input `rotation` reads, through any node after it), then Points to Vertices: PCG's
+        points are mesh vertices, as the evaluator's are."""
+        self.default(op)
+        points = self.ids[op]
+        store, vertices = f"{points}_rotation", f"{points}_vertices"
+        self.extra(op, store, "GeometryNodeStoreNamedAttribute", 4)
+        self.nodes[-1]["props"] = [{"prop": "data_type", "value": "FLOAT_VECTOR"}, {"prop": "domain", "value": "POINT"}]
+        self.nodes[-1]["inputs"] = [
+            {"socket": "Geometry", "link": points, "output": "Points"},
+            {"socket": "Name", "value": "rotation"},
+            {"socket": "Value", "link": points, "output": "Rotation"},
+        ]
+        self.extra(op, vertices, "GeometryNodePointsToVertices", 2)
+        self.nodes[-1]["inputs"] = [{"socket": "Points", "link": store, "output": "Geometry"}]
+        self.ids[op], self.outputs[op] = vertices, "Mesh"
+
+    def node_rotation_stored(self, op: Op) -> None:
+        self.default(op)
+        self.nodes[-1]["inputs"].append({"socket": "Name", "value": "rotation"})
+
+    def extra(self, op: Op, ident: str, idname: str, sockets: int) -> None:
+        """One more node in `op`'s column, below the ones there: a node that `op` is made of."""
+        col, height = self.depth[op], _NODE_BASE_HEIGHT + sockets * _SOCKET_HEIGHT
+        top = self.column_height.get(col, 0.0)
+        self.column_height[col] = top + height + _NODE_GAP
+        location = (col * _COLUMN_WIDTH, -top if top else 0.0)
+        self.nodes.append(
+            {
+                "id": ident,
+                "idname": idname,
+                "label": "",
+                "props": [],
+                "inputs": [],
+                "location": location,
+                "size": (_NODE_WIDTH, height),
+            }
+        )
 
     def radius_scale(self, op: Op) -> dict[str, Any]:
         """Blender 5.0's Curve to Mesh no longer scales the profile by the curve's radius, as 4.2's
@@ -171,7 +215,7 @@ class GraphBuilder(Generator[None]):
             elif operand.name == "param":
                 inputs.append({"socket": socket, "param": operand.attr("name")})
             elif operand.name != "empty":
-                entry = {"socket": socket, "link": self.ids[operand], "output": output_socket(operand)}
+                entry = {"socket": socket, "link": self.ids[operand], "output": self.output_of(operand)}
                 if nd.variadic or any(target == socket for _, _, _, target in bl.reroute):
                     entry["multi"] = True  # several links into one multi-input socket
                 inputs.append(entry)
@@ -249,7 +293,7 @@ def blender_graph(program: Program) -> dict[str, Any]:
     if out.name == "param":
         output = {"param": out.attr("name")}
     elif out.name != "empty":
-        output = {"link": ids[out], "output": output_socket(out)}
+        output = {"link": ids[out], "output": builder.output_of(out)}
     last = max(column_height, default=0) + 1
     return {
         "name": program.name,

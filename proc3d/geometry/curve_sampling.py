@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from proc3d.geometry.data import F64, Curves, GeometrySet, Spline
+from proc3d.geometry.data import F64, Curves, GeometrySet, Mesh, Spline
 
 
 def _segments(s: Spline) -> tuple[F64, F64]:
@@ -34,6 +34,11 @@ def _spline(s: Spline, values: F64, cyclic: bool) -> Spline:
 
 def _at(s: Spline, ends: F64, lengths: F64, at: F64) -> F64:
     """The point values (`_values`) at the lengths `at` along the spline (Blender's sample_at_length)."""
+    return _sample(_values(s), s.cyclic, lengths, at)
+
+
+def _sample(values: F64, cyclic: bool, lengths: F64, at: F64) -> F64:
+    """Per-point values (one row per control point) at the lengths `at` along the spline."""
     seg = np.searchsorted(lengths, at, side="right")  # upper_bound: the segment whose end is past
     past = at >= lengths[-1]
     seg = np.where(past, len(lengths) - 1, seg)
@@ -42,10 +47,7 @@ def _at(s: Spline, ends: F64, lengths: F64, at: F64) -> F64:
     with np.errstate(divide="ignore", invalid="ignore"):
         factor = np.where(seg_len > 0, (at - start_len) / np.where(seg_len > 0, seg_len, 1.0), 0.0)
     factor = np.where(past, 1.0, factor)[:, None]
-    values, value_ends = s.points, ends
-    if s.radius is not None:
-        r = s.radius
-        values, value_ends = _values(s), np.column_stack([ends, np.concatenate([r[1:], r[:1]]) if s.cyclic else r[1:]])
+    value_ends = np.concatenate([values[1:], values[:1]]) if cyclic else values[1:]
     a, b = values[seg], value_ends[seg]
     out: F64 = a + (b - a) * factor
     return out
@@ -65,10 +67,44 @@ def _resample(s: Spline, count: int) -> Spline:
     if len(s.points) < 2 or count == 1:  # Blender: one point, the first
         return s.kept(np.zeros(count, dtype=np.int64))
     ends, lengths = _segments(s)
+    return _spline(s, _at(s, ends, lengths, _even(s, lengths, count)), s.cyclic)
+
+
+def _even(s: Spline, lengths: F64, count: int) -> F64:
+    """The lengths of `count` points evenly spaced along a spline: the ends kept on an open one."""
     total = float(lengths[-1])
     step = total / (count - (0 if s.cyclic else 1))
-    at = np.minimum(total, np.arange(count) * step)
-    return _spline(s, _at(s, ends, lengths, at), s.cyclic)
+    out: F64 = np.minimum(total, np.arange(count) * step)
+    return out
+
+
+def to_points(geo: GeometrySet, count: int) -> GeometrySet:
+    """Curve to Points, count mode: each spline's points as `resample` places them, as mesh vertices
+    (Blender's point cloud through Points to Vertices), each with the rotation Blender stores there:
+    the curve's tangent and normal interpolated as the positions are and normalized
+    (resample_curves.cc), made the Z and X axes of a rotation (node_geo_curve_to_points.cc)."""
+    from proc3d.geometry.operations import euler_of_axes, frames
+
+    if geo.curves is None or not geo.curves.splines:
+        return GeometrySet()
+    count = max(count, 1)
+    points, rotations = [], []
+    for s in geo.curves.splines:
+        tangents, normals = frames(s)
+        columns = np.column_stack([s.points, tangents, normals])
+        if len(s.points) < 2 or count == 1:  # one point, the first, as resample
+            sampled = columns[np.zeros(count, dtype=np.int64)]
+        else:
+            lengths = _segments(s)[1]
+            sampled = _sample(columns, s.cyclic, lengths, _even(s, lengths, count))
+        points.append(sampled[:, :3])
+        rotations.append(euler_of_axes(_unit(sampled[:, 6:9]), _unit(sampled[:, 3:6])))
+    return GeometrySet(Mesh(np.concatenate(points), point_rotation=np.concatenate(rotations)))
+
+
+def _unit(v: F64) -> F64:
+    out: F64 = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-30)
+    return out
 
 
 def trim(geo: GeometrySet, start: float, end: float) -> GeometrySet:

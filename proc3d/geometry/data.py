@@ -44,6 +44,9 @@ class Mesh:
     edges: I64 = field(default_factory=lambda: NO_EDGES)  # edges not in a face
     face_part: I64 = field(default_factory=_empty_i)  # index into `parts`, one per face
     parts: tuple[str, ...] = ()
+    # The Euler rotation (radians) curve_to_points stores on each point, Blender's named attribute
+    # "rotation": None where no point has one (read as 0, as Named Attribute reads a missing one).
+    point_rotation: F64 | None = None
 
     @property
     def faces(self) -> list[I64]:
@@ -57,7 +60,9 @@ class Mesh:
         return [self.parts[i] if i >= 0 else "" for i in self.face_part]
 
     def with_vertices(self, vertices: F64) -> Mesh:
-        return Mesh(vertices, self.face_sizes, self.corners, self.edges, self.face_part, self.parts)
+        return Mesh(
+            vertices, self.face_sizes, self.corners, self.edges, self.face_part, self.parts, self.point_rotation
+        )
 
     def labelled(self, part: str) -> Mesh:
         """Faces without a part get `part` (the innermost name wins, as in the source)."""
@@ -74,7 +79,7 @@ class Mesh:
         labels = _LABELS.get((self.face_part,), (self.parts, part), make)
         if labels is None:
             return self
-        return Mesh(self.vertices, self.face_sizes, self.corners, self.edges, labels[0], labels[1])
+        return Mesh(self.vertices, self.face_sizes, self.corners, self.edges, labels[0], labels[1], self.point_rotation)
 
     def to_trimesh(self) -> object:
         from proc3d.optional import require
@@ -167,7 +172,12 @@ def join_meshes(meshes: Sequence[Mesh]) -> Mesh | None:
     objects = tuple(a for m in meshes for a in (m.face_sizes, m.corners, m.edges, m.face_part))
     extra = tuple((m.parts, len(m.vertices)) for m in meshes)
     topo = _JOINS.get(objects, extra, lambda: _join_topology(meshes))
-    return Mesh(np.concatenate([m.vertices for m in meshes]), *topo)
+    rotation = None
+    if any(m.point_rotation is not None for m in meshes):  # Blender's join fills a missing one with 0
+        rotation = np.concatenate(
+            [np.zeros_like(m.vertices) if m.point_rotation is None else m.point_rotation for m in meshes]
+        )
+    return Mesh(np.concatenate([m.vertices for m in meshes]), *topo, rotation)
 
 
 def _join_topology(meshes: Sequence[Mesh]) -> tuple[I64, I64, I64, I64, tuple[str, ...]]:

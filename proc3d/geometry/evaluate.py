@@ -35,7 +35,7 @@ from proc3d.ir import compute, ranges
 from proc3d.ir.core import BUILTINS, Op, Program, Value
 from proc3d.ir.passes import dce, fold, legalize
 from proc3d.ir.safe_math import F32_MAX, as_socket
-from proc3d.ir.table import FIELD_INPUTS, NODES
+from proc3d.ir.table import NODES
 from proc3d.ir.types import ScalarType, is_field, single
 from proc3d.optional import MissingLibraryError
 
@@ -152,7 +152,7 @@ class Evaluator:
             return lambda params: _f32(params[pname], op)
         if op.name == "empty":
             return lambda params: EMPTY
-        if op.name in FIELD_INPUTS:
+        if op.name in fields.INPUTS:
             f = fields.input_field(op.name)
             return lambda params: f
         nd = NODES[op.name]
@@ -324,7 +324,7 @@ def label(geo: GeometrySet, name: str) -> GeometrySet:
 def computes(op: Op) -> bool:
     """Whether the evaluator computes an op of a legalized program: the inputs, a value node (its
     fold), `switch`, or a geometry node with a kernel. What the targets made from its mesh support."""
-    if op.name in BUILTINS or op.name == "switch" or op.name in KERNELS or op.name in FIELD_INPUTS:
+    if op.name in BUILTINS or op.name == "switch" or op.name in KERNELS or op.name in fields.INPUTS:
         return True
     return op.name in NODES and NODES[op.name].fold is not None
 

@@ -43,6 +43,12 @@ class Domain:
     position: F64  # size × 3
     normals: Callable[[], F64] | None = None  # computed only when `normal` is used
     what: str = "points"  # for a message when a field input has no meaning here
+    stored_rotation: F64 | None = None  # curve_to_points' rotation on mesh vertices (size × 3)
+
+    @property
+    def rotation(self) -> F64:
+        """The stored "rotation" of each element, 0 where there is none (as Blender reads it)."""
+        return np.zeros((self.size, 3)) if self.stored_rotation is None else self.stored_rotation
 
     @cached_property
     def normal(self) -> F64:
@@ -82,15 +88,19 @@ def values(v: Any, domain: Domain, kind: str) -> Array:
     return np.full(domain.size, v, dtype=_DTYPES[kind])
 
 
+INPUTS: dict[str, tuple[str, Callable[[Domain], Array]]] = {
+    "index": ("int", lambda d: np.arange(d.size, dtype=np.int64)),
+    "position": ("vector", lambda d: d.position),
+    "normal": ("vector", lambda d: d.normal),
+    "rotation.stored": ("vector", lambda d: d.rotation),
+}
+
+
 def input_field(name: str) -> Field:
-    """The field inputs of the table's "field input" category."""
-    at: dict[str, tuple[str, Callable[[Domain], Array]]] = {
-        "index": ("int", lambda d: np.arange(d.size, dtype=np.int64)),
-        "position": ("vector", lambda d: d.position),
-        "normal": ("vector", lambda d: d.normal),
-    }
-    kind, fn = at[name]
-    return Field(kind, fn, (name,))
+    """The field input ops (no operands): the table's "field input" category, and the stored
+    rotation that the PCG name `rotation` reads."""
+    kind, fn = INPUTS[name]
+    return Field(kind, fn, (name.partition(".")[0],))
 
 
 def per_element(

@@ -365,6 +365,11 @@ def _resample_curve(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return sampling.resample(a.curve, a.count)
 
 
+@kernel("curve_to_points", size=lambda a: Size(len(curve_points(a.curve)) * max(a.count, 1)))
+def _curve_to_points(a: Any, o: Mapping[str, Any]) -> GeometrySet:
+    return sampling.to_points(a.curve, a.count)
+
+
 @kernel("trim_curve", size=lambda a: Size(sum(n + 2 for n in curve_points(a.curve))))
 def _trim_curve(a: Any, o: Mapping[str, Any]) -> GeometrySet:
     return sampling.trim(a.curve, a.start, a.end)

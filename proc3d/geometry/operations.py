@@ -229,7 +229,30 @@ def curve_point_domain(curves: Curves) -> fields.Domain:
 
 
 def mesh_points(mesh: Mesh) -> fields.Domain:
-    return fields.Domain(len(mesh.vertices), mesh.vertices, lambda: vertex_normals(mesh), "mesh vertices")
+    return fields.Domain(
+        len(mesh.vertices), mesh.vertices, lambda: vertex_normals(mesh), "mesh vertices", mesh.point_rotation
+    )
+
+
+def euler_of_axes(x: F64, z: F64) -> F64:
+    """The Euler XYZ rotations (K×3 radians) of the frames with X axis `x` and Z axis `z` (K×3; Y is
+    z × x), as Blender's from_orthonormal_axes then to_euler: of mat3_normalized_to_eul's two
+    solutions, the one with the smaller sum of magnitudes."""
+    y = _cross(z, x)
+    m = np.stack([x, y, z], axis=2)  # m[k, row, column]
+    cy = np.hypot(m[:, 0, 0], m[:, 1, 0])
+    e1 = np.stack(
+        [np.arctan2(m[:, 2, 1], m[:, 2, 2]), np.arctan2(-m[:, 2, 0], cy), np.arctan2(m[:, 1, 0], m[:, 0, 0])], 1
+    )
+    e2 = np.stack(
+        [np.arctan2(-m[:, 2, 1], -m[:, 2, 2]), np.arctan2(-m[:, 2, 0], -cy), np.arctan2(-m[:, 1, 0], -m[:, 0, 0])], 1
+    )
+    gimbal = cy <= 16.0 * 1.1920929e-07
+    flat = np.stack([np.arctan2(-m[:, 1, 2], m[:, 1, 1]), np.arctan2(-m[:, 2, 0], cy), np.zeros(len(m))], 1)
+    e1, e2 = np.where(gimbal[:, None], flat, e1), np.where(gimbal[:, None], flat, e2)
+    smaller = np.abs(e1).sum(axis=1) > np.abs(e2).sum(axis=1)
+    out: F64 = np.where(smaller[:, None], e2, e1)
+    return out
 
 
 def euler_matrices(r: F64) -> F64:
@@ -277,7 +300,8 @@ def _tile(mesh: Mesh, mats: F64) -> Mesh:
     sizes, corners, edges, parts = _TILES.get(
         (mesh.face_sizes, mesh.corners, mesh.edges, mesh.face_part), (k, n), topology
     )
-    return Mesh(verts.reshape(-1, 3), sizes, corners, edges, parts, mesh.parts)
+    rotation = None if mesh.point_rotation is None else np.tile(mesh.point_rotation, (k, 1))
+    return Mesh(verts.reshape(-1, 3), sizes, corners, edges, parts, mesh.parts, rotation)
 
 
 def flip_faces(geo: GeometrySet) -> GeometrySet:
@@ -400,7 +424,7 @@ def _wire_edges(n: int, cyclic: bool) -> I64:
     return out
 
 
-def _frames(s: Spline) -> tuple[F64, F64]:
+def frames(s: Spline) -> tuple[F64, F64]:
     """Tangents and normals of a poly spline, minimum-twist style, seeded from cross(T, Z).
 
     The parallel transport is sequential, so it runs on plain floats (numpy per 3-vector costs more
@@ -466,7 +490,7 @@ def _bisect_uneven(p: F64, cyclic: bool, d: F64) -> F64:
 
 
 def _sweep(path: Spline, profile: Spline, caps: bool) -> Mesh:
-    tangents, normals = _frames(path)
+    tangents, normals = frames(path)
     binormals = _cross(tangents, normals)
     px, py, pz = profile.points[:, 0], profile.points[:, 1], profile.points[:, 2]
     if path.radius is not None:  # the profile at each path point scaled by its radius
@@ -669,6 +693,7 @@ def _compacted(m: Mesh, keep_faces: np.ndarray[Any, Any], keep_verts: np.ndarray
         remap[edges].reshape(-1, 2),
         m.face_part[keep_faces],
         m.parts,
+        None if m.point_rotation is None else m.point_rotation[keep_verts],
     )
 
 

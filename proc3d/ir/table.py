@@ -557,6 +557,23 @@ GEOMETRY_NODES: tuple[NodeDef, ...] = (
         ),
     ),
     NodeDef(
+        "curve_to_points",
+        "curve",
+        "Each spline of `curve` as `count` points evenly spaced along it (the ends kept on an open one), "
+        "as mesh vertices without edges; each keeps the curve's turn there, which `rotation` reads: +Z along "
+        "the curve, +X along its normal, so `instance(curve_to_points(c), s, rotation=rotation)` follows it.",
+        (
+            In("curve", CURVE, socket="Curve"),
+            # Blender's Count socket stops at 2; a count computed below that is clamped to it here.
+            In("count", INT, 10, min=2, max=100000, socket="Count", doc="points per spline", below="clamp"),
+        ),
+        MESH,
+        traits=(Traits(empty_if=("curve",)),),
+        # The Points go on through Store Named Attribute ("rotation", from the node's Rotation) and
+        # Points to Vertices: blender_graph.GraphBuilder.node_curve_to_points.
+        blender=Blender("GeometryNodeCurveToPoints", output="Points", props=(("mode", "COUNT"),)),
+    ),
+    NodeDef(
         "trim_curve",
         "curve",
         "The part of each spline of `curve` between the factors `start` and `end` of its length; "
@@ -1237,6 +1254,35 @@ FIELD_INPUT_NODES: tuple[NodeDef, ...] = (
         blender=Blender("GeometryNodeInputNormal", output="Normal"),
     ),
 )
+
+
+def _lower_rotation(node: Build, ops: Sequence[Op], attrs: Mapping[str, AttrValue]) -> Op:
+    # The stored rotation is radians, as Blender's attribute; PCG's rotations are degrees (and the
+    # fold pass cancels the two scalings where it feeds a rotation input).
+    return node("vector.scale", [node("rotation.stored", []), _c(180.0 / math.pi)])
+
+
+STORED_ROTATION = NodeDef(
+    "rotation.stored",
+    "rotation",
+    "The rotation curve_to_points stored on each point (Euler XYZ, radians), 0 where there is none: "
+    'Blender\'s Named Attribute "rotation".',
+    (),
+    field_of(VECTOR),
+    # Its Name, "rotation", is set by blender_graph.GraphBuilder.node_rotation_stored.
+    blender=Blender("GeometryNodeInputNamedAttribute", output="Attribute", props=(("data_type", "FLOAT_VECTOR"),)),
+)
+FIELD_INPUT_NODES += (
+    NodeDef(
+        "rotation",
+        "field input",
+        "The rotation (Euler XYZ, degrees) each point of `curve_to_points` keeps: +Z along the curve, +X along its "
+        "normal; (0, 0, 0) on other points.",
+        (),
+        field_of(VECTOR),
+        lowering=_lower_rotation,
+    ),
+)
 FIELD_INPUTS: dict[str, NodeDef] = {n.name: n for n in FIELD_INPUT_NODES}
 
 # ── the paper's transform shorthands ──────────────────────────────────────────────────────────
@@ -1289,6 +1335,7 @@ ALL: tuple[NodeDef, ...] = (
     + ROTATION_NODES
     + RANDOM_NODES
     + FIELD_INPUT_NODES
+    + (STORED_ROTATION,)
 )
 NODES: dict[str, NodeDef] = {n.name: n for n in ALL}
 assert len(NODES) == len(ALL), "two nodes share a name"

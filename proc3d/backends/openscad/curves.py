@@ -241,6 +241,9 @@ class CurveWriter(ExpressionWriter):
         if isinstance(op.type, GeometryType) and op.type.kinds == frozenset({"curve"}):
             self.use("pcg_points")
             return f"pcg_points({self.curve(op)[0].text})"
+        if n == "curve_to_points":  # the points resample_curve places
+            self.use("pcg_points", "pcg_resample_curve")
+            return f"pcg_points(pcg_resample_curve({self.curve(a.curve)[0].text}, {self.ranged(op, 'count')}))"
         if n == "line":
             self.use("pcg_line_points")
             return f"pcg_line_points({', '.join(self.arg(o) for o in (a.count, a.start, a.offset))})"

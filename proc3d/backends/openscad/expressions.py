@@ -125,6 +125,7 @@ FIELD = (
     'delete(domain="instance"); elsewhere give one value, or bake with --unsupported warn where the inputs '
     "are constant"
 )
+ROTATION = "turn the copies with align_rotation, or compile this part for Blender"
 NORMAL = "compute the direction from position (align_rotation(position) faces copies outward on a circle)"
 INT_MODES = {"truncate": "pcg_trunc({})", "round": "floor({} + 0.5)", "floor": "floor({})", "ceil": "ceil({})"}
 
@@ -306,6 +307,9 @@ class ExpressionWriter:
         if n == "normal":  # one op for every use of `normal`: the refusal is at the node reading it
             why = f"it reads the normal of {scope.elements}, which OpenSCAD's data does not hold"
             raise UnsupportedError(self.evaluator or op, why, NORMAL)
+        if n == "rotation.stored":
+            why = f"it reads the rotation curve_to_points keeps on {scope.elements}, which OpenSCAD's points lack"
+            raise UnsupportedError(self.evaluator or op, why, ROTATION)
         if n in RANDOM:  # the helpers take (…, id, seed), as blender_hash does
             a = inputs(op)
             self.use(RANDOM[n])

@@ -44,5 +44,7 @@ def signature_hint(fname: str, inputs: tuple[In, ...], options: tuple[Opt, ...])
 def _show_default(i: In) -> str:
     if i.optional_geometry and i.default is None:
         return "nothing"
+    if i.implicit is not None and i.default is None:  # a left-out ID is each element's index
+        return i.implicit
     assert i.default is not None
     return format_value(i.default)
