@@ -106,7 +106,7 @@ def _quaternion(r: tuple[float, float, float]) -> tuple[float, float, float, flo
     )
 
 
-def _quath(q: tuple[float, float, float, float]) -> str:
+def _quat(q: tuple[float, float, float, float]) -> str:
     return f"({', '.join(_value(c) for c in q)})"
 
 
@@ -307,7 +307,11 @@ class _Builder:
         proto = Prim("Xform", "proto", children=self.tree(inst_op))
         attrs = [
             f"point3f[] positions = [{_vec3(positions)}]",
-            f"quath[] orientations = [{', '.join(_quath(q) for q in quats)}]",
+            # Half precision leaves a quaternion up to 5e-4 off unit length, which scales the copy
+            # (a golden's volume moved 1e-3): quatf `orientationsf` takes precedence where read
+            # (USD 23.11 and later); `orientations` stays for older readers.
+            f"quath[] orientations = [{', '.join(_quat(q) for q in quats)}]",
+            f"quatf[] orientationsf = [{', '.join(_quat(q) for q in quats)}]",
             f"float3[] scales = [{', '.join(_value(s) for s in scales)}]",
             f"int[] protoIndices = [{', '.join(['0'] * n)}]",
             "rel prototypes = <PROTO>",  # the path is filled in when the prim's place is known
