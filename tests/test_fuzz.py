@@ -167,9 +167,13 @@ def test_mutated_corpus_through_every_phase(pool: fuzz.Pool):
     for done in pool.map(jobs):
         problems += _report(done, cases[done.job.key].ops)
         for o in done.outcomes:
-            statuses[o.status] = statuses.get(o.status, 0) + 1
-    # The run reached the emitters and the Model, not only the parser.
-    assert statuses.get("ok", 0) > CASES, statuses
+            kind = "model" if o.phase == "model" else "emit" if o.phase != "check" else "check"
+            statuses[f"{kind} {o.status}"] = statuses.get(f"{kind} {o.status}", 0) + 1
+    # The run reached the emitters and the Model, not only the parser: most light mutations are
+    # diagnostics (about 4 in 5 of these 200, as the corpus has it), so a tenth of the cases must
+    # get through to the Model and twice as many emissions to a target.
+    assert statuses.get("model ok", 0) >= CASES // 10, statuses
+    assert statuses.get("emit ok", 0) >= CASES // 5, statuses
     assert not problems, f"{len(problems)} findings; the first ones:\n\n" + "\n\n".join(problems[:5])
 
 
