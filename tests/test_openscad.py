@@ -202,6 +202,7 @@ def test_a_sheet_is_refused_naming_the_node_and_no_file_is_written(tmp_path, cap
         ),
         ('delete(join(instance(line(), cube()), cube()), domain="instance")', "joined with other geometry"),
         ("set_position(cube(), offset=(0, 0, 1))", "'set_position': it moves the vertices"),
+        ("delete(cube(), selection=index == 0)", "'delete': it deletes a mesh's points one by one"),
     ],
 )
 def test_inexpressible_nodes_get_pcg340(expr, what):

@@ -120,12 +120,16 @@ class GraphBuilder(Generator[None]):
         self.default(op)
         self.nodes[-1]["inputs"].append({"socket": "Name", "value": "rotation"})
 
-    def extra(self, op: Op, ident: str, idname: str, sockets: int) -> None:
-        """One more node in `op`'s column, below the ones there: a node that `op` is made of."""
-        col, height = self.depth[op], _NODE_BASE_HEIGHT + sockets * _SOCKET_HEIGHT
+    def stack(self, col: int, height: float) -> tuple[float, float]:
+        """Where the next node of column `col` goes: below the ones there (the column grows)."""
         top = self.column_height.get(col, 0.0)
         self.column_height[col] = top + height + _NODE_GAP
-        location = (col * _COLUMN_WIDTH, -top if top else 0.0)
+        return (col * _COLUMN_WIDTH, -top if top else 0.0)
+
+    def extra(self, op: Op, ident: str, idname: str, sockets: int) -> None:
+        """One more node in `op`'s column, below the ones there: a node that `op` is made of."""
+        height = _NODE_BASE_HEIGHT + sockets * _SOCKET_HEIGHT
+        location = self.stack(self.depth[op], height)
         self.nodes.append(
             {
                 "id": ident,
@@ -144,8 +148,7 @@ class GraphBuilder(Generator[None]):
         would read 0 there). 4.2 has no such socket: the nodes are made, the link only where it is."""
         col = self.depth[op] - 1  # both in the column before, one above the other
         height = _NODE_BASE_HEIGHT + 4 * _SOCKET_HEIGHT
-        top = self.column_height.get(col, 0.0)
-        self.column_height[col] = top + 2 * (height + _NODE_GAP)
+        named_at, switch_at = self.stack(col, height), self.stack(col, height)
         named, switch = f"{self.ids[op]}_radius", f"{self.ids[op]}_scale"
         common = {"label": "", "size": (_NODE_WIDTH, height), "optional": True}
         self.nodes.append(
@@ -154,7 +157,7 @@ class GraphBuilder(Generator[None]):
                 "idname": "GeometryNodeInputNamedAttribute",
                 "props": [{"prop": "data_type", "value": "FLOAT"}],
                 "inputs": [{"socket": "Name", "value": "radius"}],
-                "location": (col * _COLUMN_WIDTH, -top if top else 0.0),
+                "location": named_at,
                 **common,
             }
         )
@@ -168,7 +171,7 @@ class GraphBuilder(Generator[None]):
                     {"socket": "False", "value": 1.0},
                     {"socket": "True", "link": named, "output": "Attribute"},
                 ],
-                "location": (col * _COLUMN_WIDTH, -(top + height + _NODE_GAP)),
+                "location": switch_at,
                 **common,
             }
         )
@@ -182,8 +185,7 @@ class GraphBuilder(Generator[None]):
         # Layout: a column per depth (longest path from an input), stacked by estimated height.
         col = self.depth[op] = 1 + max((self.depth[o] for o in op.operands), default=0)
         height = _NODE_BASE_HEIGHT + _SOCKET_HEIGHT * (len(nd.inputs) + len(bl.fixed) + 2 + len(nd.options))
-        top = self.column_height.get(col, 0.0)
-        self.column_height[col] = top + height + _NODE_GAP
+        location = self.stack(col, height)
         self.nodes.append(
             {
                 "id": self.ids[op],
@@ -191,7 +193,7 @@ class GraphBuilder(Generator[None]):
                 "label": self.program.names.get(op, ""),
                 "props": _props(op, nd, bl),
                 "inputs": self.inputs(op, nd, bl),
-                "location": (col * _COLUMN_WIDTH, -top if top else 0.0),
+                "location": location,
                 "size": (_NODE_WIDTH, height),
             }
         )
@@ -225,9 +227,7 @@ class GraphBuilder(Generator[None]):
         """A link from an Integer node: a socket with an implicit field (Random Value's ID) ignores
         the value set on it and reads the index, so a constant must come in through a link."""
         ident = f"{self.ids[op]}_{socket}".replace(" ", "_")
-        col = self.depth[op] - 1
-        top = self.column_height.get(col, 0.0)
-        self.column_height[col] = top + _NODE_BASE_HEIGHT + _NODE_GAP
+        location = self.stack(self.depth[op] - 1, _NODE_BASE_HEIGHT)
         self.nodes.append(
             {
                 "id": ident,
@@ -235,7 +235,7 @@ class GraphBuilder(Generator[None]):
                 "label": "",
                 "props": [{"prop": "integer", "value": value}],
                 "inputs": [],
-                "location": (col * _COLUMN_WIDTH, -top if top else 0.0),
+                "location": location,
                 "size": (_NODE_WIDTH, _NODE_BASE_HEIGHT),
             }
         )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from proc3d.geometry.data import F64, Curves, GeometrySet, Mesh, Spline
+from proc3d.geometry.operations import euler_of_axes, frames
 
 
 def _segments(s: Spline) -> tuple[F64, F64]:
@@ -83,8 +84,6 @@ def to_points(geo: GeometrySet, count: int) -> GeometrySet:
     (Blender's point cloud through Points to Vertices), each with the rotation Blender stores there:
     the curve's tangent and normal interpolated as the positions are and normalized
     (resample_curves.cc), made the Z and X axes of a rotation (node_geo_curve_to_points.cc)."""
-    from proc3d.geometry.operations import euler_of_axes, frames
-
     if geo.curves is None or not geo.curves.splines:
         return GeometrySet()
     count = max(count, 1)
