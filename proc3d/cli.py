@@ -379,6 +379,13 @@ def cmd_extract(argv: Sequence[str]) -> int:
     p.add_argument("--out", help="the folder to write into (batch: every input under INPUT)")
     p.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (batch)")
     p.add_argument("--no-symmetry", action="store_true", help="write every box, even where symmetry is shorter")
+    p.add_argument(
+        "--style",
+        choices=("compact", "exact"),
+        default="compact",
+        help="compact (the default): named dimensions, attached parts, snapped within stated tolerances; "
+        "exact: every box within 1e-5, per-part move, turn and scale (docs/extract.md)",
+    )
     args = p.parse_args(argv)
 
     def run() -> int:
@@ -394,19 +401,20 @@ def cmd_extract(argv: Sequence[str]) -> int:
         if batch and not (src.is_dir() and not (src / "result_after_merging.json").exists()):
             p.error("--out takes a folder of inputs")
         if not batch:
-            o = extract_one(str(src), args.output, not args.no_symmetry)
+            o = extract_one(str(src), args.output, not args.no_symmetry, args.style)
             if o.status == "failed":
                 raise extract_error(args.input, o.reason)
             extra = f"; {len(o.notes)} fallback boxes" if o.notes else ""
             if o.compacted:
-                shorter = 100 * (o.plain_chars - o.chars) / max(o.plain_chars, 1)
-                extra += f"; symmetry wrote {o.compacted} boxes as copies, {shorter:.0f}% shorter"
+                extra += f"; symmetry wrote {o.compacted} boxes as copies"
+                if o.plain_chars:
+                    extra += f", {100 * (o.plain_chars - o.chars) / max(o.plain_chars, 1):.0f}% shorter"
             print(f"wrote {_shown(args.output)}: {o.leaves} boxes{extra}", file=sys.stderr)
             for n in o.notes:
                 print(f"  note: {n}", file=sys.stderr)
             return 0
         start = time.perf_counter()
-        outcomes = run_batch(src, pathlib.Path(args.out), max(1, args.jobs), not args.no_symmetry)
+        outcomes = run_batch(src, pathlib.Path(args.out), max(1, args.jobs), not args.no_symmetry, args.style)
         print(summary(outcomes, time.perf_counter() - start), file=sys.stderr)
         return 1 if any(o.status == "failed" for o in outcomes) else 0
 
@@ -663,6 +671,7 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
     p = argparse.ArgumentParser(
         prog="pcgc eval-llm",
         description="Generate a program for every prompt and report the paper's metrics (docs/llm.md).",
+        conflict_handler="resolve",  # --examples here takes a list of counts: a sweep
     )
     p.add_argument("prompts", nargs="+", help="prompt files: one prompt per line (prompts/*.txt)")
     p.add_argument("--out", required=True, help="the report folder (results.jsonl resumes a stopped run)")
@@ -673,7 +682,26 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
     p.add_argument("--from", dest="first", type=int, default=1, help="start at the N-th prompt of each file (a shard)")
     p.add_argument("--no-render", action="store_true", help="skip the rendered tiles")
     _llm_flags(p)
+    default_k = p.get_default("examples")  # the generator's own k, as generate and edit take it
+
+    def counts(text: str) -> list[int]:
+        from proc3d.llm.evaluate import example_counts
+
+        try:
+            return example_counts(text)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+
+    p.add_argument(
+        "--examples",
+        type=counts,
+        default=None,
+        metavar="K[,K...]",
+        help="a sweep over the number of in-context examples, e.g. 0,1,5,10,20: each count for every prompt "
+        f"and mode, with a table per count and examples.png (default: {default_k} examples, no sweep)",
+    )
     args = p.parse_args(argv)
+    sweep, args.examples = args.examples, default_k
 
     def run() -> int:
         import pathlib
@@ -688,7 +716,9 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
         with _open_llm(args, "eval-llm", needs=("matplotlib", "trimesh")) as (gen, mode):
             gen.client.progress = None
             modes = args.modes.split(",") if args.modes else [mode]
-            summary = evaluate.run(gen, prompts, modes, pathlib.Path(args.out), max(1, args.jobs), not args.no_render)
+            summary = evaluate.run(
+                gen, prompts, modes, pathlib.Path(args.out), max(1, args.jobs), not args.no_render, sweep
+            )
         print(evaluate.summary_markdown(summary), file=sys.stderr)
         print(f"wrote {args.out}/summary.md, results.jsonl, plots", file=sys.stderr)
         return 0

@@ -1,6 +1,6 @@
 """Part hierarchies for the extraction tests: generated from PartNet's label lists
-(../shared/data/structurenet/part_semantics), with random boxes and rotations, in StructureNet's
-JSON format (Y-up, 12-float boxes)."""
+(proc3d/extract/part_semantics, from ../shared/data/structurenet), with random boxes and
+rotations, in StructureNet's JSON format (Y-up, 12-float boxes)."""
 
 from __future__ import annotations
 
@@ -9,23 +9,10 @@ import pathlib
 
 import numpy as np
 
+from proc3d.extract.labels import label_tree
+
 DATA = pathlib.Path(__file__).resolve().parent / "data" / "structurenet"  # copied from ../shared/data
 CATEGORIES = ("Chair", "Table", "Bed", "StorageFurniture", "TrashCan")
-
-
-def label_tree(category: str) -> dict[str, list[str]]:
-    """path -> child paths, from `id path type` lines."""
-    children: dict[str, list[str]] = {}
-    for line in (DATA / "part_semantics" / f"{category}.txt").read_text().splitlines():
-        parts = line.split()
-        if len(parts) < 3:
-            continue
-        path = parts[1]
-        children.setdefault(path, [])
-        parent = path.rpartition("/")[0]
-        if parent:
-            children.setdefault(parent, []).append(path)
-    return children
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:

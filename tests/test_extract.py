@@ -19,7 +19,11 @@ from proc3d.extract.batch import find_inputs
 from proc3d.geometry.evaluate import evaluate
 
 EXAMPLE = DATA / "example_boxshape.json"
-TOL = 1e-5
+TOL = 1e-5  # exact style; compact style is tested in test_extract_compact.py
+
+
+def exact(h, name, **kw):
+    return build(h, name, style="exact", **kw)
 
 
 def assert_reproduces(h, text: str) -> None:
@@ -34,32 +38,48 @@ def assert_reproduces(h, text: str) -> None:
 
 def test_the_real_structurenet_chair():
     h = load(EXAMPLE)
-    e = build(h, "chair")
+    e = exact(h, "chair")
     assert e.leaves == 6
     assert_reproduces(h, e.text)
     program = check_source(Source(e.text, "chair.pcg"))
     names = {p.name for p in program.params}
-    # The four legs merged into one part; switches and T/R/S per part, and a global rotation.
-    assert {"leg_on", "leg_x", "leg_y", "leg_z", "leg_angle", "leg_scale", "chair_back_on", "rotation"} <= names
+    # The four legs merged into one part; switches and T/R/S per part, and a global rotation; the
+    # single-child chains (chair_back / back_surface / back_single_surface) are one part each.
+    assert {
+        "leg_on",
+        "leg_x",
+        "leg_y",
+        "leg_z",
+        "leg_angle",
+        "leg_scale",
+        "back_single_surface_on",
+        "rotation",
+    } <= names
+    assert len(names) == 3 * 6 + 1 and "chair_back_on" not in names and "back_surface_on" not in names
     assert e.text.count("leg = join(") == 1
+    # Canonical boxes: a sized cube and one turn each, no cancelling pair of moves.
+    assert "S(1" not in e.text and "cube(size=1)" not in e.text and "T(0, 0, 0)" not in e.text
 
 
 def test_turning_a_part_off_removes_its_sub_parts():
     h = load(EXAMPLE)
-    program = check_source(Source(build(h, "chair").text, "chair.pcg"))
+    program = check_source(Source(exact(h, "chair").text, "chair.pcg"))
     full = evaluate(program)
-    no_base = evaluate(program, {"chair_base_on": False})
+    no_base = evaluate(program, {"leg_on": False})
     assert len(full.vertices) - len(no_base.vertices) == 4 * 8  # the four legs
 
 
-def test_moving_a_parent_carries_its_children():
-    h = load(EXAMPLE)
-    program = check_source(Source(build(h, "chair").text, "chair.pcg"))
+def test_moving_a_parent_carries_its_children(tmp_path):
+    from proc3d.extract.furniture import generate
+
+    h = load(write(tmp_path / "chair.json", generate("Chair", 1)))  # a back of a frame and a surface
+    program = check_source(Source(exact(h, "chair").text, "chair.pcg"))
+    assert {"chair_back_z", "back_frame_z", "back_single_surface_z"} <= {p.name for p in program.params}
     base = evaluate(program)
-    moved = evaluate(program, {"chair_base_z": 0.1})
+    moved = evaluate(program, {"chair_back_z": 0.1})
     delta = moved.vertices - base.vertices
-    leg_rows = np.abs(delta[:, 2] - 0.1) < 1e-6
-    assert leg_rows.sum() == 32 and np.allclose(delta[~leg_rows], 0, atol=1e-7)
+    back_rows = np.abs(delta[:, 2] - 0.1) < 1e-6
+    assert back_rows.sum() == 8 * 4 and np.allclose(delta[~back_rows], 0, atol=1e-7)
 
 
 def test_y_up_becomes_z_up():
@@ -75,14 +95,14 @@ def test_y_up_becomes_z_up():
 def test_generated_hierarchies(tmp_path, category, seed):
     path = write(tmp_path / f"{category}{seed}.json", hierarchy(category, seed))
     h = load(path)
-    e = build(h, f"{category.lower()}_{seed}")
+    e = exact(h, f"{category.lower()}_{seed}")
     assert_reproduces(h, e.text)
 
 
 def test_deep_trees_and_every_target(tmp_path):
     path = write(tmp_path / "deep.json", deep(25, 1))
     h = load(path)
-    e = build(h, "deep")
+    e = exact(h, "deep")
     assert h.root.depth() == 26
     assert_reproduces(h, e.text)
     for target in ("blender", "infinigen", "usd", "openscad", "gltf", "stl", "ir"):
@@ -91,8 +111,8 @@ def test_deep_trees_and_every_target(tmp_path):
 
 def test_symmetry_writes_one_leg_and_mirrors(tmp_path):
     h = load(write(tmp_path / "sym.json", symmetric_legs()))
-    e = build(h, "sym")
-    plain = build(h, "sym", symmetry=False)
+    e = exact(h, "sym")
+    plain = exact(h, "sym", symmetry=False)
     assert e.compacted == 3 and e.text.count("mirror(") == 2
     assert len(e.text) < len(plain.text) and e.plain_chars == len(plain.text)
     assert_reproduces(h, e.text)
@@ -109,8 +129,8 @@ def test_names_are_unique_and_stable(tmp_path):
             {"label": "in", "box": [0, 2, 0, 1, 1, 1, 1, 0, 0, 0, 1, 0]},
         ],
     }
-    a = build(load(write(tmp_path / "t.json", data)), "t").text
-    b = build(load(write(tmp_path / "t2.json", data)), "t").text
+    a = exact(load(write(tmp_path / "t.json", data)), "t").text
+    b = exact(load(write(tmp_path / "t2.json", data)), "t").text
     assert a.splitlines()[1:] == b.splitlines()[1:]  # the same but for the source line
     program = check_source(Source(a, "t.pcg"))
     names = {p.name for p in program.params}
@@ -143,7 +163,7 @@ def test_partnet_folder_with_a_flat_part(tmp_path):
     assert any("flat" in n for n in h.notes)
     leg = next(leaf for leaf in h.root.leaves() if leaf.label == "leg")
     assert np.allclose(sorted(np.linalg.norm(leg.box.axes, axis=0)), [0.1, 0.1, 0.5])  # PCA extents
-    assert_reproduces(h, build(h, "shape1").text)
+    assert_reproduces(h, exact(h, "shape1").text)
 
 
 def test_mesh_file_with_named_parts(tmp_path):
@@ -156,7 +176,7 @@ def test_mesh_file_with_named_parts(tmp_path):
     scene.export(str(path))
     h = load(path)
     assert sorted(c.label for c in h.root.children) == ["leg", "seat"]
-    assert_reproduces(h, build(h, "stool").text)
+    assert_reproduces(h, exact(h, "stool").text)
 
 
 def test_batch_survives_bad_files_resumes_and_reports(tmp_path, capsys):
@@ -195,7 +215,7 @@ def test_single_input_errors_are_diagnostics(tmp_path, capsys):
 
 
 def test_extracted_programs_compile_to_every_target():
-    text = build(load(EXAMPLE), "chair").text
+    text = exact(load(EXAMPLE), "chair").text
     for target in ("blender", "infinigen", "usd", "openscad", "gltf", "glb", "stl", "obj", "ply", "ir"):
         compile_program(Source(text, "chair.pcg"), target)
 
@@ -209,7 +229,7 @@ def test_hostile_labels_stay_names_and_strings(tmp_path):
         ],
     }
     h = load(write(tmp_path / "h.json", data))
-    e = build(h, "h")
+    e = exact(h, "h")
     program = check_source(Source(e.text, "h.pcg"))
     assert all(p.name.isidentifier() for p in program.params)
     assert_reproduces(h, e.text)
@@ -239,7 +259,7 @@ def test_dataset_pairs(tmp_path, capsys):
     assert [r["id"] for r in rows] == ["chair#0", "chair#1", "table"]
     assert rows[0]["instruction"] == "a chair with four legs" and rows[0]["instruction_source"] == "caption"
     assert rows[2]["instruction"] == "A table with top and legs." and rows[2]["instruction_source"] == "labels"
-    assert rows[0]["category"] == "chair" and "chair_base" in rows[0]["parts"]
+    assert rows[0]["category"] == "chair" and rows[0]["parts"] == ["seat", "legs", "back"]
     assert set(rows[0]) == {
         "id",
         "instruction",

@@ -1,11 +1,13 @@
 """Extraction throughput: StructureNet JSON hierarchies per second per core, through `pcgc extract`'s
-batch (read, build, write), with -j 1 and -j 2 on the same inputs.
+batch (read, build, write), with -j 1 and -j 2 on the same inputs, in both styles; the exact style
+is the baseline the compact style's ratio is measured against, in the same run.
 
     python tools/bench_extract.py [N]
 
-Two sets of N inputs, written to a temporary folder first (the timing covers the batch only):
-copies of the real StructureNet chair (6 boxes, 13 nodes, with symmetry edges), and generated
-chairs from PartNet's label list (tests/extract_data.py), bushier than real ones.
+Three sets of N inputs, written to a temporary folder first (the timing covers the batch only):
+copies of the real StructureNet chair (6 boxes, 13 nodes, with symmetry edges), assembled
+furniture of the five categories (proc3d/extract/furniture.py), and random hierarchies from
+PartNet's label list (tests/extract_data.py), bushier than real ones.
 """
 
 from __future__ import annotations
@@ -25,12 +27,14 @@ def main(argv: list[str]) -> int:
     from extract_data import DATA, hierarchy
 
     from proc3d.extract.batch import run_batch
+    from proc3d.extract.furniture import CATEGORIES, generate
 
     n = int(argv[0]) if argv else 2000
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = pathlib.Path(tmp_name)
         sets = {"real": [(DATA / "example_boxshape.json").read_text()]}
-        sets["generated"] = [json.dumps(hierarchy("Chair", seed)) for seed in range(50)]
+        sets["furniture"] = [json.dumps(generate(c, seed)) for seed in range(10) for c in CATEGORIES]
+        sets["random"] = [json.dumps(hierarchy("Chair", seed)) for seed in range(50)]
         for kind, shapes in sets.items():
             src = tmp / kind
             src.mkdir()
@@ -39,13 +43,19 @@ def main(argv: list[str]) -> int:
             boxes = sum(s.count('"box"') for s in shapes) / len(shapes)
             print(f"{n} {kind} StructureNet hierarchies, {boxes:.0f} boxes each on average")
             for jobs in (1, 2):
-                out = tmp / f"{kind}-out{jobs}"
-                start = time.perf_counter()
-                outcomes = run_batch(src, out, jobs)
-                seconds = time.perf_counter() - start
-                ok = sum(o.status == "written" for o in outcomes)
-                rate = ok / seconds
-                print(f"  -j {jobs}: {ok} written in {seconds:.2f} s: {rate:.0f} shapes/s, {rate / jobs:.0f} per core")
+                rates = {}
+                for style in ("exact", "compact"):
+                    out = tmp / f"{kind}-{style}-out{jobs}"
+                    start = time.perf_counter()
+                    outcomes = run_batch(src, out, jobs, style=style)
+                    seconds = time.perf_counter() - start
+                    ok = sum(o.status == "written" for o in outcomes)
+                    rates[style] = rate = ok / seconds
+                    print(
+                        f"  -j {jobs} {style:7}: {ok} written in {seconds:.2f} s: {rate:.0f} shapes/s,"
+                        f" {rate / jobs:.0f} per core"
+                    )
+                print(f"  -j {jobs} compact / exact: {rates['compact'] / rates['exact']:.2f}")
     return 0
 
 

@@ -34,13 +34,13 @@ class Outcome:
 
 
 def program_name(path: pathlib.Path) -> str:
-    from proc3d.extract.program import identifier
+    from proc3d.extract.names import identifier
 
     stem = path.name if path.is_dir() else path.stem
     return identifier(stem) or "shape"
 
 
-def extract_one(source: str, out: str, symmetry: bool = True) -> Outcome:
+def extract_one(source: str, out: str, symmetry: bool = True, style: str = "compact") -> Outcome:
     """Extract one input to one .pcg file (whole or not at all). A bad input is an Outcome; what
     no input can fix (an output path that cannot be written, trimesh missing) raises PCGError."""
     from proc3d.diagnostics import PCGError
@@ -51,7 +51,7 @@ def extract_one(source: str, out: str, symmetry: bool = True) -> Outcome:
     src = pathlib.Path(source)
     try:
         h = load(src)
-        e = build(h, program_name(src), symmetry)
+        e = build(h, program_name(src), symmetry, style=style)
     except PCGError:
         raise
     except ExtractError as err:
@@ -84,6 +84,25 @@ def _hint(reason: str) -> str:
     return "see docs/extract.md for the inputs pcgc extract reads"
 
 
+KINDS = (
+    ("degenerate box", "degenerate box"),
+    ("malformed JSON", "malformed JSON"),
+    ("cycle", "cycle in the hierarchy"),
+    ("needs a 'box'", "leaf without a box"),
+    ("needs a '", "node without a label"),
+    ("must be an object", "malformed node"),
+    ("must be a list", "malformed node"),
+    ("cannot read", "unreadable file"),
+    ("bytes pcgc reads", "program too large"),
+    ("nested too deeply", "hierarchy too deep"),
+)
+
+
+def failure_kind(reason: str) -> str:
+    """The kind of failure a reason names, for the summary's counts."""
+    return next((kind for key, kind in KINDS if key in reason), "other")
+
+
 def find_inputs(root: pathlib.Path) -> Iterator[pathlib.Path]:
     for dirpath, dirnames, filenames in os.walk(root):
         here = pathlib.Path(dirpath)
@@ -97,7 +116,7 @@ def find_inputs(root: pathlib.Path) -> Iterator[pathlib.Path]:
                 yield here / f
 
 
-def _job(args: tuple[str, str, bool]) -> Outcome:
+def _job(args: tuple[str, str, bool, str]) -> Outcome:
     from proc3d.diagnostics import PCGError
 
     try:
@@ -107,9 +126,11 @@ def _job(args: tuple[str, str, bool]) -> Outcome:
         return Outcome(args[0], "failed", f"{d.code} {d.message}" + (f" ({d.help})" if d.help else ""))
 
 
-def run_batch(root: pathlib.Path, out_root: pathlib.Path, jobs: int, symmetry: bool = True) -> list[Outcome]:
+def run_batch(
+    root: pathlib.Path, out_root: pathlib.Path, jobs: int, symmetry: bool = True, style: str = "compact"
+) -> list[Outcome]:
     inputs = list(find_inputs(root))
-    todo: list[tuple[str, str, bool]] = []
+    todo: list[tuple[str, str, bool, str]] = []
     outcomes: list[Outcome] = []
     for src in inputs:
         rel = src.relative_to(root)
@@ -118,7 +139,7 @@ def run_batch(root: pathlib.Path, out_root: pathlib.Path, jobs: int, symmetry: b
         if out.exists() and out.stat().st_mtime >= mtime:
             outcomes.append(Outcome(str(src), "skipped"))
             continue
-        todo.append((str(src), str(out), symmetry))
+        todo.append((str(src), str(out), symmetry, style))
     start = time.perf_counter()
     done = 0
 
@@ -158,17 +179,22 @@ def summary(outcomes: list[Outcome], seconds: float) -> str:
     ]
     noted = [o for o in written if o.notes]
     if noted:
-        lines.append(f"  {len(noted)} with fallback boxes:")
+        lines.append(f"  {len(noted)} with notes (fallback boxes, unknown labels):")
         lines += [f"    {o.source}: {n}" for o in noted for n in o.notes]
     compact = [o for o in written if o.compacted]
     if compact:
-        saved = sum(o.plain_chars - o.chars for o in compact)
-        total = sum(o.plain_chars for o in compact)
-        lines.append(
-            f"  symmetry: {len(compact)} programs shorter by {saved} characters ({100 * saved / max(total, 1):.0f}%),"
-            f" {sum(o.compacted for o in compact)} boxes written as copies"
-        )
+        copies = sum(o.compacted for o in compact)
+        measured = [o for o in compact if o.plain_chars]  # exact style measures the length it saves
+        saved = sum(o.plain_chars - o.chars for o in measured)
+        total = sum(o.plain_chars for o in measured)
+        shorter = f", shorter by {saved} characters ({100 * saved / max(total, 1):.0f}%)" if measured else ""
+        lines.append(f"  symmetry: {len(compact)} programs with {copies} boxes written as copies{shorter}")
     if failed:
-        lines.append("  failed:")
+        kinds: dict[str, int] = {}
+        for o in failed:
+            kinds[failure_kind(o.reason)] = kinds.get(failure_kind(o.reason), 0) + 1
+        lines.append(
+            "  failed: " + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items(), key=lambda kv: (-kv[1], kv[0])))
+        )
         lines += [f"    {o.source}: {o.reason}" for o in failed]
     return "\n".join(lines)

@@ -48,6 +48,27 @@ def from_structurenet(b: list[float]) -> Box:
     return Box(center, np.stack([d1 * lengths[0], d2 * lengths[1], d3 * lengths[2]], axis=1))
 
 
+SQUARE_COS = 0.05  # dir1 and dir2 further than this from square (about 3°) make a box degenerate
+
+
+def degenerate(b: list[float]) -> str:
+    """Why a StructureNet box cannot be read ("" when it can): a number that is not finite, a
+    negative edge length, a zero direction, or directions not square to each other. A zero edge
+    length is not degenerate: the loader thickens it, with a note."""
+    if not all(math.isfinite(x) for x in b):
+        return "a number that is not finite (NaN or infinity)"
+    if min(b[3:6]) < 0:
+        return f"a negative edge length ({', '.join(num(x) for x in b[3:6])})"
+    d1, d2 = np.array(b[6:9]), np.array(b[9:12])
+    n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
+    if n1 < 1e-9 or n2 < 1e-9:
+        return "a zero direction vector"
+    cos = abs(float(d1 @ d2)) / (n1 * n2)
+    if cos > SQUARE_COS:
+        return f"dir1 and dir2 are {math.degrees(math.acos(min(cos, 1.0))):.1f}° apart, not square"
+    return ""
+
+
 FLAT = 1e-6  # an extent below this (relative to the part's largest) makes the part flat
 
 
@@ -113,12 +134,20 @@ def pcg(box: Box) -> str:
     lengths = np.linalg.norm(box.axes, axis=0)
     dirs = box.axes / np.where(lengths > 0, lengths, 1.0)
     rectangular = np.allclose(dirs.T @ dirs, np.eye(3), atol=1e-12) and np.linalg.det(dirs) > 0
+    if not rectangular:  # nearly rectangular (StructureNet's dir2 is not quite square to dir1): the
+        # nearest rectangular box, when its corners are within 1e-7 of the box's
+        u, _, vt = np.linalg.svd(dirs)
+        rot = u @ vt
+        if np.linalg.det(rot) > 0:
+            near = Box(box.center, rot * lengths)
+            if float(np.abs(near.corners() - box.corners()).max()) <= 1e-7:
+                dirs, rectangular = rot, True
     if rectangular:
         expr = f"cube(size={vec(lengths)})"
         rot = _rotation(dirs)
         if rot:
             expr += f" |> R{rot}"
-        return expr + f" |> T{vec(box.center)}"
+        return expr + _move(box.center)
     u, s, vt = np.linalg.svd(box.axes)
     if np.linalg.det(u) < 0:
         u[:, 2], s[2] = -u[:, 2], -s[2]
@@ -132,4 +161,9 @@ def pcg(box: Box) -> str:
     rot = _rotation(u)
     if rot:
         expr += f" |> R{rot}"
-    return expr + f" |> T{vec(box.center)}"
+    return expr + _move(box.center)
+
+
+def _move(center: F64) -> str:
+    t = vec(center)
+    return "" if t == "(0, 0, 0)" else f" |> T{t}"

@@ -68,8 +68,9 @@ class Hierarchy:
 def load_structurenet(path: str | os.PathLike[str]) -> Hierarchy:
     data = _read_json(path)
     seen: set[int] = set()
-    root = _structurenet_node(data, seen, "root")
-    return Hierarchy(root, str(path))
+    notes: list[str] = []
+    root = _structurenet_node(data, seen, "root", notes)
+    return Hierarchy(root, str(path), notes)
 
 
 def _node(node: Any, seen: set[int], where: str, key: str) -> tuple[str, list[Any]]:
@@ -88,10 +89,10 @@ def _node(node: Any, seen: set[int], where: str, key: str) -> tuple[str, list[An
     return label, children
 
 
-def _structurenet_node(node: Any, seen: set[int], where: str) -> Part:
+def _structurenet_node(node: Any, seen: set[int], where: str, notes: list[str]) -> Part:
     label, children = _node(node, seen, where, "label")
     part = Part(label)
-    part.children = [_structurenet_node(c, seen, f"{where}/{label}") for c in children]
+    part.children = [_structurenet_node(c, seen, f"{where}/{label}", notes) for c in children]
     for e in node.get("edges") or []:
         try:
             part.edges.append(Edge(str(e["type"]), int(e["part_a"]), int(e["part_b"])))
@@ -101,7 +102,14 @@ def _structurenet_node(node: Any, seen: set[int], where: str) -> Part:
         box = node.get("box")
         if not (isinstance(box, list) and len(box) == 12 and all(isinstance(x, int | float) for x in box)):
             raise ExtractError(f"{where}/{label}: a leaf needs a 'box' of 12 numbers")
-        part.box = boxes.from_structurenet([float(x) for x in box]).transformed(Y_UP_TO_Z_UP)
+        numbers = [float(x) for x in box]
+        problem = boxes.degenerate(numbers)
+        if problem:
+            raise ExtractError(f"{where}/{label}: a degenerate box: {problem}")
+        if min(numbers[3:6]) <= 0:
+            notes.append(f"{where}/{label}: flat: thickened to 1 mm")
+            numbers[3:6] = [max(x, 1e-3) for x in numbers[3:6]]
+        part.box = boxes.from_structurenet(numbers).transformed(Y_UP_TO_Z_UP)
     return part
 
 

@@ -20,7 +20,6 @@ At the defaults every parameter is the identity, so the program's mesh has the b
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,9 +27,9 @@ import numpy as np
 from proc3d.extract import boxes
 from proc3d.extract.boxes import F64, Box
 from proc3d.extract.hierarchy import Hierarchy, Part
+from proc3d.extract.names import comment, identifier, string
 from proc3d.lang.parser import MAX_SOURCE_BYTES
 
-RESERVED = frozenset({"in", "out", "and", "or", "not", "true", "false", "rotation", "T", "R", "S"})
 SYMMETRY = frozenset({"ROT_SYM", "TRANS_SYM", "REF_SYM"})
 
 
@@ -61,13 +60,6 @@ class Extracted:
     notes: list[str] = field(default_factory=list)
 
 
-def identifier(label: str) -> str:
-    name = re.sub(r"[^a-z0-9_]+", "_", label.strip().lower()).strip("_") or "part"
-    if name[0].isdigit():
-        name = "part_" + name
-    return name + "_part" if name in RESERVED else name
-
-
 def merge(children: list[Part], edges: list[tuple[str, int, int]], path: tuple[str, ...]) -> list[Group]:
     order: dict[str, Group] = {}
     members: dict[str, list[int]] = {}
@@ -85,6 +77,29 @@ def merge(children: list[Part], edges: list[tuple[str, int, int]], path: tuple[s
         grand_edges = [(e.kind, e.a, e.b) for e in children[only].edges] if only is not None else []
         g.children = merge(grandchildren, grand_edges, g.path)
     return list(order.values())
+
+
+def leaf_parts(groups: list[Group]) -> list[tuple[tuple[str, ...], list[Box]]]:
+    """The groups that hold boxes, anywhere in the tree: (path, boxes), in order. Compact style's
+    parts: the levels between the root and the leaves are not parts."""
+    out: list[tuple[tuple[str, ...], list[Box]]] = []
+    for g in groups:
+        if g.boxes:
+            out.append((g.path, list(g.boxes)))
+        out += leaf_parts(g.children)
+    return out
+
+
+def collapse(groups: list[Group]) -> list[Group]:
+    """Single-child chains become their most specific part (chair_back / back_surface /
+    back_single_surface is the part back_single_surface, its full path in its switch's label)."""
+    out = []
+    for g in groups:
+        while not g.boxes and len(g.children) == 1:
+            g = g.children[0]
+        g.children = collapse(g.children)
+        out.append(g)
+    return out
 
 
 def name_groups(groups: list[Group]) -> None:
@@ -163,20 +178,23 @@ class _Writer:
         self.lines: list[str] = []
         self.compacted = 0
 
-    def group(self, g: Group, diagonal: float) -> str:
+    def group(self, g: Group, diagonal: float, parent: F64) -> str:
+        """The part's line, its boxes and sub-parts placed about its centre `c` and the part moved
+        to `c` relative to its parent's centre: no transform cancels another."""
         parts: list[str] = []
-        sym = symmetric_form(g.boxes) if self.symmetry and g.symmetric else None
+        c = _center(g.all_boxes())
+        local = [Box(b.center - c, b.axes) for b in g.boxes]
+        sym = symmetric_form(local) if self.symmetry and g.symmetric else None
         if sym is not None:
             parts.append(sym[0])
             self.compacted += sym[1]
         else:
-            parts += [boxes.pcg(b) for b in g.boxes]
+            parts += [boxes.pcg(b) for b in local]
         for child in g.children:
-            parts.append(f"switch({child.name}_on, {self.group(child, diagonal)})")
+            parts.append(f"switch({child.name}_on, {self.group(child, diagonal, c)})")
         body = parts[0] if len(parts) == 1 else f"join({', '.join(parts)})"
-        c = _center(g.all_boxes())
         reach = f"{max(diagonal / 2, 1e-3):.3g}"
-        title = _string(" / ".join(g.path))
+        title = string(" / ".join(g.path))
         n = g.name
         self.params += [
             f'in {n}_on = true "{title}" @{n}',
@@ -187,16 +205,36 @@ class _Writer:
             f'in {n}_scale = 1.0 [0.25, 4] "Scale" @{n}',
         ]
         at = ", ".join(
-            f"{n}_{axis} {'-' if v < 0 else '+'} {boxes.num(abs(float(v)))}" for axis, v in zip("xyz", c, strict=True)
+            f"{n}_{axis}"
+            + (f" {'-' if v < 0 else '+'} {boxes.num(abs(float(v)))}" if boxes.num(float(v)) != "0" else "")
+            for axis, v in zip("xyz", c - parent, strict=True)
         )
-        self.lines.append(f"{n} = {body} |> T{boxes.vec(-c)} |> S({n}_scale) |> R(0, 0, {n}_angle) |> T({at})")
+        self.lines.append(f"{n} = {body} |> S({n}_scale) |> R(0, 0, {n}_angle) |> T({at})")
         return n
 
 
-def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True) -> Extracted:
-    """The program of `h`; with `readable`, refused (ExtractError) when pcgc could not read it back."""
+def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True, style: str = "compact") -> Extracted:
+    """The program of `h` in `style` (compact or exact); with `readable`, refused (ExtractError)
+    when pcgc could not read it back."""
     root = h.root
+    notes = [*h.notes, *label_notes(root)]
     groups = merge(root.children, [(e.kind, e.a, e.b) for e in root.edges], (root.label,)) if root.children else []
+    if style == "compact":
+        from proc3d.extract import compact
+
+        own: list[tuple[tuple[str, ...], list[Box]]] = [((root.label,), [root.box])] if root.box is not None else []
+        leaf_groups = own + leaf_parts(groups)
+        if not leaf_groups:
+            from proc3d.extract.hierarchy import ExtractError
+
+            raise ExtractError("the hierarchy has no leaf boxes")
+        c = compact.write(name, h.source, notes, root.label, leaf_groups, symmetry)
+        _check_size(c.text, sum(len(b) for _, b in leaf_groups), readable)
+        out = Extracted(
+            c.text, name, sum(len(b) for _, b in leaf_groups), c.parts, c.params, c.compacted, notes=c.notes
+        )
+        return out  # (its length without symmetry is not measured: that would build it twice)
+    groups = collapse(groups)
     top = Group(root.label, (root.label,), [root.box] if root.box is not None else [], groups)
     name_groups(groups)
     all_boxes = top.all_boxes()
@@ -207,41 +245,57 @@ def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True)
     pts = np.concatenate([b.corners() for b in all_boxes])
     diagonal = float(np.linalg.norm(pts.max(0) - pts.min(0)))
     w = _Writer(symmetry)
-    parts = [boxes.pcg(b) for b in top.boxes] + [f"switch({g.name}_on, {w.group(g, diagonal)})" for g in groups]
+    zero = np.zeros(3)
+    parts = [boxes.pcg(b) for b in top.boxes] + [f"switch({g.name}_on, {w.group(g, diagonal, zero)})" for g in groups]
     body = parts[0] if len(parts) == 1 else f"join({', '.join(parts)})"
     legend = "# Each part: <part>_on shows it; _x, _y, _z move it; _angle turns it (degrees about the vertical"
     legend += " through its centre); _scale scales it about its centre. Sub-parts follow their parent."
     header = [
-        f"# {name}.pcg — extracted by pcgc extract from {_comment(h.source)}",
+        f"# {name}.pcg — extracted by pcgc extract (exact) from {comment(h.source)}",
         f"# {len(root.leaves())} leaf boxes in {_count(groups)} parts; every parameter is the identity at its default.",
     ]
-    header += [f"# note: {_comment(n)}" for n in h.notes]
+    header += [f"# note: {comment(n)}" for n in notes]
     header.append(legend)
     rot = 'in rotation = 0.0 [-180, 180] "Rotation" "Turns the whole shape about the vertical, in degrees" @shape'
     text = "\n".join([*header, rot, *w.params, "", *w.lines, f"out {body} |> R(0, 0, rotation)", ""])
+    _check_size(text, len(all_boxes), readable)
+    out = Extracted(text, name, len(all_boxes), _count(groups), len(w.params) + 1, w.compacted, notes=list(notes))
+    if symmetry and w.compacted:
+        out.plain_chars = len(build(h, name, symmetry=False, readable=False, style="exact").text)  # only measured
+    return out
+
+
+def label_notes(root: Part) -> list[str]:
+    """A note for a root label outside the five categories, and for each label PartNet does not
+    use under the root's category (reported, not refused: the part is extracted by its label)."""
+    from proc3d.extract.categories import category_of
+    from proc3d.extract.labels import known_labels
+
+    notes = []
+    if category_of(root.label) is None:
+        notes.append(f"the root label {root.label!r} is none of the five categories: per-part sizes and positions")
+    known = known_labels(root.label)
+    if known is not None:
+        seen: set[str] = set()
+        stack = list(root.children)
+        while stack:
+            p = stack.pop(0)
+            if p.label not in known and p.label not in seen:
+                seen.add(p.label)
+                notes.append(f"unknown label {p.label!r}: not one of PartNet's {root.label} labels")
+            stack += p.children
+    return notes
+
+
+def _check_size(text: str, boxes_: int, readable: bool) -> None:
     size = len(text.encode("utf-8"))
     if readable and size > MAX_SOURCE_BYTES:  # pcgc would refuse to read it (PCG006): say so now, write nothing
         from proc3d.extract.hierarchy import ExtractError
 
         raise ExtractError(
-            f"its program would be {size:,} bytes ({len(all_boxes):,} boxes), over the {MAX_SOURCE_BYTES:,} bytes "
-            "pcgc reads"
+            f"its program would be {size:,} bytes ({boxes_:,} boxes), over the {MAX_SOURCE_BYTES:,} bytes pcgc reads"
         )
-    out = Extracted(text, name, len(all_boxes), _count(groups), len(w.params) + 1, w.compacted, notes=list(h.notes))
-    if symmetry and w.compacted:
-        out.plain_chars = len(build(h, name, symmetry=False, readable=False).text)  # only measured
-    return out
-
-
-def _string(text: str) -> str:
-    """Text for inside a PCG string literal: its quotes, backslashes and line breaks escaped."""
-    flat = _comment(text)
-    return flat.replace("\\", "\\\\").replace('"', '\\"')
 
 
 def _count(groups: list[Group]) -> int:
     return sum(1 + _count(g.children) for g in groups)
-
-
-def _comment(text: str) -> str:
-    return "".join(" " if ord(c) < 32 or c in "\x7f\x85\u2028\u2029" else c for c in text)

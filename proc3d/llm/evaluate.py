@@ -2,12 +2,15 @@
 
 For each prompt and decoding mode: compiled on the first try and after repair, repair rounds, the
 program's length in o200k tokens (GPT-4o's tokenizer), the tokens the server generated, the time,
-and the Chamfer distance to the nearest reference program of the example store (similarity.py).
+and the Chamfer distance to the nearest reference program of the example store (similarity.py);
+and the in-context examples: how many were asked for (k), retrieved by BM25, and fitted in the prompt.
 The report folder gets:
-- results.jsonl: one row per (prompt, mode), written as each finishes, so a stopped run resumes;
-- programs/MODE/NNN.pcg: every generated program;
-- summary.md: the table per split and mode;
+- results.jsonl: one row per (prompt, mode, examples), written as each finishes, so a stopped run resumes;
+- programs/MODE/SPLIT-NNN.pcg: every generated program (programs/MODE/examples-K/ in a sweep);
+- summary.md: the table per split and mode (and example count, in a sweep);
 - compile_rate.png, tokens.png, chamfer.png: the plots (matplotlib);
+- examples.png and a table per example count, for a sweep over k (`--examples 0,1,5,10,20`, the
+  paper's in-context-learning ablation);
 - tiles_MODE.png: rendered tiles of the first compiled programs (Blender), unless --no-render.
 
 A prompt file has one prompt per line; blank lines and `#` lines are skipped, and a `# name` line
@@ -21,7 +24,7 @@ import pathlib
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -61,6 +64,32 @@ def read_prompts(paths: Iterable[str]) -> list[Prompt]:
     return out
 
 
+def example_counts(text: str) -> list[int]:
+    """`0,1,5,10,20`: the example counts of a sweep, each once, in order (ValueError if not counts)."""
+    words = [x.strip() for x in text.split(",") if x.strip()]
+    if not words or not all(x.isdigit() for x in words):
+        raise ValueError(f"not a list of example counts (whole numbers from 0, comma-separated): {text!r}")
+    return sorted({int(x) for x in words})
+
+
+def program_path(prompt: Prompt, mode: str, examples: int, sweep: bool) -> str:
+    """Where a row's program goes, relative to the report folder (each count its own, in a sweep)."""
+    folder = f"programs/{mode}/examples-{examples}" if sweep else f"programs/{mode}"
+    return f"{folder}/{prompt.split}-{prompt.index:03d}.pcg"
+
+
+def upgrade(row: dict[str, Any], k: int, pool: int) -> dict[str, Any]:
+    """A row written before rows carried their example counts: `examples` was the ids that fitted,
+    and the run retrieved k, the generator's setting (then as now) of the store's `pool` examples."""
+    if isinstance(row.get("examples"), list):
+        ids = row.pop("examples")
+        row.update(examples=k, examples_retrieved=min(k, pool), examples_fitted=len(ids), example_ids=ids)
+    if "program" not in row:
+        split, index = row["key"].split("/")
+        row["program"] = f"programs/{row['mode']}/{split}-{index}.pcg"
+    return row
+
+
 def references(store_examples: Iterable[Any]) -> dict[str, Any]:
     from proc3d.diagnostics import PCGError
     from proc3d.llm.similarity import surface_samples
@@ -81,7 +110,11 @@ def references(store_examples: Iterable[Any]) -> dict[str, Any]:
 
 
 def measure(
-    result: Result, prompt: Prompt, refs: dict[str, Any], count_tokens: Callable[[str], int] | None
+    result: Result,
+    prompt: Prompt,
+    refs: dict[str, Any],
+    count_tokens: Callable[[str], int] | None,
+    program: str = "",
 ) -> dict[str, Any]:
     from proc3d.diagnostics import PCGError
     from proc3d.llm.similarity import nearest, surface_samples
@@ -100,7 +133,11 @@ def measure(
         "tokens_o200k": count_tokens(result.program) if count_tokens else None,
         "server_tokens": result.tokens,
         "seconds": round(result.seconds, 2),
-        "examples": result.examples,
+        "examples": result.examples_asked,  # k, asked of retrieval
+        "examples_retrieved": result.examples_retrieved,
+        "examples_fitted": len(result.examples),  # those the prompt held, within its character budget
+        "example_ids": result.examples,
+        "program": program,
         "nearest": None,
         "chamfer": None,
         "rounds": [
@@ -152,33 +189,40 @@ def run(
     out: pathlib.Path,
     jobs: int = 1,
     render_tiles: bool = True,
+    counts: Sequence[int] | None = None,
 ) -> dict[str, Any]:
+    """`counts`: a sweep over the number of in-context examples, each count run for every prompt and
+    mode; None runs the generator's own number (its `examples`), with today's folders."""
     from proc3d.extract.dataset import token_counter
     from proc3d.llm.store import NOT_EXAMPLES
 
     make_folders(str(out))
     results_path = out / "results.jsonl"
-    done: dict[tuple[str, str], dict[str, Any]] = {}
+    done: dict[tuple[str, str, int], dict[str, Any]] = {}
     if results_path.exists():  # resume: what an earlier run finished is kept
         for line in results_path.read_text(encoding="utf-8").splitlines():
-            if line.strip():
-                row = json.loads(line)
-                done[row["key"], row["mode"]] = row
+            try:
+                row = upgrade(json.loads(line), generator.n_examples, len(generator.store.examples))
+            except json.JSONDecodeError:  # blank, or the row a killed run was writing: made again
+                continue
+            done[row["key"], row["mode"], row["examples"]] = row
+    sweep = counts is not None
+    ks = list(counts) if counts is not None else [generator.n_examples]
     refs = references(e for e in generator.store.examples if e.id not in NOT_EXAMPLES)
     count = token_counter()
-    todo = [(p, m) for m in modes for p in prompts if (p.key, m) not in done]
+    todo = [(p, m, k) for k in ks for m in modes for p in prompts if (p.key, m, k) not in done]
     progress = Progress(len(todo))
     lock = threading.Lock()
 
-    def one(item: tuple[Prompt, str]) -> None:
-        prompt, mode = item
-        result = generator.generate(prompt.text, mode)
-        row = measure(result, prompt, refs, count)
-        folder = out / "programs" / mode
-        make_folders(str(folder))
-        write_output(str(folder / f"{prompt.split}-{prompt.index:03d}.pcg"), result.program)
+    def one(item: tuple[Prompt, str, int]) -> None:
+        prompt, mode, k = item
+        result = generator.generate(prompt.text, mode, examples=k)
+        path = program_path(prompt, mode, k, sweep)
+        row = measure(result, prompt, refs, count, path)
+        make_folders(str((out / path).parent))
+        write_output(str(out / path), result.program)
         with lock:
-            done[prompt.key, mode] = row
+            done[prompt.key, mode, k] = row
             with results_path.open("a", encoding="utf-8") as fh:
                 fh.write(json.dumps(row, sort_keys=True) + "\n")
         progress.step(result.ok)
@@ -191,9 +235,9 @@ def run(
             list(pool.map(one, todo))
     if todo and sys.stderr.isatty():
         print(file=sys.stderr)
-    rows = sorted(done.values(), key=lambda r: (r["mode"], r["key"]))
+    rows = sorted(done.values(), key=lambda r: (r["examples"], r["mode"], r["key"]))
     write_output(str(results_path), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
-    summary = summarize(rows)
+    summary = summarize(rows, sweep)
     write_output(str(out / "summary.md"), summary_markdown(summary))
     plot(summary, rows, out)
     if render_tiles:
@@ -201,52 +245,94 @@ def run(
     return summary
 
 
-def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+def _stats(rs: list[dict[str, Any]]) -> dict[str, Any]:
+    n = len(rs)
+
+    def mean(field: str) -> float | None:
+        xs = [r[field] for r in rs if r.get(field) is not None]
+        return round(sum(xs) / len(xs), 4) if xs else None
+
+    fitted = [r["examples_fitted"] for r in rs]
+    return {
+        "prompts": n,
+        "compiled_first": sum(r["ok_first"] for r in rs) / n,
+        "compiled": sum(r["ok"] for r in rs) / n,
+        "repairs": mean("repairs"),
+        "tokens_o200k": mean("tokens_o200k"),
+        "server_tokens": mean("server_tokens"),
+        "seconds": mean("seconds"),
+        "chamfer": mean("chamfer"),
+        "examples_retrieved": mean("examples_retrieved"),
+        "examples_fitted": mean("examples_fitted"),
+        "examples_fitted_min": min(fitted),
+        "examples_fitted_max": max(fitted),
+    }
+
+
+def summarize(rows: list[dict[str, Any]], sweep: bool = False) -> dict[str, Any]:
+    """The table per split (and `all`) and mode, per example count too; and in a sweep (or where the
+    rows hold more than one count) the table per example count and mode, over every split."""
+    sweep = sweep or len({r["examples"] for r in rows}) > 1
+    groups: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault((r["split"], r["mode"]), []).append(r)
-        groups.setdefault(("all", r["mode"]), []).append(r)
-    table = []
-    for (split, mode), rs in sorted(groups.items()):
-        n = len(rs)
+        groups.setdefault((r["split"], r["mode"], r["examples"]), []).append(r)
+        groups.setdefault(("all", r["mode"], r["examples"]), []).append(r)
+    table = [
+        {"split": split, "mode": mode, "examples": k, **_stats(rs)} for (split, mode, k), rs in sorted(groups.items())
+    ]
+    by_count: dict[tuple[int, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        by_count.setdefault((r["examples"], r["mode"]), []).append(r)
+    counts = [{"examples": k, "mode": mode, **_stats(rs)} for (k, mode), rs in sorted(by_count.items())]
+    return {"table": table, "sweep": counts if sweep else None}
 
-        def mean(field: str, rs: list[dict[str, Any]] = rs) -> float | None:
-            xs = [r[field] for r in rs if r.get(field) is not None]
-            return round(sum(xs) / len(xs), 4) if xs else None
 
-        table.append(
-            {
-                "split": split,
-                "mode": mode,
-                "prompts": n,
-                "compiled_first": sum(r["ok_first"] for r in rs) / n,
-                "compiled": sum(r["ok"] for r in rs) / n,
-                "repairs": mean("repairs"),
-                "tokens_o200k": mean("tokens_o200k"),
-                "seconds": mean("seconds"),
-                "chamfer": mean("chamfer"),
-            }
-        )
-    return {"table": table}
+def _fitted(t: dict[str, Any]) -> str:
+    return f"{_fmt(t['examples_fitted'], 1)} ({t['examples_fitted_min']}–{t['examples_fitted_max']})"
 
 
 def summary_markdown(summary: dict[str, Any]) -> str:
     head = (
-        "| split | mode | prompts | compiled, first try | compiled, after repair | repair rounds "
-        "| tokens (o200k) | seconds | Chamfer to nearest |\n"
+        "| split | mode | examples | prompts | compiled, first try | compiled, after repair | repair rounds "
+        "| tokens (o200k) | seconds | Chamfer to nearest | examples retrieved | examples fitted (mean, min–max) |\n"
     )
-    head += "|---|---|---|---|---|---|---|---|---|\n"
+    head += "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     body = "".join(
-        f"| {t['split']} | {t['mode']} | {t['prompts']} "
+        f"| {t['split']} | {t['mode']} | {t['examples']} | {t['prompts']} "
         f"| {100 * t['compiled_first']:.1f}% | {100 * t['compiled']:.1f}% "
-        f"| {_fmt(t['repairs'])} | {_fmt(t['tokens_o200k'], 0)} | {_fmt(t['seconds'], 1)} | {_fmt(t['chamfer'], 3)} |\n"
+        f"| {_fmt(t['repairs'])} | {_fmt(t['tokens_o200k'], 0)} | {_fmt(t['seconds'], 1)} | {_fmt(t['chamfer'], 3)} "
+        f"| {_fmt(t['examples_retrieved'], 1)} | {_fitted(t)} |\n"
         for t in summary["table"]
     )
-    return "# pcgc eval-llm\n\nMeans are per prompt; Chamfer is over the programs that compiled.\n\n" + head + body
+    text = (
+        "# pcgc eval-llm\n\nMeans are per prompt; Chamfer is over the programs that compiled. `examples` is the "
+        "number of in-context examples asked of BM25 retrieval; of those retrieved, the prompt holds the ones "
+        "that fit its character budget (fitted).\n\n" + head + body
+    )
+    if summary.get("sweep"):
+        text += (
+            "\n## In-context examples\n\nOne row per example count and mode, over every split (the paper's "
+            "ablation).\n\n| examples | mode | prompts | examples fitted (mean, min–max) | compiled, first try "
+            "| compiled, after repair | tokens (o200k) | server tokens | Chamfer to nearest |\n"
+            "|---|---|---|---|---|---|---|---|---|\n"
+        )
+        text += "".join(
+            f"| {t['examples']} | {t['mode']} | {t['prompts']} | {_fitted(t)} "
+            f"| {100 * t['compiled_first']:.1f}% | {100 * t['compiled']:.1f}% "
+            f"| {_fmt(t['tokens_o200k'], 0)} | {_fmt(t['server_tokens'], 0)} | {_fmt(t['chamfer'], 3)} |\n"
+            for t in summary["sweep"]
+        )
+    return text
 
 
 def _fmt(x: float | None, digits: int = 2) -> str:
     return "–" if x is None else f"{x:.{digits}f}"
+
+
+def _save(plt: Any, fig: Any, path: pathlib.Path) -> None:
+    with output_file(str(path), ".png") as png:
+        fig.savefig(png, dpi=100, metadata={"Software": None})
+    plt.close(fig)
 
 
 def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path) -> None:
@@ -256,7 +342,8 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
     plt = require("matplotlib.pyplot", "the eval-llm plots")
 
     table = [t for t in summary["table"] if t["split"] != "all"]
-    labels = [f"{t['split']}\n{t['mode']}" for t in table]
+    sweep = summary.get("sweep")
+    labels = [f"{t['split']}\n{t['mode']}" + (f"\nk={t['examples']}" if sweep else "") for t in table]
     fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(table)), 4))
     xs = range(len(table))
     ax.bar([x - 0.2 for x in xs], [100 * t["compiled_first"] for t in table], 0.4, label="first try")
@@ -266,9 +353,7 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
     ax.set_ylim(0, 105)
     ax.legend()
     fig.tight_layout()
-    with output_file(str(out / "compile_rate.png"), ".png") as png:
-        fig.savefig(png, dpi=100, metadata={"Software": None})
-    plt.close(fig)
+    _save(plt, fig, out / "compile_rate.png")
     for field, name, xlabel in (
         ("tokens_o200k", "tokens.png", "program tokens (o200k)"),
         ("chamfer", "chamfer.png", "Chamfer to nearest reference"),
@@ -282,24 +367,51 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
         ax.set_ylabel("programs")
         ax.legend()
         fig.tight_layout()
-        with output_file(str(out / name), ".png") as png:
-            fig.savefig(png, dpi=100, metadata={"Software": None})
-        plt.close(fig)
+        _save(plt, fig, out / name)
+    if sweep:
+        plot_examples(plt, sweep, out / "examples.png")
+
+
+def plot_examples(plt: Any, sweep: list[dict[str, Any]], path: pathlib.Path) -> None:
+    """The ablation: compile rate and Chamfer against the number of in-context examples, per mode."""
+    fig, (rate, chamfer) = plt.subplots(1, 2, figsize=(10, 4))
+    counts = sorted({t["examples"] for t in sweep})
+    for mode in sorted({t["mode"] for t in sweep}):
+        ts = [t for t in sweep if t["mode"] == mode]
+        ks = [t["examples"] for t in ts]
+        (line,) = rate.plot(ks, [100 * t["compiled"] for t in ts], "o-", label=f"{mode}, after repair")
+        first = [100 * t["compiled_first"] for t in ts]
+        rate.plot(ks, first, "s--", color=line.get_color(), label=f"{mode}, first try")
+        measured = [t for t in ts if t["chamfer"] is not None]
+        chamfer.plot([t["examples"] for t in measured], [t["chamfer"] for t in measured], "o-", label=mode)
+    for ax in (rate, chamfer):
+        ax.set_xlabel("in-context examples (k)")
+        ax.set_xticks(counts)
+        ax.legend()
+    rate.set_ylabel("compiled (%)")
+    rate.set_ylim(0, 105)
+    chamfer.set_ylabel("mean Chamfer to nearest reference")
+    chamfer.set_ylim(bottom=0)
+    fig.tight_layout()
+    _save(plt, fig, path)
 
 
 def tiles(rows: list[dict[str, Any]], out: pathlib.Path, count: int = 12) -> None:
-    """One gallery per mode: a tile for each of the first `count` programs that compiled."""
+    """One gallery per mode: a tile for each of the first `count` programs that compiled (in a sweep,
+    with the most examples)."""
     from proc3d.diagnostics import PCGError, Source
     from proc3d.driver import check_source
     from proc3d.render import render
 
+    top = max((r["examples"] for r in rows), default=0)
     for mode in sorted({r["mode"] for r in rows}):
-        picked = [r for r in rows if r["mode"] == mode and r["ok"] and r.get("chamfer") is not None][:count]
+        picked = [
+            r for r in rows if r["mode"] == mode and r["examples"] == top and r["ok"] and r.get("chamfer") is not None
+        ][:count]
         programs = []
         for r in picked:
-            split, index = r["key"].split("/")
-            text = (out / "programs" / mode / f"{split}-{index}.pcg").read_text(encoding="utf-8")
-            programs.append(check_source(Source(text, f"{split}-{index}.pcg")))
+            path = out / r["program"]
+            programs.append(check_source(Source(path.read_text(encoding="utf-8"), path.name)))
         if programs:
             try:
                 render(programs[0], str(out / f"tiles_{mode}.png"), size=(256, 256), more=tuple(programs[1:]))

@@ -67,7 +67,9 @@ class Result:
     ok: bool
     first_ok: bool  # compiled before any repair
     rounds: list[Round] = field(default_factory=list)
-    examples: list[str] = field(default_factory=list)
+    examples: list[str] = field(default_factory=list)  # the ids of the examples in the prompt
+    examples_asked: int = 0  # k: how many examples retrieval was asked for
+    examples_retrieved: int = 0  # how many it found (the store may hold fewer); `examples` are those that fit
     seconds: float = 0.0
     dropped_lines: int = 0  # scoped: lines refused by the checker under both grammars
     diagnostics: str = ""  # of the final program, when it does not compile
@@ -127,31 +129,52 @@ class Generator:
         self.client, self.store, self.n_examples, self.max_repairs = client, store, examples, repairs
         self.example_chars = example_chars
 
-    def examples_for(self, instruction: str, exclude: str | None = None, context: str = "") -> list[Example]:
-        found = self.store.retrieve(instruction, self.n_examples, exclude)
-        return prompts.fit_examples(found, self.example_budget(context + instruction))
+    def examples_for(
+        self, instruction: str, exclude: str | None = None, context: str = "", k: int | None = None
+    ) -> list[Example]:
+        """The examples the prompt holds: the k best (default: `examples`) that fit the budget."""
+        return self.retrieve_and_fit(instruction, exclude, context, k)[1]
+
+    def retrieve_and_fit(
+        self, instruction: str, exclude: str | None = None, context: str = "", k: int | None = None
+    ) -> tuple[list[Example], list[Example]]:
+        """(retrieved, fitted): the k best examples by BM25, and those of them that fit the budget."""
+        k = self.n_examples if k is None else max(0, k)
+        found = self.store.retrieve(instruction, k, exclude)
+        return found, prompts.fit_examples(found, self.example_budget(context + instruction), self.turn_chars())
 
     def example_budget(self, request: str) -> int:
         """Characters of examples: --example-chars, less where the model's window is known and the
-        system prompt, the request and the program leave less room (SmolLM2's 8k tokens)."""
+        system prompt, the request and the program leave less room (SmolLM2's 8k tokens). Each
+        example's two turns around its text count against it as the example is fitted (turn_chars),
+        not for every example retrieved, which left room for 3 of 20 instead of 4 of 5."""
         window = self.client.endpoint.context
         if window is None:
             return self.example_chars
         fixed = len(prompts.chatml(prompts.messages(request, [])))
-        turns = len(prompts.chatml([{"role": "user", "content": ""}, {"role": "assistant", "content": "\n"}]))
-        fixed += self.n_examples * turns  # each example's two turns around its text
         return max(0, min(self.example_chars, int((window - PROGRAM_ROOM) * CHARS_PER_TOKEN) - fixed))
 
-    def generate(self, instruction: str, mode: str, context: str = "", exclude: str | None = None) -> Result:
-        """`context` is prepended to the instruction (the edit command puts the current program there)."""
+    def turn_chars(self) -> int:
+        """The characters an example's two turns add around its text, when the window is known."""
+        if self.client.endpoint.context is None:
+            return 0
+        return len(prompts.chatml([{"role": "user", "content": ""}, {"role": "assistant", "content": "\n"}]))
+
+    def generate(
+        self, instruction: str, mode: str, context: str = "", exclude: str | None = None, examples: int | None = None
+    ) -> Result:
+        """`context` is prepended to the instruction (the edit command puts the current program there).
+        `examples` overrides the number retrieved (k; default the generator's `examples`, 0 for none)."""
         start = time.monotonic()
-        examples = self.examples_for(instruction, exclude, context)
-        msgs = prompts.messages(context + instruction, examples)
+        k = self.n_examples if examples is None else max(0, examples)
+        found, fitted = self.retrieve_and_fit(instruction, exclude, context, k)
+        msgs = prompts.messages(context + instruction, fitted)
         if mode == "scoped":
             result = self._scoped(instruction, msgs)
         else:
             result = self._whole(instruction, msgs, grammar=export("gbnf") if mode == "grammar" else None, mode=mode)
-        result.examples = [e.id for e in examples]
+        result.examples = [e.id for e in fitted]
+        result.examples_asked, result.examples_retrieved = k, len(found)
         result.seconds = time.monotonic() - start
         return result
 

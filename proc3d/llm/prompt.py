@@ -98,11 +98,12 @@ def chatml(msgs: Sequence[Message]) -> str:
     return body + "<|im_start|>assistant\n"
 
 
-def fit_examples(examples: Sequence[Example], budget_chars: int) -> list[Example]:
-    """The best examples that fit the context budget (a small model has a small window)."""
+def fit_examples(examples: Sequence[Example], budget_chars: int, per_example: int = 0) -> list[Example]:
+    """The best examples that fit the context budget (a small model has a small window), each
+    costing its text and `per_example` characters of turn markers."""
     out, used = [], 0
     for e in examples:
-        size = len(e.program) + len(e.instruction)
+        size = len(e.program) + len(e.instruction) + per_example
         if used + size > budget_chars:
             continue
         out.append(e)
