@@ -401,10 +401,10 @@ def cmd_extract(argv: Sequence[str]) -> int:
         if batch and not (src.is_dir() and not (src / "result_after_merging.json").exists()):
             p.error("--out takes a folder of inputs")
         if not batch:
-            o = extract_one(str(src), args.output, not args.no_symmetry, args.style)
+            o = extract_one(str(src), args.output, not args.no_symmetry, args.style, verify=True)
             if o.status == "failed":
                 raise extract_error(args.input, o.reason)
-            extra = f"; {len(o.notes)} fallback boxes" if o.notes else ""
+            extra = f"; {len(o.notes)} notes" if o.notes else ""
             if o.compacted:
                 extra += f"; symmetry wrote {o.compacted} boxes as copies"
                 if o.plain_chars:

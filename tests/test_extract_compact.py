@@ -193,7 +193,134 @@ def test_unknown_labels_are_noted_per_file(tmp_path, capsys):
     src = write(tmp_path / "in" / "winged.json", data)
     write(tmp_path / "in" / "plain.json", generate("Chair", 3))
     text = build(load(src), "w").text
-    assert "# note: unknown label 'wing': not one of PartNet's chair labels" in text
+    assert "# note: unknown label 'wing': not PartNet's chair labels" in text
     assert main(["extract", str(tmp_path / "in"), "--out", str(tmp_path / "out"), "-j", "1"]) == 0
     err = capsys.readouterr().err
     assert "2 written" in err and "1 with notes" in err and "winged.json: unknown label 'wing'" in err
+
+
+def test_the_docs_name_every_category_parameter():
+    import pathlib
+
+    from proc3d.extract.categories import CATEGORIES as TABLE
+
+    doc = (pathlib.Path(__file__).parent.parent / "docs" / "extract.md").read_text()
+    for c in TABLE:
+        names = [c.root, *c.body, c.width, c.depth, c.height, c.thickness, *c.legs]
+        names += [x for u in c.uppers for x in (u.label, u.height, u.tilt) if x]
+        for name in names:
+            assert name in doc, name
+
+
+def _chair(*extra):
+    """A chair of axis-aligned boxes (StructureNet, Y-up): a seat on four legs, and `extra` children."""
+    box = [0, 0.45, 0, 0.5, 0.05, 0.5, 1, 0, 0, 0, 1, 0]
+    legs = [
+        {"label": "leg", "box": [x, 0.2125, z, 0.05, 0.425, 0.05, 1, 0, 0, 0, 1, 0]}
+        for x in (-0.2, 0.2)
+        for z in (-0.2, 0.2)
+    ]
+    return {"label": "chair", "children": [{"label": "chair_seat", "box": box}, *legs, *extra]}
+
+
+CORNER_CASES = {
+    # a back leaning 10° forward: its tilt's range takes the default in
+    "forward back": _chair(
+        {
+            "label": "chair_back",
+            "children": [
+                {"label": "back_surface", "box": [0, 0.746, -0.182, 0.5, 0.55, 0.04, 1, 0, 0, 0, 0.9848, 0.1736]}
+            ],
+        }
+    ),
+    # labels that are also the names of a switch and of a switch's unit
+    "names": _chair(
+        {"label": "back_on", "box": [0, 0.7, -0.23, 0.5, 0.5, 0.04, 1, 0, 0, 0, 1, 0]},
+        {"label": "arms", "box": [0.3, 0.6, 0, 0.05, 0.2, 0.4, 1, 0, 0, 0, 1, 0]},
+        {"label": "chair_arm", "box": [-0.3, 0.6, 0, 0.05, 0.2, 0.4, 1, 0, 0, 0, 1, 0]},
+    ),
+    # a chair of legs only: no body, so per-part sizes, and every leg written
+    "no body": {"label": "chair", "children": _chair()["children"][1:]},
+    # parts `a` and `a_size` outside the categories: `a_size_x` twice
+    "generic names": {
+        "label": "lamp",
+        "children": [
+            {"label": "a", "box": [0, 0.5, 0, 0.2, 1, 0.2, 1, 0, 0, 0, 1, 0]},
+            {"label": "a_size", "box": [0, 1.1, 0, 0.4, 0.2, 0.4, 1, 0, 0, 0, 1, 0]},
+        ],
+    },
+    # a seat turned 20° about the vertical: not a frame to measure; per-part sizes
+    "turned seat": {
+        "label": "chair",
+        "children": [
+            {"label": "chair_seat", "box": [0, 0.45, 0, 0.5, 0.05, 0.5, 0.9397, 0, 0.342, 0, 1, 0]},
+            *_chair()["children"][1:],
+        ],
+    },
+}
+
+
+@pytest.mark.parametrize("case", CORNER_CASES)
+def test_corner_cases_check_and_keep_every_box(tmp_path, case):
+    h, e, program = compact(write(tmp_path / "c.json", CORNER_CASES[case]))
+    assert fidelity(h, program) <= COMPACT_TOL  # every box is there (a missing one is infinitely far)
+    assert len({p.name for p in program.params}) == len(program.params)
+    if case == "forward back":
+        tilt = next(p for p in program.params if p.name == "back_tilt")
+        assert tilt.default == pytest.approx(-10, abs=0.5) and tilt.min <= tilt.default
+    if case == "names":  # the plain part `arms` gives way to the switch's unit `arms`
+        assigned = set(re.findall(r"^(\w+) =", e.text, re.M))
+        assert {"arms", "arms_part", "back_on"} <= assigned and "arms_on" in {p.name for p in program.params}
+    if case in ("no body", "turned seat"):
+        assert "# note" in e.text or "size_x" in e.text
+
+
+def test_ranges_keep_every_box_a_quarter_of_its_size(tmp_path):
+    from proc3d.extract.check import _edges
+
+    def sizes(program, values=None):
+        return [np.sort(np.linalg.norm(np.array(_edges(b)), axis=1)) for b in built_boxes(program, values)]
+
+    for category in CATEGORIES:
+        for seed in range(3):
+            _, _, program = compact(write(tmp_path / f"{category}{seed}.json", generate(category, seed)))
+            base = sizes(program)
+            for p in program.params:
+                if p.type.name != "float":
+                    continue
+                for value in (p.min, p.max):
+                    for before, after in zip(base, sizes(program, {p.name: value}), strict=True):
+                        assert np.all(after >= 0.25 * before - 1e-6), (category, seed, p.name, value)
+
+
+def test_a_shape_far_from_the_origin_keeps_its_digits(tmp_path):
+    data = generate("Chair", 1)
+
+    def shift(node):
+        if "box" in node:
+            node["box"][0] += 1e4
+        for c in node.get("children", []):
+            shift(c)
+
+    shift(data)
+    h, e, program = compact(write(tmp_path / "far.json", data))
+    assert "|> T(1000" in e.text
+    assert fidelity(h, program) <= COMPACT_TOL
+
+
+def test_a_single_extraction_is_checked_before_it_is_written(tmp_path, capsys, monkeypatch):
+    from proc3d.extract import compact as module
+
+    real = module.write
+
+    def broken(*args, **kwargs):
+        out = real(*args, **kwargs)
+        out.text += "in seat_width = 1.0\n"  # defined twice: what a naming bug would write
+        return out
+
+    monkeypatch.setattr(module, "write", broken)
+    out = tmp_path / "c.pcg"
+    assert main(["extract", str(EXAMPLE), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "error[PCG500]" in err and "does not check (PCG014" in err and "a bug in pcgc extract" in err
+    assert not out.exists()

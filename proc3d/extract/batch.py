@@ -40,29 +40,31 @@ def program_name(path: pathlib.Path) -> str:
     return identifier(stem) or "shape"
 
 
-def extract_one(source: str, out: str, symmetry: bool = True, style: str = "compact") -> Outcome:
+def extract_one(source: str, out: str, symmetry: bool = True, style: str = "compact", verify: bool = False) -> Outcome:
     """Extract one input to one .pcg file (whole or not at all). A bad input is an Outcome; what
     no input can fix (an output path that cannot be written, trimesh missing) raises PCGError."""
     from proc3d.diagnostics import PCGError
     from proc3d.extract.hierarchy import ExtractError, load
+    from proc3d.extract.names import comment
     from proc3d.extract.program import build
     from proc3d.output import make_folders, write_output
 
     src = pathlib.Path(source)
     try:
         h = load(src)
-        e = build(h, program_name(src), symmetry, style=style)
+        e = build(h, program_name(src), symmetry, style=style, verify=verify)
     except PCGError:
         raise
     except ExtractError as err:
-        return Outcome(source, "failed", str(err))
+        return Outcome(source, "failed", comment(str(err)))  # labels in reasons: no control characters
     except RecursionError:
         return Outcome(source, "failed", "the hierarchy is nested too deeply")
     except Exception as err:  # one odd input must not stop a batch of thousands: report it and go on
-        return Outcome(source, "failed", f"unexpected {type(err).__name__}: {err}")
+        return Outcome(source, "failed", comment(f"unexpected {type(err).__name__}: {err}"))
     make_folders(os.path.dirname(out) or ".")
     write_output(out, e.text)
-    return Outcome(source, "written", "", e.notes, e.leaves, e.compacted, len(e.text), e.plain_chars)
+    notes = [comment(n) for n in e.notes]
+    return Outcome(source, "written", "", notes, e.leaves, e.compacted, len(e.text), e.plain_chars)
 
 
 def extract_error(shown: str, reason: str) -> Exception:

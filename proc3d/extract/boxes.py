@@ -48,6 +48,7 @@ def from_structurenet(b: list[float]) -> Box:
     return Box(center, np.stack([d1 * lengths[0], d2 * lengths[1], d3 * lengths[2]], axis=1))
 
 
+LARGEST = 1e6  # metres: a box number beyond this is a unit error, not a shape
 SQUARE_COS = 0.05  # dir1 and dir2 further than this from square (about 3°) make a box degenerate
 
 
@@ -57,6 +58,8 @@ def degenerate(b: list[float]) -> str:
     length is not degenerate: the loader thickens it, with a note."""
     if not all(math.isfinite(x) for x in b):
         return "a number that is not finite (NaN or infinity)"
+    if max(abs(x) for x in b) > LARGEST:
+        return f"a number beyond ±{LARGEST:g} (shapes are in metres)"
     if min(b[3:6]) < 0:
         return f"a negative edge length ({', '.join(num(x) for x in b[3:6])})"
     d1, d2 = np.array(b[6:9]), np.array(b[9:12])
@@ -136,12 +139,10 @@ def pcg(box: Box) -> str:
     rectangular = np.allclose(dirs.T @ dirs, np.eye(3), atol=1e-12) and np.linalg.det(dirs) > 0
     if not rectangular:  # nearly rectangular (StructureNet's dir2 is not quite square to dir1): the
         # nearest rectangular box, when its corners are within 1e-7 of the box's
-        u, _, vt = np.linalg.svd(dirs)
-        rot = u @ vt
-        if np.linalg.det(rot) > 0:
-            near = Box(box.center, rot * lengths)
-            if float(np.abs(near.corners() - box.corners()).max()) <= 1e-7:
-                dirs, rectangular = rot, True
+        nearest = nearest_rotation(dirs)
+        near = Box(box.center, nearest * lengths)
+        if float(np.abs(near.corners() - box.corners()).max()) <= 1e-7:
+            dirs, rectangular = nearest, True
     if rectangular:
         expr = f"cube(size={vec(lengths)})"
         rot = _rotation(dirs)
@@ -162,6 +163,16 @@ def pcg(box: Box) -> str:
     if rot:
         expr += f" |> R{rot}"
     return expr + _move(box.center)
+
+
+def nearest_rotation(dirs: F64) -> F64:
+    """The rotation nearest a box's unit edge directions (data boxes can be slightly sheared, or
+    left-handed: a box is the same box with an edge reversed)."""
+    u, _, vt = np.linalg.svd(dirs)
+    rot: F64 = u @ vt
+    if np.linalg.det(rot) < 0:
+        rot[:, 2] = -rot[:, 2]
+    return rot
 
 
 def _move(center: F64) -> str:

@@ -11,7 +11,8 @@ Each category names, by PartNet label:
 - its toggles: the parts a user switches on and off, each with one switch for all of its pieces.
 
 A label matches anywhere in a part's path (chair / chair_base / regular_leg_base / leg is a leg).
-This table is the one place these facts are written; docs/extract.md is generated from it.
+This table is the one place these facts are written; docs/extract.md's table lists them and
+tests/test_extract_compact.py checks that it names every one.
 """
 
 from __future__ import annotations

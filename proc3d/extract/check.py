@@ -92,19 +92,22 @@ def contacts(bs: list[Corners], tol: float = 1e-6) -> dict[tuple[int, int], floa
 
 
 def deviation(expected: list[Corners], built: list[Corners]) -> float:
-    """How far the built boxes are from the expected ones: each expected box is paired with the
-    nearest unpaired built box (by centre), and the distance is the largest from a corner to the
-    nearest corner of its pair, either way. Infinite when the counts differ."""
+    """How far the built boxes are from the expected ones: boxes are paired smallest distance
+    first, the distance of a pair being the largest from a corner of one to the nearest corner of
+    the other, either way; the largest over the pairs. Infinite when the counts differ."""
     if len(expected) != len(built):
         return float("inf")
-    free = list(range(len(built)))
-    centres = [b.mean(0) for b in built]
+    if not expected:
+        return 0.0
+    e, b = np.array(expected), np.array(built)  # n × 8 × 3
+    d = np.linalg.norm(e[:, None, :, None] - b[None, :, None, :], axis=4)  # n × n × 8 × 8
+    pair = np.maximum(d.min(axis=3).max(axis=2), d.min(axis=2).max(axis=2))
     worst = 0.0
-    for e in sorted(expected, key=lambda c: tuple(np.round(c.mean(0), 9))):
-        k = min(free, key=lambda i: float(np.linalg.norm(centres[i] - e.mean(0))))
-        free.remove(k)
-        d = np.linalg.norm(e[:, None] - built[k][None], axis=2)
-        worst = max(worst, float(d.min(axis=1).max()), float(d.min(axis=0).max()))
+    for _ in range(len(expected)):
+        i, j = np.unravel_index(int(np.argmin(pair)), pair.shape)
+        worst = max(worst, float(pair[i, j]))
+        pair[i, :] = np.inf
+        pair[:, j] = np.inf
     return worst
 
 

@@ -88,11 +88,7 @@ class Param:
 def snapped(box: Box, degrees: float = SNAP_DEGREES) -> Piece:
     """The box as an axis-aligned piece when its rotation is within `degrees` of the axes."""
     lengths = np.linalg.norm(box.axes, axis=0)
-    dirs = box.axes / np.where(lengths > 0, lengths, 1.0)
-    u, _, vt = np.linalg.svd(dirs)  # the nearest rotation (data boxes can be slightly sheared)
-    rot = u @ vt
-    if np.linalg.det(rot) < 0:
-        rot[:, 2] = -rot[:, 2]
+    rot = boxes.nearest_rotation(box.axes / np.where(lengths > 0, lengths, 1.0))
     perm = np.zeros((3, 3))  # the signed permutation nearest the rotation: each edge's axis
     for j in range(3):
         k = int(np.argmax(np.abs(rot[:, j])))
@@ -275,9 +271,9 @@ class Compact:
 
 
 def _range(default: float, lowest: float = 0.0, highest: float = math.inf) -> tuple[float, float]:
-    """Half to one and a half times the default, within [lowest, highest], to 3 digits rounded
+    """0.7 to 1.5 times the default, within [lowest, highest], to 3 digits rounded
     outwards (the default, written on the grid, stays inside)."""
-    lo, hi = max(default * 0.5, lowest), min(default * 1.5, highest)
+    lo, hi = max(default * 0.7, lowest), min(default * 1.5, highest)
     return _digits(min(lo, default), math.floor), _digits(max(hi, default), math.ceil)
 
 
@@ -289,9 +285,7 @@ def _digits(x: float, rounding: Callable[[float], float]) -> float:
 
 
 class Builder:
-    def __init__(self, parts: list[CPart], diagonal: float, cat: Category | None) -> None:
-        self.parts = parts
-        self.cat = cat
+    def __init__(self, diagonal: float) -> None:
         # Constants are written on a grid of a ten-thousandth of the shape (0.1 mm on a chair):
         # faces are placed on it, so sizes and centres made from them stay exact.
         self.q = 10.0 ** math.floor(math.log10(diagonal * 1e-4))
@@ -392,8 +386,13 @@ class Builder:
     def param(self, name: str, default: float, label: str, group: str, rng: tuple[float, float] | None = None) -> Form:
         default = round(default, 2) if name.endswith("tilt") else self.grid(default)
         lo, hi = rng or _range(default)
-        self.params.append(Param(name, default, lo, hi, label, group))
-        return Form.param(name)
+        names = {p.name for p in self.params}
+        unique, k = name, 1
+        while unique in names:  # parts `a` and `a_size` would both have an `a_size_x`
+            k += 1
+            unique = f"{name}_{k}"
+        self.params.append(Param(unique, default, lo, hi, label, group))
+        return Form.param(unique)
 
 
 def _bounds(pieces: list[Piece]) -> tuple[F64, F64]:
@@ -408,10 +407,10 @@ def _has(path: tuple[str, ...], labels: tuple[str, ...]) -> bool:
 
 def build_compact(
     root_label: str, leaf_groups: list[tuple[tuple[str, ...], list[Box]]], symmetry: bool = True
-) -> tuple[list[CPart], list[Param], F64, Category | None, int]:
+) -> tuple[list[CPart], list[Param], F64, Category | None, int, float]:
     """The compact model of a shape: its parts with their faces' forms, the parameters, the frame's
-    origin (where the input had the body's centre and the floor), the category and the number of
-    boxes symmetry wrote as copies."""
+    origin (where the input had the body's centre and the floor), the category, the number of
+    boxes symmetry wrote as copies, and the grid constants are written on."""
     names = _names([p for p, _ in leaf_groups])
     parts = [CPart(n, p, [snapped(b) for b in bs]) for n, (p, bs) in zip(names, leaf_groups, strict=True)]
     allp = [x for part in parts for x in part.pieces]
@@ -419,10 +418,10 @@ def build_compact(
     diagonal = max(float(np.linalg.norm(hi - lo)), 1e-9)
     cat = category_of(root_label)
     body = [p for p in parts if cat is not None and _has(p.path, cat.body)]
-    if not body:
-        cat = None
+    if not body or any(x.rotation is not None for p in body for x in p.pieces):
+        cat, body = None, []  # no body, or one turned off the axes: its faces are not the frame's
     ref = _bounds([x for p in body for x in p.pieces]) if body else (lo, hi)
-    b = Builder(parts, diagonal, cat)
+    b = Builder(diagonal)
     origin = np.array([b.grid(float(x)) for x in ((ref[0][0] + ref[1][0]) / 2, (ref[0][1] + ref[1][1]) / 2, lo[2])])
     for part in parts:
         for x in part.pieces:
@@ -440,24 +439,48 @@ def build_compact(
     body_bounds = _bounds([x for p in body for x in p.pieces]) if body else (lo, hi)  # before symmetry folds
     copies = 0
     for part in parts:
-        sym = symmetric(part.pieces, SYMMETRY * diagonal) if symmetry else None
+        sym = symmetric(part.pieces, SYMMETRY * diagonal) if symmetry and cat is not None else None
         if sym is not None:
             axes, piece, _ = sym
             copies += len(part.pieces) - 1
             part.pieces = [piece]
             part.mirror = tuple(AXES[a] for a in axes)
             part.center = {a: Form(float(sym[2][a])) for a in axes}  # placed again below
-        if cat is not None:
+        if cat is not None and part not in body:  # the body is never switched off
             part.toggle = next((name for label, name in cat.toggles if _has(part.path, (label,))), "")
     every = [x for p in parts for x in p.pieces]
     every += [_reflect(p.pieces[0], AXES.index(ax), 0.0) for p in parts for ax in p.mirror]  # roughly: the images
     b.levels.obstacles = (np.array([x.lo for x in every]), np.array([x.hi for x in every]))
     b.levels.add(2, 0.0, Form(0.0))  # the floor
+    b.levels.add(0, 0.0, Form(0.0))  # the body's centre planes (two doors meet there)
+    b.levels.add(1, 0.0, Form(0.0))
     if cat is None:
         _generic(b, parts)
     else:
         _semantic(b, parts, body, body_bounds, cat, leans)
-    return parts, b.params, origin, cat, copies
+        _narrow(b, parts)
+    return parts, b.params, origin, cat, copies, b.q
+
+
+KEEP = 0.25  # a parameter's range ends where a box it sizes would shrink below this part of its size
+
+
+def _narrow(b: Builder, parts: list[CPart]) -> None:
+    """Each parameter's range, narrowed so that no box's size goes below KEEP of its size at the
+    defaults when that parameter alone moves (sizes are linear in it: the bound is exact)."""
+    env = b.env()
+    sizes = [hi[a] - lo[a] for part in parts for lo, hi in zip(part.lo, part.hi, strict=True) for a in range(3)]
+    for p in b.params:
+        for s in sizes:
+            k = dict(s.terms).get(p.name, 0.0)
+            s0 = s.value(env)
+            if abs(k) < 1e-12 or s0 <= 0:
+                continue
+            bound = p.default - (1 - KEEP) * s0 / k
+            if k > 0 and bound > p.lo:
+                p.lo = min(_digits(bound, math.ceil), p.default)
+            elif k < 0 and bound < p.hi:
+                p.hi = max(_digits(bound, math.floor), p.default)
 
 
 def _centre_forms(b: Builder, part: CPart) -> None:
@@ -575,6 +598,8 @@ def _upper(
     pieces = [x for p in members for x in p.pieces]
     tilt_default, side = lean
     lo, hi = _bounds(pieces)
+    if hi[2] - top <= b.tol and not up.tilt:
+        return  # not above the body (arms at the seat's sides, below it): placed like any part
     h = b.param(up.height, float(hi[2] - top), _title(up.height), up.name)
     top_form = height + h
     b.levels.add(2, float(hi[2]), top_form)
@@ -584,9 +609,8 @@ def _upper(
         for part in members:
             _place_part(b, part)
         return
-    lo, hi = _bounds(pieces)
     behind = (lo[1] >= body_y[1] - b.tol) if side > 0 else (hi[1] <= body_y[0] + b.tol)
-    rng = (0.0, float(max(30.0, round(tilt_default + 15))))
+    rng = (float(min(0.0, math.floor(tilt_default))), float(max(30.0, round(tilt_default + 15))))
     tilt = b.param(up.tilt, tilt_default, _title(up.tilt), up.name, rng)
     for part in members:
         _place_part(b, part)
@@ -661,7 +685,7 @@ def _generic(b: Builder, parts: list[CPart]) -> None:
 
 def _around(v: float | np.floating[Any], reach: float) -> tuple[float, float]:
     r = max(reach, 1e-3)
-    return float(f"{v - r:.3g}"), float(f"{v + r:.3g}")
+    return _digits(min(float(v) - r, float(v)), math.floor), _digits(max(float(v) + r, float(v)), math.ceil)
 
 
 def _title(name: str) -> str:
@@ -756,10 +780,13 @@ def _rename(parts: list[CPart], cat: Category | None, taken: set[str]) -> None:
         for key, members in roles.items():
             if len(members) == 1 and key in wanted:
                 members[0].name = wanted[key]
+    switches = {p.toggle for p in parts if p.toggle}
+    taken = taken | {f"{t}_on" for t in switches}
     used: set[str] = set()
     for part in parts:
         n = part.name
-        while n in used or n in taken:
+        # a switch's unit is named by the switch: no other part may take that name
+        while n in used or n in taken or (n in switches and n != part.toggle):
             n += "_part"
         part.name = n
         used.add(n)
@@ -775,7 +802,7 @@ def write(
 ) -> Compact:
     from proc3d.extract.names import comment, string
 
-    parts, params, origin, cat, copies = build_compact(root_label, leaf_groups, symmetry)
+    parts, params, origin, cat, copies, q = build_compact(root_label, leaf_groups, symmetry)
     _rename(parts, cat, {p.name for p in params})
     toggles: dict[str, tuple[str, ...]] = {}
     for part in parts:
@@ -814,7 +841,9 @@ def write(
             body.append(f"{unit} = join({inner})" + (lean(tilt) if tilt is not None else ""))
         joined.append(f"switch({members[0].toggle}_on, {unit})" if members[0].toggle else unit)
     out = joined[0] if len(joined) == 1 else f"join({', '.join(joined)})"
-    if np.abs(origin).max() > 1e-12:
-        out += f" |> T{boxes.vec(origin)}"
+    if np.abs(origin).max() > 1e-12:  # every digit down to the grid: a shape far from the origin
+        decimals = max(0, round(-math.log10(q)))
+        at = [f"{float(x):.{decimals}f}".rstrip("0").rstrip(".") or "0" for x in origin]
+        out += f" |> T({', '.join('0' if a in ('-0', '') else a for a in at)})"
     text = "\n".join([*header, *lines, "", *body, f"out {out}", ""])
     return Compact(text, len(params) + len(toggles), len(parts), copies, notes)

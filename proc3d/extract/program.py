@@ -213,9 +213,12 @@ class _Writer:
         return n
 
 
-def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True, style: str = "compact") -> Extracted:
+def build(
+    h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True, style: str = "compact", verify: bool = False
+) -> Extracted:
     """The program of `h` in `style` (compact or exact); with `readable`, refused (ExtractError)
-    when pcgc could not read it back."""
+    when pcgc could not read it back for its size, and with `verify` when it does not check (a
+    parse and type check: about as long again as extracting, so a batch leaves it to its tests)."""
     root = h.root
     notes = [*h.notes, *label_notes(root)]
     groups = merge(root.children, [(e.kind, e.a, e.b) for e in root.edges], (root.label,)) if root.children else []
@@ -229,7 +232,7 @@ def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True,
 
             raise ExtractError("the hierarchy has no leaf boxes")
         c = compact.write(name, h.source, notes, root.label, leaf_groups, symmetry)
-        _check_size(c.text, sum(len(b) for _, b in leaf_groups), readable)
+        _check_size(c.text, sum(len(b) for _, b in leaf_groups), readable, verify)
         out = Extracted(
             c.text, name, sum(len(b) for _, b in leaf_groups), c.parts, c.params, c.compacted, notes=c.notes
         )
@@ -258,7 +261,7 @@ def build(h: Hierarchy, name: str, symmetry: bool = True, readable: bool = True,
     header.append(legend)
     rot = 'in rotation = 0.0 [-180, 180] "Rotation" "Turns the whole shape about the vertical, in degrees" @shape'
     text = "\n".join([*header, rot, *w.params, "", *w.lines, f"out {body} |> R(0, 0, rotation)", ""])
-    _check_size(text, len(all_boxes), readable)
+    _check_size(text, len(all_boxes), readable, verify)
     out = Extracted(text, name, len(all_boxes), _count(groups), len(w.params) + 1, w.compacted, notes=list(notes))
     if symmetry and w.compacted:
         out.plain_chars = len(build(h, name, symmetry=False, readable=False, style="exact").text)  # only measured
@@ -276,25 +279,43 @@ def label_notes(root: Part) -> list[str]:
         notes.append(f"the root label {root.label!r} is none of the five categories: per-part sizes and positions")
     known = known_labels(root.label)
     if known is not None:
-        seen: set[str] = set()
+        unknown: list[str] = []
         stack = list(root.children)
         while stack:
             p = stack.pop(0)
-            if p.label not in known and p.label not in seen:
-                seen.add(p.label)
-                notes.append(f"unknown label {p.label!r}: not one of PartNet's {root.label} labels")
+            if p.label not in known and p.label not in unknown:
+                unknown.append(p.label)
             stack += p.children
+        shown = ", ".join(repr(x) for x in unknown[:8]) + (f" and {len(unknown) - 8} more" if len(unknown) > 8 else "")
+        if unknown:
+            word = "label" if len(unknown) == 1 else "labels"
+            notes.append(f"unknown {word} {shown}: not PartNet's {root.label} labels")
     return notes
 
 
-def _check_size(text: str, boxes_: int, readable: bool) -> None:
-    size = len(text.encode("utf-8"))
-    if readable and size > MAX_SOURCE_BYTES:  # pcgc would refuse to read it (PCG006): say so now, write nothing
-        from proc3d.extract.hierarchy import ExtractError
+def _check_size(text: str, boxes_: int, readable: bool, verify: bool = False) -> None:
+    """With `readable`, refuse a program pcgc could not read back: too long (PCG006); with
+    `verify`, one that does not check (a bug here, never the input's fault; nothing is written)."""
+    if not readable:
+        return
+    from proc3d.diagnostics import PCGError, Source
+    from proc3d.driver import check_source
+    from proc3d.extract.hierarchy import ExtractError
 
+    size = len(text.encode("utf-8"))
+    if size > MAX_SOURCE_BYTES:
         raise ExtractError(
             f"its program would be {size:,} bytes ({boxes_:,} boxes), over the {MAX_SOURCE_BYTES:,} bytes pcgc reads"
         )
+    if not verify:
+        return
+    try:
+        check_source(Source(text, "extracted.pcg"))
+    except PCGError as err:
+        d = err.diagnostics[0]
+        raise ExtractError(
+            f"the program it makes does not check ({d.code} {d.message}): a bug in pcgc extract"
+        ) from None
 
 
 def _count(groups: list[Group]) -> int:
