@@ -193,6 +193,7 @@ class Levels:
         self.hi: list[F64] = []
         self._arrays: tuple[F64, F64] | None = None
         self.obstacles: tuple[F64, F64] | None = None  # every piece's bounds, as read
+        self._across: dict[tuple[bytes, int], F64] = {}
 
     def _id(self, box: Bounds) -> int:
         key = box[0].tobytes() + box[1].tobytes()
@@ -242,12 +243,14 @@ class Levels:
         if box is None or self.obstacles is None or abs(a - b) < 1e-9:
             return False
         lo, hi = self.obstacles
-        others = [k for k in range(3) if k != axis]
-        across = np.all((lo[:, others] < box[1][others] - 1e-9) & (hi[:, others] > box[0][others] + 1e-9), axis=1)
-        centre = (lo[:, axis] + hi[:, axis]) / 2
-        between = (centre > min(a, b) + 1e-9) & (centre < max(a, b) - 1e-9)  # its middle in the gap
-        itself = np.all(np.isclose(lo, box[0]) & np.isclose(hi, box[1]), axis=1)
-        return bool(np.any(across & between & ~itself))
+        key = (box[0].tobytes() + box[1].tobytes(), axis)
+        centres = self._across.get(key)
+        if centres is None:  # the other boxes it overlaps across the axis, but itself: once per box and axis
+            others = [k for k in range(3) if k != axis]
+            across = np.all((lo[:, others] < box[1][others] - 1e-9) & (hi[:, others] > box[0][others] + 1e-9), axis=1)
+            itself = (np.abs(lo - box[0]).max(axis=1) < 1e-9) & (np.abs(hi - box[1]).max(axis=1) < 1e-9)
+            centres = self._across[key] = ((lo[:, axis] + hi[:, axis]) / 2)[across & ~itself]
+        return bool(np.any((centres > min(a, b) + 1e-9) & (centres < max(a, b) - 1e-9)))  # a middle in the gap
 
     def place(self, axis: int, value: float, snap: bool = True, box: Bounds | None = None) -> tuple[float, Form]:
         """The value (snapped) and the form of a face at `value` of the box `box`."""
