@@ -233,10 +233,6 @@ class Levels:
         v = min(keys, key=lambda k: (abs(k - value), k))
         return v, self.forms[axis][v]
 
-    def snaps(self, axis: int, value: float, box: Bounds) -> bool:
-        near = self.near(axis, value, box)
-        return near is not None and abs(near[0] - value) <= self.tol and not self.blocked(axis, value, near[0], box)
-
     def blocked(self, axis: int, a: float, b: float, box: Bounds | None) -> bool:
         """Whether another box lies between a face at `a` and one at `b` (a leg's top does not snap
         through a bed's frame to the mattress above it)."""
@@ -254,14 +250,19 @@ class Levels:
 
     def place(self, axis: int, value: float, snap: bool = True, box: Bounds | None = None) -> tuple[float, Form]:
         """The value (snapped) and the form of a face at `value` of the box `box`."""
+        v, f, _ = self.placed(axis, value, snap, box)
+        return v, f
+
+    def placed(self, axis: int, value: float, snap: bool, box: Bounds | None) -> tuple[float, Form, bool]:
+        """`place`, and whether the face snapped onto a face placed."""
         near = self.near(axis, value, box)
         if near is None:
-            return self.grid(value), Form(self.grid(value))
+            return self.grid(value), Form(self.grid(value)), False
         v, f = near
         if snap and abs(v - value) <= self.tol and not self.blocked(axis, value, v, box):
-            return v, f
+            return v, f, True
         offset = self.grid(value - v)
-        return v + offset, f + offset
+        return v + offset, f + offset, False
 
 
 @dataclass
@@ -314,10 +315,10 @@ class Builder:
             f_lo = fixed.get((a, "lo")) if fixed else None
             f_hi = fixed.get((a, "hi")) if fixed else None
             if f_lo is None and f_hi is None and p.rotation is None:
-                lo_v, lo_f = self.levels.place(a, lo, True, box)
-                hi_v, hi_f = self.levels.place(a, hi, True, box)
+                lo_v, lo_f, lo_snaps = self.levels.placed(a, lo, True, box)
+                hi_v, hi_f, hi_snaps = self.levels.placed(a, hi, True, box)
                 inside = self.inside(a, lo, hi, box) if part.role in ("other", "upper") else None
-                if inside is not None and not self.levels.snaps(a, lo, box) and not self.levels.snaps(a, hi, box):
+                if inside is not None and not lo_snaps and not hi_snaps:
                     # between two faces and touching neither: it keeps its place in proportion
                     f_lo = inside - self.grid(size / 2)
                     f_hi = f_lo + self.grid(size)
