@@ -3,6 +3,7 @@
     python blender_runner.py JOBS.json OUTDIR
     python blender_runner.py --bench JOBS.json RESULTS.json   (edit latency; see tools/bench_edit.py)
     python blender_runner.py --render JOB.json OUT.png        (`pcgc render`)
+    python blender_runner.py --render-each JOB.json           (`pcgc dataset build`: a PNG per program)
 
 JOBS.json is a list of {"graph": <blender_graph(...)>, "settings": [{param: value, ...}, ...]}.
 For job i and setting j it writes OUTDIR/i_j.npz (vertices float64 N×3, face_sizes, corners) or
@@ -162,6 +163,18 @@ def render(bpy: Any, job: dict[str, Any], out_path: str) -> None:
     out.filepath_raw = out_path
     out.file_format = "PNG"
     out.save()
+    bpy.data.images.remove(out)
+
+
+def render_each(bpy: Any, job: dict[str, Any]) -> None:
+    """`render` of each program in `shots` to its own PNG (`pcgc dataset build`'s render stage): one
+    Blender for a batch of programs, and one program's failure is its own (OUT.err beside it)."""
+    for shot in job["shots"]:
+        try:
+            render(bpy, {**job, "graphs": [{"graph": shot["graph"], "setting": {}}]}, shot["out"])
+        except Exception:
+            with open(shot["out"] + ".err", "w", encoding="utf-8") as fh:
+                fh.write(traceback.format_exc())
 
 
 def _views(bpy: Any, graph: dict[str, Any], setting: dict[str, Any], job: dict[str, Any], base: str) -> list[Any]:
@@ -303,6 +316,8 @@ def main(argv: list[str]) -> int:
         run_batch(_load(args[0]), args[1], lambda job: run_script(bpy, job), fresh)
     elif mode == "--render":
         render(bpy, _load(args[0]), args[1])
+    elif mode == "--render-each":
+        render_each(bpy, _load(args[0]))
     elif mode == "--render-files":
         render_files(bpy, _load(args[0]), args[1])
     elif mode == "--bench":

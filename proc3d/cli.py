@@ -41,7 +41,7 @@ usage:
   pcgc serve [FILE|DIR] [--port N] [--open]             the editor in the browser: sliders, live 3D
   pcgc render FILE -o OUT.png [--views N] [--set ...]   a shaded picture (Blender Workbench)
   pcgc extract INPUT -o OUT.pcg | DIR --out DIR2 [-j N] a program from a part hierarchy
-  pcgc dataset PROGRAMS... [--captions F] -o OUT.jsonl  instruction-program pairs (JSONL)
+  pcgc dataset build SRC... --out DIR [--engine ray]    the data pipeline: render, caption, instruct, split
   pcgc generate "PROMPT" -o OUT.pcg [--base-url URL]    a program from a prompt (LLM)
   pcgc edit FILE "INSTRUCTION" [-o OUT.pcg]             a parametric or structural edit (LLM)
   pcgc grammar --format gbnf|lark                       the grammar for constrained decoding
@@ -422,7 +422,17 @@ def cmd_extract(argv: Sequence[str]) -> int:
 
 
 def cmd_dataset(argv: Sequence[str]) -> int:
+    if list(argv[:1]) == ["build"]:
+        from proc3d.dataset.command import main
+
+        return _guard(lambda: main(argv[1:]))
     from proc3d.extract import dataset
+
+    print(
+        "pcgc dataset PROGRAMS... -o OUT.jsonl is deprecated: use pcgc dataset build PROGRAMS... --out DIR, "
+        "which renders, captions, instructs, splits and exports (docs/dataset.md)",
+        file=sys.stderr,
+    )
 
     p = argparse.ArgumentParser(
         prog="pcgc dataset",

@@ -407,6 +407,13 @@ CATALOGUE: tuple[Entry, ...] = (
         kind="optional-serve",
     ),
     Entry(
+        "PCG335",
+        "needs the ray extra",
+        "`pcgc dataset build --engine ray` runs its stages on Ray, which comes with `pip install 'proc3d[ray]'` (on every node of a cluster). The default engine, a local process pool, needs nothing more.",
+        "pcgc dataset build golden --out ds --engine ray   # after pip install proc3d, without [ray]",
+        kind="optional-ray",
+    ),
+    Entry(
         "PCG340",
         "the target cannot express a node",
         'A target declares which nodes it cannot express, and one check before it emits refuses each of them the same way, whatever the target: one diagnostic per node, naming the node and the target, saying why, at the node; nothing is written. Only OpenSCAD refuses nodes today: it models solids, so a surface without volume (a grid, an unextruded fill or filled circle, a cylinder or cone with fill="none", an open sweep), an extrusion of faces that are not flat in the XY plane, a sweep along anything but straight lines and circles about Z, instancing on the points of a solid, an ico_sphere with non-constant subdivisions, a mesh moved vertex by vertex (set_position) and a field it cannot hold (the normal of a point) are refused. With `--unsupported warn` (or `ignore`, silently) a refused node whose inputs are all constant is baked into a mesh instead (for OpenSCAD a polyhedron), with a PCG340 warning; one that depends on a parameter stays an error, since baking would freeze its slider, and so does a surface, which baked is still no solid. docs/targets.md lists what each node becomes. Here the program is compiled with `--target openscad`, and a grid is a flat surface.',
@@ -426,6 +433,13 @@ CATALOGUE: tuple[Entry, ...] = (
         "`pcgc extract` could not read a part hierarchy: malformed JSON, a missing obj file, a node without a label or box, a cycle. In batch mode the same reasons are listed per file in the summary, and the batch goes on. Here the hierarchy chair.json has a leaf without its box.",
         '{"label": "chair", "children": [{"label": "leg"}]}',
         kind="extract",
+    ),
+    Entry(
+        "PCG510",
+        "the Ray engine cannot start",
+        "`pcgc dataset build --engine ray` could not start a local Ray or join the cluster of --address (`auto` finds one started on this machine by `ray start --head`; `ray://HOST:10001` is a remote one). Nothing has been computed. Here --address is auto and no cluster runs.",
+        "auto",
+        kind="dataset-ray",
     ),
 )
 

@@ -1,8 +1,9 @@
 """Optional libraries: the extras of pyproject.toml, imported only where they are used.
 
 `require(module, for_=...)` imports one, or raises a coded diagnostic that names the extra to
-install: PCG330 (usd), PCG331 (mesh), PCG332 (llm). A library that is installed but fails to import
-(one of its own dependencies missing, a binary that does not load) is PCG333, with the reason.
+install: PCG330 (usd), PCG331 (mesh), PCG332 (llm), PCG334 (serve), PCG335 (ray). A library that
+is installed but fails to import (one of its own dependencies missing, a binary that does not
+load) is PCG333, with the reason.
 Every import of an optional library goes through here, so a core install (lark, jinja2, numpy)
 gets a diagnostic instead of a traceback wherever it reaches for more.
 """
@@ -27,8 +28,9 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "starlette": ("starlette", "serve"),
     "uvicorn": ("uvicorn", "serve"),
     "websockets": ("websockets", "serve"),
+    "ray": ("ray", "ray"),
 }
-CODES = {"usd": "PCG330", "mesh": "PCG331", "llm": "PCG332", "serve": "PCG334"}
+CODES = {"usd": "PCG330", "mesh": "PCG331", "llm": "PCG332", "serve": "PCG334", "ray": "PCG335"}
 BROKEN = "PCG333"
 
 

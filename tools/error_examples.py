@@ -167,6 +167,11 @@ def _trigger_optional(entry: Entry) -> None:
         elif entry.kind == "optional-llm":
             sys.modules["openai"] = None  # type: ignore[assignment]
             require_llm("generate")
+        elif entry.kind == "optional-ray":
+            from proc3d.dataset.engines import make_engine
+
+            sys.modules["ray"] = None  # type: ignore[assignment]
+            make_engine("ray", 1, None)
         elif entry.kind == "optional-serve":
             from proc3d.cli import require_serve
 
@@ -245,6 +250,10 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "blender":
             assert entry.example is not None
             return list(compile_program(Source(entry.example, "example.pcg"), "blender")[0].warnings)
+        if entry.kind == "dataset-ray":
+            from proc3d.dataset.engines import make_engine
+
+            make_engine("ray", 1, entry.example)
         if entry.kind == "extract":
             from proc3d.extract.batch import extract_error, extract_one
 

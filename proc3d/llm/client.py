@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -99,7 +99,11 @@ class Client:
         return self._sdk
 
     def chat(
-        self, messages: Sequence[dict[str, str]], max_tokens: int, grammar: str | None = None, stop: Sequence[str] = ()
+        self,
+        messages: Sequence[Mapping[str, Any]],
+        max_tokens: int,
+        grammar: str | None = None,
+        stop: Sequence[str] = (),
     ) -> Completion:
         """A chat completion, streamed."""
         return self._stream(True, {"messages": list(messages)}, max_tokens, grammar, stop)

@@ -1,0 +1,438 @@
+"""The driver of `pcgc dataset build`: runs each stage's missing work on the engine, keeps every
+result in the store, and writes the outputs whole, in id order.
+
+Items are source shapes × parameter settings ("golden/chair@2"); pairs are items × instruction
+levels ("golden/chair@2/long"). An item that fails at a stage is recorded with its reason and
+takes no further part; the batch goes on. Ctrl+C stops the engine; what finished is in the store,
+so the same command resumes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from proc3d.dataset import describe as words
+from proc3d.dataset import stages
+from proc3d.dataset.dedupe import NEAR, duplicates
+from proc3d.dataset.engines import Engine, Failed, Unit
+from proc3d.dataset.sources import Source, content_hash, find
+from proc3d.dataset.split import split
+from proc3d.dataset.store import Store, key, sha256
+from proc3d.llm.client import Endpoint
+
+STAGES = ("source", "validate", "render", "caption", "instruct", "export")
+
+# Seconds per item on one core of this machine (docs/benchmarks.md, tools/bench_dataset.py), and
+# endpoint costs assumed for a 7B model served on one GPU: the basis of --dry-run's estimate.
+COST = {"source": 0.01, "validate": 0.05, "render_view": 0.3, "render_start": 3.0, "caption": 3.0, "instruct": 1.0}
+IMAGE_TOKENS = 576  # an image as LLaVA-1.5 sees it (24 × 24 patches); other models differ
+
+
+@dataclass
+class Config:
+    sources: list[str]
+    out: str
+    samples: int | None = None  # None: 4 for .pcg programs, 1 for extracted shapes
+    seed: int = 0
+    views: int = 4
+    size: int = 256
+    render: bool = True
+    render_batch: int = 8
+    render_timeout: float = 120.0  # per program
+    near: float = NEAR
+    test: float = 0.1
+    caption: Endpoint | None = None
+    instruct: Endpoint | None = None
+    caption_limit: int = 4
+    instruct_limit: int = 4
+    caption_tokens: int = 160
+    instruct_tokens: int = 160
+
+    def samples_of(self, s: Source) -> int:
+        return self.samples if self.samples is not None else (4 if s.program else 1)
+
+
+@dataclass
+class Stat:
+    done: int = 0
+    cached: int = 0
+    dropped: int = 0
+    failed: int = 0
+    seconds: float = 0.0
+
+
+@dataclass
+class Item:
+    id: str
+    shape: str
+    source: str
+    text: str
+    check: dict[str, Any] = field(default_factory=dict)  # the validate stage's result
+    image: str = ""  # path of the render below OUT
+    png_key: str = ""
+    caption: str = ""
+
+
+class Run:
+    def __init__(self, cfg: Config, engine: Engine, progress: Callable[..., Any] | None = None) -> None:
+        self.cfg = cfg
+        self.engine = engine
+        self.store = Store(cfg.out)
+        self.stats = {s: Stat() for s in STAGES}
+        self.failures: list[dict[str, str]] = []
+        self.failed_ids: set[str] = set()
+        self.items_seen = 0  # items the sources gave, before validation
+        self.dropped: list[dict[str, str]] = []
+        self._progress = progress
+
+    # -- the stages -------------------------------------------------------------------------
+
+    def build(self) -> list[dict[str, Any]]:
+        items = self.source(find(self.cfg.sources))
+        items = self.validate(items)
+        items = self.render(items)
+        items = self.captions(items)
+        pairs = self.instruct(items)
+        return self.export(items, pairs)
+
+    def source(self, sources: list[Source]) -> list[Item]:
+        todo: list[tuple[Source, str]] = []
+        results: dict[str, dict[str, Any]] = {}
+        st = self.stats["source"]
+        for s in sources:
+            try:
+                k = key("source", stages.VERSION, content_hash(s.path), self.cfg.samples_of(s), self.cfg.seed)
+            except OSError as err:
+                self.fail(s.id, "source", f"cannot read it: {stages.reason_of(err)}")
+                continue
+            got = self.store.get("source", k)
+            if got is None:
+                todo.append((s, k))
+            else:
+                st.cached += 1
+                results[s.id] = got
+        units: list[Unit] = [(stages.source_unit, (s.path, self.cfg.samples_of(s), self.cfg.seed)) for s, _ in todo]
+        for i, r in self.run("source", units, [1] * len(units), "cpu", 0):
+            s, k = todo[i]
+            if isinstance(r, Failed):
+                r = {"failed": r.reason}
+            if "failed" not in r:
+                self.store.put("source", k, r)
+                st.done += 1
+            results[s.id] = r
+        items: list[Item] = []
+        for s in sources:
+            r = results.get(s.id)
+            if r is None:
+                continue
+            if "failed" in r:
+                self.fail(s.id, "source", r["failed"])
+                continue
+            items += [Item(f"{s.id}@{n}", s.id, s.path, text) for n, text in enumerate(r["programs"])]
+        self.items_seen = len(items)
+        return sorted(items, key=lambda it: it.id)
+
+    def validate(self, items: list[Item]) -> list[Item]:
+        names = {it.id: _file_name(it.source) for it in items}
+        keyed = {it.id: key("validate", stages.VERSION, stages.POINTS, names[it.id], it.text) for it in items}
+        self._cached_or_run(
+            "validate",
+            items,
+            keyed,
+            lambda chunk: (stages.validate_unit, ([(names[it.id], it.text) for it in chunk],)),
+            8,
+            lambda it, r: dataclasses.replace(it, check=r),
+        )
+        ok = [it for it in items if it.check]
+        dups = duplicates(((it.id, it.check) for it in ok), self.cfg.near)
+        for item, (twin, how) in sorted(dups.items()):
+            self.dropped.append({"item": item, "duplicate_of": twin, "measure": how})
+        self.stats["validate"].dropped = len(dups)
+        return [it for it in ok if it.id not in dups]
+
+    def render(self, items: list[Item]) -> list[Item]:
+        if not self.cfg.render:
+            return items
+        c = self.cfg
+        keyed = {it.id: key("render", stages.VERSION, it.text, c.views, c.size) for it in items}
+
+        def done(it: Item, r: dict[str, Any]) -> Item:
+            k = keyed[it.id]
+            return dataclasses.replace(it, image=self.store.relpath("render", k, ".png"), png_key=k)
+
+        self._cached_or_run(
+            "render",
+            items,
+            keyed,
+            lambda chunk: (
+                stages.render_unit,
+                ([(keyed[it.id], it.text) for it in chunk], c.views, c.size, c.render_timeout),
+            ),
+            c.render_batch,
+            done,
+            ext=".png",
+        )
+        return [it for it in items if it.image or not self._failed(it.id)]
+
+    def captions(self, items: list[Item]) -> list[Item]:
+        items = [it for it in items if not self._failed(it.id)]
+        ep = self.cfg.caption
+        if ep is None:
+            st = self.stats["caption"]
+            st.done = len(items)
+            return [
+                dataclasses.replace(it, caption=words.describe(it.check["facts"], it.check["size"])) for it in items
+            ]
+        prompts = {it.id: words.caption_prompt(it.check["facts"], self.cfg.views) for it in items}
+        keyed = {}
+        pngs: dict[str, bytes] = {}
+        for it in items:
+            png = self.store.get_bytes("render", it.png_key, ".png") or b""
+            pngs[it.id] = png
+            keyed[it.id] = key(
+                "caption", stages.VERSION, sha256(png), ep.model, prompts[it.id], self.cfg.caption_tokens
+            )
+        remote = dataclasses.replace(ep, health=None)
+        self._cached_or_run(
+            "caption",
+            items,
+            keyed,
+            lambda chunk: (
+                stages.caption_unit,
+                (pngs[chunk[0].id], prompts[chunk[0].id], remote, self.cfg.caption_tokens),
+            ),
+            1,
+            lambda it, r: dataclasses.replace(it, caption=r["text"]),
+            kind="io",
+            limit=self.cfg.caption_limit,
+        )
+        return [it for it in items if it.caption]
+
+    def instruct(self, items: list[Item]) -> list[tuple[Item, str, str]]:
+        ep = self.cfg.instruct
+        want = [(it, lv) for it in items for lv in words.LEVELS]
+        if ep is None:
+            self.stats["instruct"].done = len(want)
+            return [(it, lv, words.template(lv, it.check["facts"], it.check["size"])) for it, lv in want]
+        prompts = {
+            f"{it.id}/{lv}": words.instruct_prompt(lv, it.check["facts"], it.check["size"], it.caption)
+            for it, lv in want
+        }
+        keyed = {
+            p: key("instruct", stages.VERSION, ep.model, prompt, self.cfg.instruct_tokens)
+            for p, prompt in prompts.items()
+        }
+        remote = dataclasses.replace(ep, health=None)
+        got: dict[str, str] = {}
+
+        @dataclass
+        class Pair:
+            id: str
+
+        pair_items = [Pair(p) for p in prompts]
+
+        def keep(p: Pair, r: dict[str, Any]) -> Pair:
+            got[p.id] = r["text"]
+            return p
+
+        self._cached_or_run(
+            "instruct",
+            pair_items,
+            keyed,
+            lambda chunk: (stages.instruct_unit, (prompts[chunk[0].id], remote, self.cfg.instruct_tokens)),
+            1,
+            keep,
+            kind="io",
+            limit=self.cfg.instruct_limit,
+        )
+        return [(it, lv, got[f"{it.id}/{lv}"]) for it, lv in want if f"{it.id}/{lv}" in got]
+
+    def export(self, items: list[Item], pairs: list[tuple[Item, str, str]]) -> list[dict[str, Any]]:
+        shapes = {it.shape: it.check["facts"]["category"] for it in reversed(items)}  # the first item's category
+        sides = split(shapes, self.cfg.test, self.cfg.seed)
+        count = _token_counter()
+        rows = []
+        for it, level, text in pairs:
+            rows.append(
+                {
+                    "id": f"{it.id}/{level}",
+                    "item": it.id,
+                    "shape": it.shape,
+                    "split": sides[it.shape],
+                    "category": it.check["facts"]["category"],
+                    "level": level,
+                    "instruction": text,
+                    "program": it.text,
+                    "caption": it.caption,
+                    "caption_source": self.caption_source(),
+                    "instruction_source": self.instruction_source(),
+                    "image": it.image or None,
+                    "parts": it.check["facts"]["parts"],
+                    "params": len(it.check["facts"]["settings"]),
+                    "tokens": count(it.text) if count else None,
+                    "source": it.source,
+                }
+            )
+        rows.sort(key=lambda r: r["id"])
+        self.stats["export"].done = len(rows)
+        return rows
+
+    # -- the machinery ------------------------------------------------------------------------
+
+    def _cached_or_run(
+        self,
+        stage: str,
+        items: Sequence[Any],
+        keyed: dict[str, str],
+        unit: Callable[[list[Any]], Unit],
+        batch: int,
+        done: Callable[[Any, dict[str, Any]], Any],
+        kind: str = "cpu",
+        limit: int = 0,
+        ext: str = ".json",
+    ) -> None:
+        """Each item's result from the store, or computed (`batch` items a unit) and stored; `done`
+        makes the item carry it. Items are updated in place in `items` (a list)."""
+        st = self.stats[stage]
+        assert isinstance(items, list)
+        index = {it.id: n for n, it in enumerate(items)}
+        todo = []
+        for it in items:
+            k = keyed[it.id]
+            if ext == ".png":
+                hit: dict[str, Any] | None = {} if self.store.has(stage, k, ext) else None
+            else:
+                hit = self.store.get(stage, k)
+            if hit is None:
+                todo.append(it)
+            else:
+                st.cached += 1
+                items[index[it.id]] = done(it, hit)
+        chunks = [todo[i : i + batch] for i in range(0, len(todo), batch)]
+        units = [unit(c) for c in chunks]
+        for n, result in self.run(stage, units, [len(c) for c in chunks], kind, limit):
+            chunk = chunks[n]
+            results = [{"failed": result.reason}] * len(chunk) if isinstance(result, Failed) else result
+            if isinstance(results, dict):
+                results = [results]
+            for it, r in zip(chunk, results, strict=True):
+                if "failed" in r:
+                    self.fail(it.id, stage, r["failed"])
+                    continue
+                k = keyed[it.id]
+                if ext == ".png":
+                    self.store.put_bytes(stage, k, r["png"], ext)
+                    r = {}
+                else:
+                    self.store.put(stage, k, r)
+                st.done += 1
+                items[index[it.id]] = done(it, r)
+
+    def run(self, stage: str, units: list[Unit], sizes: list[int], kind: str, limit: int) -> Iterator[tuple[int, Any]]:
+        st = self.stats[stage]
+        start = time.perf_counter()
+        bar = self._progress(stage, sum(sizes), st.cached) if self._progress and units else None
+        try:
+            for n, result in self.engine.run(units, kind, limit):
+                yield n, result
+                if bar is not None:
+                    bar.update(sizes[n])
+        finally:
+            if bar is not None:
+                bar.close()
+            st.seconds += time.perf_counter() - start
+
+    def fail(self, item: str, stage: str, reason: str) -> None:
+        self.failures.append({"item": item, "stage": stage, "reason": reason})
+        self.failed_ids.add(item)
+        self.stats[stage].failed += 1
+
+    def _failed(self, item: str) -> bool:
+        return item in self.failed_ids
+
+    def caption_source(self) -> str:
+        return f"model:{self.cfg.caption.model}" if self.cfg.caption else "describer"
+
+    def instruction_source(self) -> str:
+        return f"model:{self.cfg.instruct.model}" if self.cfg.instruct else "template"
+
+
+def _file_name(source: str) -> str:
+    """The name a program is compiled under: its file's, an extracted shape's with .pcg."""
+    base = os.path.basename(source.rstrip("/\\")) or "shape"
+    return base if base.endswith(".pcg") else os.path.splitext(base)[0] + ".pcg"
+
+
+def _token_counter() -> Callable[[str], int] | None:
+    from proc3d.extract.dataset import token_counter
+
+    return token_counter()
+
+
+def info(run: Run, sources: int, items: int, kept: int, engine: str) -> dict[str, Any]:
+    c = run.cfg
+    near = sum(d["measure"] == "near" for d in run.dropped)
+    return {
+        "sources": sources,
+        "items": items,
+        "kept": kept,
+        "samples": "4 settings per .pcg program and 1 per extracted shape"
+        if c.samples is None
+        else f"{c.samples} settings per source",
+        "duplicates": {"exact": len(run.dropped) - near, "near": near},
+        "near_measure": f"same program up to its numbers and Chamfer under {c.near:g} of the diagonal",
+        "failed_items": len({f["item"] for f in run.failures}),
+        "render": f"Blender Workbench, {c.views} views of {c.size}×{c.size} px tiled" if c.render else "none",
+        "captions": (
+            f"by the vision model {c.caption.model}"
+            if c.caption
+            else "by the deterministic part-label describer (no vision model was used)"
+        ),
+        "instructions": (
+            f"by the text model {c.instruct.model}, at three levels (short, medium, long)"
+            if c.instruct
+            else "templated from the part labels and parameter values (no text model was used), "
+            "at three levels (short, medium, long)"
+        ),
+        "split": f"by shape, stratified by category, {round(100 * (1 - c.test))}/{round(100 * c.test)} (seed {c.seed})",
+    }
+
+
+def estimate(cfg: Config, workers: int) -> list[dict[str, Any]]:
+    """--dry-run: per stage, how many items and endpoint calls, and about how long and how many
+    tokens, without computing anything but the sources' hashes."""
+    store = Store(cfg.out)
+    srcs = find(cfg.sources)
+    items = 0
+    cached_sources = 0
+    for s in srcs:
+        try:
+            k = key("source", stages.VERSION, content_hash(s.path), cfg.samples_of(s), cfg.seed)
+        except OSError:
+            continue
+        got = store.get("source", k)
+        cached_sources += got is not None
+        items += len(got["programs"]) if got and "programs" in got else cfg.samples_of(s)
+    pairs = items * len(words.LEVELS)
+    renders = math.ceil(items / max(cfg.render_batch, 1))
+    rows = [
+        {"stage": "source", "items": len(srcs), "cached": cached_sources, "calls": 0,
+         "seconds": (len(srcs) - cached_sources) * COST["source"] / workers, "tokens": 0},
+        {"stage": "validate", "items": items, "calls": 0, "seconds": items * COST["validate"] / workers, "tokens": 0},
+        {"stage": "render", "items": items if cfg.render else 0, "calls": 0,
+         "seconds": (items * cfg.views * COST["render_view"] + renders * COST["render_start"]) / workers
+         if cfg.render else 0.0, "tokens": 0},
+        {"stage": "caption", "items": items, "calls": items if cfg.caption else 0,
+         "seconds": items * COST["caption"] / max(cfg.caption_limit, 1) if cfg.caption else 0.0,
+         "tokens": items * (IMAGE_TOKENS + 80 + cfg.caption_tokens) if cfg.caption else 0},
+        {"stage": "instruct", "items": pairs, "calls": pairs if cfg.instruct else 0,
+         "seconds": pairs * COST["instruct"] / max(cfg.instruct_limit, 1) if cfg.instruct else 0.0,
+         "tokens": pairs * (220 + cfg.instruct_tokens) if cfg.instruct else 0},
+    ]  # fmt: skip
+    return rows

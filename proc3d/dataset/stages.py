@@ -1,0 +1,181 @@
+"""The stage functions: what one worker does with one unit of work, on any engine.
+
+Each takes plain values and returns plain values (JSON-able dicts, PNG bytes), so it pickles to a
+process pool or a Ray worker alike. What one item can cause (a file that does not parse, a program
+that does not compile, a render that fails, an endpoint that refuses) comes back as
+{"failed": reason} for that item; the rest of the unit, and the batch, go on.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import pathlib
+import subprocess
+import tempfile
+from typing import Any
+
+import numpy as np
+
+from proc3d.dataset import describe as words
+from proc3d.dataset.sample import settings
+from proc3d.dataset.store import sha256
+
+POINTS = 256  # surface samples per item for the near-duplicate measure (validate.py)
+VERSION = 1  # of every stage's output format: a change here recomputes the whole store
+
+
+def reason_of(err: BaseException) -> str:
+    """One line for the failures table: a diagnostic's code, place and message, or the error."""
+    from proc3d.diagnostics import PCGError
+
+    if isinstance(err, PCGError) and err.diagnostics:
+        d = err.diagnostics[0]
+        where = f" (line {d.span.line}:{d.span.col})" if d.span is not None else ""
+        return f"{d.code} {d.message}{where}"
+    text = (str(err).strip().splitlines() or [""])[-1]
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+def source_unit(path: str, samples: int, seed: int) -> dict[str, Any]:
+    """One source (a .pcg program, or anything `pcgc extract` reads) as its programs: one per
+    parameter setting, the first at the defaults."""
+    from proc3d.diagnostics import Source
+    from proc3d.driver import check_source
+    from proc3d.lang.rewrite import with_defaults
+
+    try:
+        text = pathlib.Path(path).read_text(encoding="utf-8") if path.endswith(".pcg") else _extract(path)
+        program = check_source(Source(text, os.path.basename(path)))
+        texts = [with_defaults(text, s) if s else text for s in settings(list(program.params), text, samples, seed)]
+    except Exception as err:  # unreadable, not UTF-8, PCGError, ExtractError: whatever a hostile file causes
+        return {"failed": reason_of(err)}
+    return {"programs": texts}
+
+
+def _extract(path: str) -> str:
+    from proc3d.extract.batch import program_name
+    from proc3d.extract.hierarchy import load
+    from proc3d.extract.program import build
+
+    src = pathlib.Path(path)
+    return build(load(src), program_name(src)).text
+
+
+def validate_unit(entries: list[tuple[str, str]]) -> list[dict[str, Any]]:
+    """Each (file name, text): compiled and evaluated; its facts, size, canonical hashes and surface
+    samples (for the duplicate measures of dedupe.py), or why it cannot be used."""
+    return [_validate(name, text) for name, text in entries]
+
+
+def _validate(name: str, text: str) -> dict[str, Any]:
+    from proc3d.diagnostics import PCGError, Source
+    from proc3d.driver import check_source
+    from proc3d.geometry.evaluate import evaluate
+    from proc3d.lang.formatter import format_source
+    from proc3d.optional import require
+
+    try:
+        program = check_source(Source(text, name))  # a program's name is its file's: the category
+        tm: Any = evaluate(program).to_trimesh()
+        if len(tm.faces) == 0 or not tm.area > 0:
+            return {"failed": "the program makes no surface at its defaults"}
+        trimesh = require("trimesh", "pcgc dataset build")
+        points = np.asarray(trimesh.sample.sample_surface(tm, POINTS, seed=0)[0], dtype=np.float64)
+        lo, hi = tm.bounds
+        canonical = format_source(text)
+    except (PCGError, RecursionError, ValueError, ArithmeticError) as err:
+        return {"failed": reason_of(err)}
+    return {
+        "facts": words.facts(program, text),
+        "size": [float(f"{x:.4g}") for x in (hi - lo)],
+        "exact": sha256(canonical.encode()),
+        "structure": sha256(_structure(canonical).encode()),
+        "points": np.round(points, 5).tolist(),
+    }
+
+
+def _structure(canonical: str) -> str:
+    """The program with its numbers taken out: programs alike up to their numbers share it."""
+    import re
+
+    return re.sub(r"(?<![\w.])\d+(\.\d*)?([eE][-+]?\d+)?", "#", canonical)
+
+
+def render_unit(entries: list[tuple[str, str]], views: int, size: int, timeout: float) -> list[dict[str, Any]]:
+    """Each (key, text) rendered by Blender's Workbench into one PNG of `views` tiles of
+    size×size pixels; one Blender process for the whole unit."""
+    from proc3d.backends.blender_graph import blender_graph
+    from proc3d.diagnostics import Source
+    from proc3d.driver import check_source
+    from proc3d.render import _ROOT, blender_python
+
+    results: list[dict[str, Any]] = [{} for _ in entries]
+    with tempfile.TemporaryDirectory(prefix="pcgc-render-") as tmp:
+        shots = []
+        for i, (_, text) in enumerate(entries):
+            try:
+                graph = blender_graph(check_source(Source(text, "item.pcg")))
+            except Exception as err:
+                results[i] = {"failed": reason_of(err)}
+                continue
+            shots.append({"graph": graph, "out": os.path.join(tmp, f"{i}.png")})
+        job = os.path.join(tmp, "job.json")
+        with open(job, "w", encoding="utf-8") as fh:
+            json.dump({"shots": shots, "views": views, "width": size, "height": size}, fh)
+        why = ""
+        if shots:
+            try:
+                run = subprocess.run(
+                    [blender_python(), str(_ROOT / "blender_runner.py"), "--render-each", job],
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout * len(shots),
+                )
+                tail = (run.stderr or run.stdout).strip().splitlines()[-1:]
+                why = f"Blender stopped ({run.returncode}): {tail[0] if tail else 'no output'}"
+            except (OSError, subprocess.SubprocessError) as err:
+                why = f"Blender could not run: {reason_of(err)}"
+        for i in range(len(entries)):
+            if results[i]:
+                continue
+            out = os.path.join(tmp, f"{i}.png")
+            if os.path.isfile(out + ".err"):
+                lines = pathlib.Path(out + ".err").read_text(encoding="utf-8").strip().splitlines()
+                results[i] = {"failed": f"render failed: {lines[-1] if lines else 'no reason'}"}
+            elif os.path.isfile(out) and os.path.getsize(out):
+                results[i] = {"png": pathlib.Path(out).read_bytes()}
+            else:
+                results[i] = {"failed": why or "Blender wrote no image"}
+    return results
+
+
+def caption_unit(png: bytes, prompt: str, endpoint: Any, max_tokens: int) -> dict[str, Any]:
+    """A caption of the image from an OpenAI-compatible vision endpoint, the image in the message."""
+    from proc3d.llm.client import Client
+
+    url = "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+    message = {
+        "role": "user",
+        "content": [{"type": "text", "text": prompt}, {"type": "image_url", "image_url": {"url": url}}],
+    }
+    return _ask(lambda: Client(endpoint).chat([message], max_tokens), "caption")
+
+
+def instruct_unit(prompt: str, endpoint: Any, max_tokens: int) -> dict[str, Any]:
+    """One instruction from a text endpoint."""
+    from proc3d.llm.client import Client
+
+    return _ask(lambda: Client(endpoint).chat([{"role": "user", "content": prompt}], max_tokens), "instruction")
+
+
+def _ask(call: Any, what: str) -> dict[str, Any]:
+    try:
+        c = call()
+    except Exception as err:  # PCG600-PCG611: unreachable, refused, timed out, rate limited
+        return {"failed": reason_of(err)}
+    text = words.clean_reply(c.text)
+    if text is None:
+        return {"failed": f"the {what} is empty or not text: {c.text[:60]!r}"}
+    return {"text": text, "tokens": c.tokens, "prompt_tokens": c.prompt_tokens}

@@ -1,0 +1,395 @@
+"""`pcgc dataset build`: the stages, the store, the engines and every bad input, run for real:
+Blender renders, a real local Ray (`ray.init(num_cpus=2)`), and a loopback server for the vision
+and text endpoints whose answers are fixed (tests/fake_endpoint.py), since no vision model can be
+had offline.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from fake_endpoint import Server
+
+from proc3d.cli import main
+from proc3d.dataset import describe, sample, split
+from proc3d.dataset.dedupe import duplicates
+from proc3d.dataset.stages import validate_unit
+from proc3d.diagnostics import Source
+from proc3d.driver import check_source
+from proc3d.extract import furniture
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+GOLDEN = ROOT / "tests" / "golden"
+CHAIR = ROOT / "tests" / "data" / "structurenet" / "example_boxshape.json"
+OUTPUTS = ("train.jsonl", "test.jsonl", "pairs.jsonl", "failures.jsonl", "duplicates.jsonl", "card.json", "card.md")
+ENV_NAMES = ("PCGC_LLM_BASE_URL", "PCGC_LLM_MODEL", "PCGC_LLM_GRAMMAR", "PCGC_LLM_API_KEY", "PCGC_LLM_TIMEOUT")
+
+
+@pytest.fixture(autouse=True)
+def _no_endpoint_from_env(monkeypatch: pytest.MonkeyPatch) -> None:
+    for name in ENV_NAMES:
+        monkeypatch.delenv(name, raising=False)
+
+
+def build(*args: str) -> int:
+    return main(["dataset", "build", *args])
+
+
+def rows(path: pathlib.Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def files(out: pathlib.Path) -> dict[str, bytes]:
+    """Every output file and every cached result, by path below OUT."""
+    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def summary_row(err: str, stage: str) -> list[str]:
+    """done, cached, dropped, failed of a stage, from the summary table (not its progress bar)."""
+    import re
+
+    line = next(line for line in err.replace("\r", "\n").splitlines() if re.match(rf"{stage}\s+\d", line))
+    return line.split()[1:5]
+
+
+def furniture_source(folder: pathlib.Path, per_category: int = 5) -> pathlib.Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for cat in ("Chair", "Table"):
+        for seed in range(per_category):
+            (folder / f"{cat.lower()}_{seed}.json").write_text(json.dumps(furniture.generate(cat, seed)))
+    return folder
+
+
+# -- the parts ----------------------------------------------------------------------------------
+
+
+def test_split_is_stratified_by_category_keeps_shapes_together_and_is_deterministic():
+    shapes = {f"chair_{i}": "chair" for i in range(20)} | {f"table_{i}": "table" for i in range(10)} | {"lamp": "lamp"}
+    sides = split.split(shapes, 0.1)
+    assert sides == split.split(dict(reversed(list(shapes.items()))), 0.1)  # order of the input does not count
+    assert sum(sides[s] == "test" for s in shapes if s.startswith("chair")) == 2
+    assert sum(sides[s] == "test" for s in shapes if s.startswith("table")) == 1
+    assert sides["lamp"] == "train"  # a category of one shape cannot be split
+    two = split.split({"a": "x", "b": "x"}, 0.1)
+    assert sorted(two.values()) == ["test", "train"]  # at least one test shape, never all
+    assert split.split(shapes, 0.1, seed=1) != sides
+    assert all(v == "train" for v in split.split(shapes, 0.0).values())
+
+
+def test_sampled_settings_start_at_the_defaults_stay_in_range_and_repeat():
+    text = (GOLDEN / "armchair.pcg").read_text()
+    params = list(check_source(Source(text, "armchair.pcg")).params)
+    draws = sample.settings(params, text, 6)
+    assert draws[0] == {} and len(draws) == 6
+    assert draws == sample.settings(params, text, 6)
+    assert draws != sample.settings(params, text, 6, seed=1)
+    by_name = {p.name: p for p in params}
+    changed = 0
+    for d in draws[1:]:
+        for name, v in d.items():
+            p = by_name[name]
+            if isinstance(v, float):
+                assert p.min <= v <= p.max and len(repr(v)) <= 6  # rounded to a hundredth of the range
+                changed += 1
+    assert changed >= 5 * 6
+
+
+def test_duplicates_exact_after_formatting_and_near_by_chamfer_within_one_structure():
+    base = "in w = 1.0 [0.5, 2]\nout cube(size=(w, 1, 1))\n"
+    spaced = "in w = 1.0 [0.5, 2]\nout cube(size = (w, 1, 1))\n"  # the same program after pcgc fmt
+    hair = "in w = 1.0001 [0.5, 2]\nout cube(size=(w, 1, 1))\n"  # moved by 0.1 mm
+    wider = "in w = 1.5 [0.5, 2]\nout cube(size=(w, 1, 1))\n"
+    other = "out cylinder(radius=0.5, depth=1)\n"  # another structure, kept whatever it looks like
+    checked = validate_unit([(f"p{i}.pcg", t) for i, t in enumerate((base, spaced, hair, wider, other))])
+    ids = ["a", "b", "c", "d", "e"]
+    dups = duplicates(zip(ids, checked, strict=True))
+    assert dups == {"b": ("a", "exact"), "c": ("a", "near")}
+    assert duplicates(zip(ids, checked, strict=True), near=0.0) == {"b": ("a", "exact")}
+
+
+def test_describer_and_templates_write_three_levels_from_labels_and_settings():
+    [v] = validate_unit([("armchair.pcg", (GOLDEN / "armchair.pcg").read_text())])
+    f, size = v["facts"], v["size"]
+    assert f["category"] == "armchair" and f["parts"] == ["body", "arms", "back", "legs"]
+    assert (
+        describe.describe(f, size)
+        == "An armchair made of body, arms, back and legs, 0.85 m wide, 0.8 m deep and 0.85 m tall."
+    )
+    short, medium, long = (describe.template(lv, f, size) for lv in describe.LEVELS)
+    assert short == "An armchair with body and arms."
+    assert medium.startswith("An armchair with body, arms, back and legs, about 0.85 m wide")
+    assert "seat height 0.42" in long and "arms on" in long and len(long) > len(medium) > len(short)
+
+
+@pytest.mark.parametrize(
+    ("reply", "kept"),
+    [("  A chair.  ", "A chair."), ('"Request: a tall stool"', "a tall stool"), ("", None), ("   ", None),
+     ("\x00\x01 ###", None), ("1234 5678", None), ("<html>oops</html>", None), ("```pcg\nout cube()\n```", None)],
+)  # fmt: skip
+def test_a_reply_that_is_empty_or_not_text_is_refused(reply, kept):
+    assert describe.clean_reply(reply) == kept
+
+
+# -- the pipeline, offline (describer and templates, no render) -------------------------------
+
+
+def test_offline_build_writes_chat_and_plain_pairs_a_card_and_resumes_from_the_store(tmp_path, capsys):
+    src = furniture_source(tmp_path / "src")
+    shutil.copy(GOLDEN / "armchair.pcg", src / "armchair.pcg")
+    out = tmp_path / "out"
+    assert build(str(src), "--out", str(out), "--no-render", "-j", "1") == 0
+    first = capsys.readouterr().err
+    pairs = rows(out / "pairs.jsonl")
+    items = {p["item"] for p in pairs}
+    assert len(items) == 10 + 4  # ten extracted shapes, and the armchair at 4 settings
+    assert len(pairs) == 3 * len(items) and {p["level"] for p in pairs} == {"short", "medium", "long"}
+    assert [p["id"] for p in pairs] == sorted(p["id"] for p in pairs)
+    by_shape: dict[str, set[str]] = {}
+    for p in pairs:
+        by_shape.setdefault(p["shape"], set()).add(p["split"])
+        assert p["caption_source"] == "describer" and p["instruction_source"] == "template"
+    assert all(len(s) == 1 for s in by_shape.values())  # a shape's settings and levels stay on one side
+    assert {p["category"] for p in pairs} == {"chair", "table", "armchair"}
+    assert {p["shape"] for p in pairs if p["split"] == "test"} and {p["split"] for p in pairs} == {"train", "test"}
+    chat = rows(out / "train.jsonl") + rows(out / "test.jsonl")
+    assert len(chat) == len(pairs)
+    roles = {tuple(m["role"] for m in r["messages"]) for r in chat}
+    assert roles == {("system", "user", "assistant")}
+    program = {p["id"]: p["program"] for p in pairs}
+    assert all(r["messages"][2]["content"] == program[r["id"]] for r in chat)
+    for r in chat[:5]:  # every assistant answer is a program that compiles
+        check_source(Source(r["messages"][2]["content"], "x.pcg"))
+    card = json.loads((out / "card.json").read_text())
+    assert card["counts"]["pairs"] == {"train": len(rows(out / "train.jsonl")), "test": len(rows(out / "test.jsonl"))}
+    assert set(card["counts"]["categories"]) == {"chair", "table", "armchair"}
+    assert card["counts"]["levels"]["long"]["train"] + card["counts"]["levels"]["long"]["test"] == len(items)
+    md = (out / "card.md").read_text()
+    assert "deterministic part-label describer (no vision model was used)" in md
+    assert "templated from the part labels and parameter values (no text model was used)" in md
+    assert "validate" in first and "cached" in first  # the summary table
+
+    before = files(out)
+    assert build(str(src), "--out", str(out), "--no-render", "-j", "2") == 0
+    again = capsys.readouterr().err
+    assert files(out) == before  # a rerun changes nothing
+    assert summary_row(again, "source")[:2] == ["0", "11"]  # nothing done, all eleven sources cached
+
+    # One changed source: only it is computed again.
+    (src / "chair_0.json").write_text(json.dumps(furniture.generate("Chair", 99)))
+    assert build(str(src), "--out", str(out), "--no-render", "-j", "1") == 0
+    third = capsys.readouterr().err
+    assert summary_row(third, "source")[:2] == ["1", "10"] and summary_row(third, "validate")[:2] == ["1", "13"]
+
+
+def test_hostile_sources_are_recorded_and_the_batch_goes_on(tmp_path, capsys):
+    src = tmp_path / "src"
+    src.mkdir()
+    shutil.copy(GOLDEN / "bar_stool.pcg", src / "bar_stool.pcg")
+    (src / "garbage.json").write_bytes(os.urandom(64) + b"\xff\xfe")
+    (src / "latin1.pcg").write_bytes("# caf\xe9\nout cube()\n".encode("latin-1"))
+    (src / "broken.pcg").write_text("in h = 1.0\nout cylinder(depth=h\n")
+    (src / "empty.pcg").write_text("out cube(size=(0, 0, 0))\n")
+    (src / "deep.json").write_text('{"label": "chair", "children": ' * 3000 + "[]" + "}" * 3000)
+    (src / "nolabel.json").write_text('{"children": [{"box": [0,0,0,1,1,1,1,0,0,0,1,0]}]}')
+    out = tmp_path / "out"
+    assert build(str(src), "--out", str(out), "--no-render", "--samples", "1") == 1
+    err = capsys.readouterr().err
+    failures = {f["item"]: f for f in rows(out / "failures.jsonl")}
+    assert set(failures) == {"garbage", "latin1", "broken", "empty@0", "deep", "nolabel"}
+    assert failures["broken"]["reason"].startswith("PCG001") and "(line 2:" in failures["broken"]["reason"]
+    assert "UnicodeDecodeError" in failures["latin1"]["reason"]
+    assert failures["empty@0"]["stage"] == "validate"
+    assert "Traceback" not in err and "bar_stool@0" in {p["item"] for p in rows(out / "pairs.jsonl")}
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name or p.name.startswith(".pcgc-")]  # nothing partial
+
+
+def test_dry_run_counts_items_calls_and_tokens_and_computes_nothing(tmp_path, capsys):
+    src = furniture_source(tmp_path / "src", 2)
+    out = tmp_path / "out"
+    argv = [
+        str(src),
+        "--out",
+        str(out),
+        "--samples",
+        "3",
+        "--caption-model",
+        "llava",
+        "--base-url",
+        "http://127.0.0.1:9/v1",
+    ]
+    assert build(*argv, "--model", "llama-3", "--dry-run") == 0
+    table = capsys.readouterr().out
+    lines = {line.split()[0]: line.split() for line in table.splitlines()[1:]}
+    assert lines["source"][1] == "4" and lines["validate"][1] == "12" and lines["render"][1] == "12"
+    assert lines["caption"][3] == "12" and lines["instruct"][1] == "36" and lines["instruct"][3] == "36"
+    assert int(lines["caption"][-1].replace(",", "")) > 12 * 576  # an image is hundreds of tokens
+    assert not out.exists()  # nothing was spent, nothing written
+
+
+def test_the_old_dataset_form_still_works_with_a_deprecation_notice(tmp_path, capsys):
+    out = tmp_path / "pairs.jsonl"
+    assert main(["dataset", str(GOLDEN / "armchair.pcg"), "-o", str(out)]) == 0
+    assert "deprecated: use pcgc dataset build" in capsys.readouterr().err
+    assert rows(out)[0]["instruction_source"] == "labels"
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [(["--views", "0"], "--views must be 1 to 16"), (["--test", "0.9"], "--test must be between 0 and 0.5"),
+     (["--caption-model", "llava", "--no-render", "--base-url", "http://x/v1"], "needs the renders"),
+     (["--caption-model", "llava"], "needs an endpoint"), (["--address", "auto"], "--address is for --engine ray")],
+)  # fmt: skip
+def test_bad_flags_are_usage_errors(tmp_path, capsys, flags, message):
+    with pytest.raises(SystemExit) as exc:
+        build(str(GOLDEN / "armchair.pcg"), "--out", str(tmp_path / "o"), *flags)
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+# -- renders, endpoints, Ray, Ctrl+C --------------------------------------------------------------
+
+# What the fixed-answer server does per shape (matched in each prompt): captions that fail each way
+# a real endpoint can, and an instruction level that comes back empty.
+SCRIPT = {
+    "bar stool made of": "500",
+    "bunk bed made of": "empty",
+    "ceiling fan made of": "binary",
+    "dog made of": "slow",
+    "armchair made of": "empty-long",
+}
+
+
+def endpoint_source(folder: pathlib.Path) -> pathlib.Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("armchair", "bar_stool", "bunk_bed", "ceiling_fan", "dog"):
+        shutil.copy(GOLDEN / f"{name}.pcg", folder / f"{name}.pcg")
+    shutil.copy(CHAIR, folder / "chair.json")
+    (folder / "garbage.json").write_bytes(b"\x00\x01{not json")
+    return folder
+
+
+def endpoint_build(
+    src: pathlib.Path, out: pathlib.Path, server: Server, *more: str
+) -> subprocess.CompletedProcess[str]:
+    argv = [sys.executable, "-m", "proc3d.cli", "dataset", "build", str(src), "--out", str(out), "--samples", "2",
+            "--size", "64", "--caption-model", "llava-fixed", "--base-url", server.url, "--model", "llama-fixed",
+            "--timeout", "1", "--caption-concurrency", "2", "--instruct-concurrency", "2", *more]  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES}
+    return subprocess.run(argv, capture_output=True, text=True, env=env, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def endpoint_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    """The same sources built by the local engine and by a real local Ray, against one server."""
+    base = tmp_path_factory.mktemp("endpoints")
+    src = endpoint_source(base / "src")
+    server = Server("llava-fixed", "llama-fixed", 128, SCRIPT).start()  # 2×2 tiles of 64 px
+    try:
+        local = endpoint_build(src, base / "local", server, "-j", "2")
+        seen_local = list(server.seen)
+        most = server.most_in_flight
+        ray = endpoint_build(src, base / "ray", server, "--engine", "ray", "-j", "2")
+    finally:
+        server.stop()
+    return {"base": base, "local": local, "ray": ray, "seen": seen_local, "most": most, "problems": server.problems}
+
+
+def test_vision_captions_get_the_image_model_and_prompt_and_failures_are_per_item(endpoint_runs):
+    local = endpoint_runs["local"]
+    assert local.returncode == 1, local.stderr  # some items failed, and said so
+    assert endpoint_runs["problems"] == []  # every request had the image, the model and the prompt
+    seen = endpoint_runs["seen"]
+    captions = [s for s in seen if s["vision"]]
+    assert {s["model"] for s in captions} == {"llava-fixed"}
+    assert any("chair made of" in s["prompt"] for s in captions)
+    assert {s["model"] for s in seen if not s["vision"]} == {"llama-fixed"}
+    assert endpoint_runs["most"] <= 2  # the concurrency limit per endpoint
+    out = endpoint_runs["base"] / "local"
+    failures = {(f["item"], f["stage"]): f["reason"] for f in rows(out / "failures.jsonl")}
+    assert failures[("bar_stool@0", "caption")].startswith("PCG605") and "(500)" in failures[("bar_stool@0", "caption")]
+    assert "empty or not text" in failures[("bunk_bed@0", "caption")]
+    assert "empty or not text" in failures[("ceiling_fan@1", "caption")]
+    assert failures[("dog@0", "caption")].startswith("PCG604")  # the timeout
+    assert "empty or not text" in failures[("armchair@0/long", "instruct")]
+    assert ("garbage", "source") in failures
+    pairs = rows(out / "pairs.jsonl")
+    assert {p["item"] for p in pairs} == {"armchair@0", "armchair@1", "chair@0", "chair@1"}
+    assert len(pairs) == 2 * 2 + 2 * 3  # the armchair lost its long instructions only
+    chair = next(p for p in pairs if p["item"] == "chair@0" and p["level"] == "short")
+    assert chair["caption"].startswith("A sturdy chair seen from four sides")
+    assert (
+        chair["instruction"] == "Please make me a short chair." and chair["instruction_source"] == "model:llama-fixed"
+    )
+    image = out / chair["image"]
+    assert image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "card.md").read_text()
+    assert "by the vision model llava-fixed" in md and "by the text model llama-fixed" in md
+    assert "Traceback" not in local.stderr
+
+
+def test_ray_and_local_engines_give_byte_identical_output(endpoint_runs):
+    ray = endpoint_runs["ray"]
+    assert ray.returncode == 1, ray.stderr
+    base = endpoint_runs["base"]
+    local_files, ray_files = files(base / "local"), files(base / "ray")
+    assert set(local_files) == set(ray_files)
+    assert [n for n in local_files if local_files[n] != ray_files[n]] == []  # outputs, renders and cache alike
+    assert sum(n.endswith(".png") for n in local_files) == 12 - 0  # six sources' two settings each, rendered
+
+
+def test_a_rerun_reuses_every_result_and_calls_no_endpoint(endpoint_runs):
+    base = endpoint_runs["base"]
+    out = base / "local"
+    before = {n: b for n, b in files(out).items() if n.startswith("cache/")}
+    server = Server("llava-fixed", "llama-fixed", 128, {}).start()  # now nothing fails
+    try:
+        again = endpoint_build(base / "src", out, server, "-j", "2")
+    finally:
+        server.stop()
+    after = files(out)
+    assert all(after[n] == b for n, b in before.items())
+    # Only what failed before is asked again: 8 captions (bar stool, bunk bed, fan and dog, at 2
+    # settings), their 24 instructions and the armchair's 2 long ones.
+    assert len([s for s in server.seen if s["vision"]]) == 8
+    assert len([s for s in server.seen if not s["vision"]]) == 24 + 2
+    assert again.returncode == 1 and "garbage" in again.stderr  # the source is still garbage
+
+
+def test_ctrl_c_stops_cleanly_and_the_next_run_resumes(tmp_path):
+    src = furniture_source(tmp_path / "src", 2)
+    server = Server("none", "llama-fixed", 0, {}).start()
+    server.delay = 0.3
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "proc3d.cli", "dataset", "build", str(src), "--out", str(out), "--no-render",
+            "--samples", "2", "--base-url", server.url, "--model", "llama-fixed",
+            "--instruct-concurrency", "1"]  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES}
+    try:
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        deadline = time.monotonic() + 120
+        while len([s for s in server.seen if not s["vision"]]) < 4 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130, err
+        assert "interrupted" in err and "run the same command again to resume" in err and "Traceback" not in err
+        assert not (out / "pairs.jsonl").exists()  # no outputs from an interrupted run
+        kept = len(list((out / "cache" / "instruct").rglob("*.json")))
+        assert kept >= 3
+        asked = len(server.seen)
+        server.delay = 0.0
+        done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=300)
+        assert done.returncode == 0, done.stderr
+        assert int(summary_row(done.stderr, "instruct")[1]) == kept  # what finished before was not asked again
+        assert len(server.seen) - asked == 12 * 2 - kept
+    finally:
+        server.stop()
+    pairs = rows(out / "pairs.jsonl")
+    assert len(pairs) == 4 * 2 * 3 and all(p["instruction"].startswith("Please make me a ") for p in pairs)
