@@ -88,8 +88,8 @@ class Handler(http.server.BaseHTTPRequestHandler):
             return self._send(400, json.dumps({"error": {"message": problem}}).encode(), "application/json")
         time.sleep(srv.delay)
         behaviour = next((b for word, b in srv.script.items() if word in prompt), "")
-        if behaviour == "500":
-            return self._send(500, b'{"error": {"message": "the GPU fell over"}}', "application/json")
+        if behaviour.isdigit():  # an error status: 500 "the GPU fell over", 403 a refused key, …
+            return self._send(int(behaviour), b'{"error": {"message": "the GPU fell over"}}', "application/json")
         if behaviour == "slow":
             self._uncount()  # the client stops waiting after its timeout, so this one is no longer in flight
             time.sleep(5)

@@ -31,8 +31,8 @@ def test_help_is_light():
     code = (
         "import sys, proc3d.cli\n"
         "proc3d.cli.main(['--help'])\n"
-        "heavy = ('lark', 'numpy', 'jinja2', 'bpy', 'pxr', 'trimesh', 'starlette', 'uvicorn', 'playwright', 'ray', 'tqdm',\n"
-        "         'torch')\n"
+        "heavy = ('lark', 'numpy', 'jinja2', 'bpy', 'pxr', 'trimesh', 'starlette', 'uvicorn', 'playwright',\n"
+        "         'ray', 'tqdm', 'torch')\n"
         "heavy = [m for m in heavy if m in sys.modules]\n"
         "assert not heavy, heavy\n"
     )

@@ -262,13 +262,14 @@ SCRIPT = {
     "bunk bed made of": "empty",
     "ceiling fan made of": "binary",
     "dog made of": "slow",
+    "bicycle wheel made of": "403",
     "armchair made of": "empty-long",
 }
 
 
 def endpoint_source(folder: pathlib.Path) -> pathlib.Path:
     folder.mkdir(parents=True, exist_ok=True)
-    for name in ("armchair", "bar_stool", "bunk_bed", "ceiling_fan", "dog"):
+    for name in ("armchair", "bar_stool", "bunk_bed", "ceiling_fan", "dog", "bicycle_wheel"):
         shutil.copy(GOLDEN / f"{name}.pcg", folder / f"{name}.pcg")
     shutil.copy(CHAIR, folder / "chair.json")
     (folder / "garbage.json").write_bytes(b"\x00\x01{not json")
@@ -317,6 +318,7 @@ def test_vision_captions_get_the_image_model_and_prompt_and_failures_are_per_ite
     assert "empty or not text" in failures[("bunk_bed@0", "caption")]
     assert "empty or not text" in failures[("ceiling_fan@1", "caption")]
     assert failures[("dog@0", "caption")].startswith("PCG604")  # the timeout
+    assert failures[("bicycle_wheel@1", "caption")].startswith("PCG601")  # a 4xx: the key refused
     assert "empty or not text" in failures[("armchair@0/long", "instruct")]
     assert ("garbage", "source") in failures
     pairs = rows(out / "pairs.jsonl")
@@ -341,7 +343,7 @@ def test_ray_and_local_engines_give_byte_identical_output(endpoint_runs):
     local_files, ray_files = files(base / "local"), files(base / "ray")
     assert set(local_files) == set(ray_files)
     assert [n for n in local_files if local_files[n] != ray_files[n]] == []  # outputs, renders and cache alike
-    assert sum(n.endswith(".png") for n in local_files) == 12 - 0  # six sources' two settings each, rendered
+    assert sum(n.endswith(".png") for n in local_files) == 7 * 2  # seven shapes' two settings each, rendered
 
 
 def test_a_rerun_reuses_every_result_and_calls_no_endpoint(endpoint_runs):
@@ -355,11 +357,41 @@ def test_a_rerun_reuses_every_result_and_calls_no_endpoint(endpoint_runs):
         server.stop()
     after = files(out)
     assert all(after[n] == b for n, b in before.items())
-    # Only what failed before is asked again: 8 captions (bar stool, bunk bed, fan and dog, at 2
-    # settings), their 24 instructions and the armchair's 2 long ones.
-    assert len([s for s in server.seen if s["vision"]]) == 8
-    assert len([s for s in server.seen if not s["vision"]]) == 24 + 2
+    # Only what failed before is asked again: 10 captions (bar stool, bunk bed, fan, dog and wheel,
+    # at 2 settings), their 30 instructions and the armchair's 2 long ones.
+    assert len([s for s in server.seen if s["vision"]]) == 10
+    assert len([s for s in server.seen if not s["vision"]]) == 30 + 2
     assert again.returncode == 1 and "garbage" in again.stderr  # the source is still garbage
+
+
+def test_requests_spread_over_endpoints_each_with_its_own_limit(tmp_path, capsys):
+    src = furniture_source(tmp_path / "src", 3)
+    servers = [Server("none", "llama-fixed", 0, {}).start() for _ in range(2)]
+    for srv in servers:
+        srv.delay = 0.05
+    try:
+        urls = [arg for srv in servers for arg in ("--base-url", srv.url)]
+        argv = [str(src), "--out", str(tmp_path / "out"), "--no-render", "--model", "llama-fixed", *urls]
+        assert build(*argv, "--instruct-concurrency", "2") == 0
+    finally:
+        for srv in servers:
+            srv.stop()
+    assert [len(srv.seen) for srv in servers] == [9, 9]  # 6 items × 3 levels, taken in turn
+    assert [srv.most_in_flight for srv in servers] == [2, 2]
+    assert "by the text model llama-fixed" in (tmp_path / "out" / "card.md").read_text()
+
+
+def test_a_render_that_fails_is_recorded_per_item(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PROC3D_BLENDER_PYTHON", "/bin/false")  # a Blender that stops at once
+    src = tmp_path / "src"
+    src.mkdir()
+    shutil.copy(GOLDEN / "armchair.pcg", src / "armchair.pcg")
+    out = tmp_path / "out"
+    assert build(str(src), "--out", str(out), "--samples", "2") == 1
+    failures = rows(out / "failures.jsonl")
+    assert [(f["item"], f["stage"]) for f in failures] == [("armchair@0", "render"), ("armchair@1", "render")]
+    assert failures[0]["reason"].startswith("Blender stopped (1)")
+    assert rows(out / "pairs.jsonl") == [] and not (out / "cache" / "render").exists()
 
 
 def test_ctrl_c_stops_cleanly_and_the_next_run_resumes(tmp_path):

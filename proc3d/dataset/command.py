@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import sys
 import time
@@ -42,15 +41,27 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--render-batch", type=int, default=8, help="programs per Blender process (default 8)")
     g = p.add_argument_group("caption (an OpenAI-compatible vision endpoint; default: the part-label describer)")
     g.add_argument("--caption-model", help="the vision model, e.g. llava-v1.6-mistral-7b; turns captioning on")
-    g.add_argument("--caption-base-url", help="its endpoint (default: --base-url, PCGC_LLM_BASE_URL)")
+    g.add_argument(
+        "--caption-base-url",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="its endpoint; repeat for a server per GPU node (default: --base-url, PCGC_LLM_BASE_URL)",
+    )
     g.add_argument("--caption-api-key", help="its key (default: --api-key, PCGC_LLM_API_KEY or OPENAI_API_KEY)")
-    g.add_argument("--caption-concurrency", type=int, default=4, help="requests in flight to it (default 4)")
+    g.add_argument("--caption-concurrency", type=int, default=4, help="requests in flight per endpoint (default 4)")
     g = p.add_argument_group("instruct (an OpenAI-compatible text endpoint; default: templates)")
-    g.add_argument("--base-url", help="the endpoint, as for pcgc generate (PCGC_LLM_BASE_URL)")
+    g.add_argument(
+        "--base-url",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="the endpoint, as for pcgc generate (PCGC_LLM_BASE_URL); repeat for a server per GPU node",
+    )
     g.add_argument("--model", help="the model (PCGC_LLM_MODEL)")
     g.add_argument("--api-key", help="its key (PCGC_LLM_API_KEY, or OPENAI_API_KEY)")
     g.add_argument("--timeout", type=float, help="seconds per request (PCGC_LLM_TIMEOUT; default 120)")
-    g.add_argument("--instruct-concurrency", type=int, default=4, help="requests in flight to it (default 4)")
+    g.add_argument("--instruct-concurrency", type=int, default=4, help="requests in flight per endpoint (default 4)")
     g.add_argument(
         "--local-instruct", action="store_true", help="the embedded tiny model writes the instructions (slow, weak)"
     )
@@ -81,14 +92,19 @@ def main(argv: Sequence[str]) -> int:
             p.error(why)
     from proc3d.llm.client import Endpoint
 
-    text = None if args.local_instruct else Endpoint.from_env(args.base_url, args.model, args.api_key, args.timeout)
-    vision = None
+    def endpoints(urls: list[str], model: str | None, key: str | None) -> list[Endpoint]:
+        given: list[str | None] = list(urls) or [None]  # None: the environment's, if it names one
+        found = [Endpoint.from_env(u, model, key, args.timeout) for u in given]
+        return [e for e in found if e is not None]
+
+    text = [] if args.local_instruct else endpoints(args.base_url, args.model, args.api_key)
+    vision = []
     if args.caption_model:
-        base = args.caption_base_url or (text.base_url if text else None) or os.environ.get("PCGC_LLM_BASE_URL")
-        if not base:
+        vision = endpoints(
+            args.caption_base_url or args.base_url, args.caption_model, args.caption_api_key or args.api_key
+        )
+        if not vision:
             p.error("--caption-model needs an endpoint: --caption-base-url or --base-url")
-        key = args.caption_api_key or args.api_key
-        vision = Endpoint.from_env(base, args.caption_model, key, args.timeout)
     cfg = Config(
         sources=list(args.sources),
         out=args.out,
@@ -103,6 +119,7 @@ def main(argv: Sequence[str]) -> int:
         instruct=text,
         caption_limit=args.caption_concurrency,
         instruct_limit=args.instruct_concurrency,
+        local_instruct=args.local_instruct,
     )
     if args.near is not None:
         cfg.near = args.near
@@ -143,51 +160,24 @@ def dry_run(cfg: Config, args: argparse.Namespace) -> int:
 
 
 def build(cfg: Config, args: argparse.Namespace) -> int:
-    from proc3d.dataset import export
-    from proc3d.dataset.engines import make_engine
-    from proc3d.dataset.pipeline import info
-    from proc3d.dataset.sources import find
-    from proc3d.dataset.store import dumps
+    from proc3d.dataset.pipeline import build_dataset
 
     start = time.perf_counter()
-    with contextlib.ExitStack() as stack:
-        if args.local_instruct:
-            from proc3d.llm.local import local_server
-
-            endpoint = stack.enter_context(local_server(quiet=True))
-            cfg.instruct = endpoint
-        engine = make_engine(args.engine, args.jobs, args.address)
-        stack.callback(engine.close)
-        run = Run(cfg, engine, progress_bar)
-        try:
-            pairs = run.build()
-        except KeyboardInterrupt:
-            engine.close()
-            print(
-                f"\ninterrupted: what finished is kept in {os.path.join(cfg.out, 'cache')}; "
-                "run the same command again to resume",
-                file=sys.stderr,
-            )
-            return 130
-    items = len({p["item"] for p in pairs})
-    sources = len(find(cfg.sources))
-    card_md, card_json = export.card(pairs, info(run, sources, run.items_seen, items, engine.name))
-    files = {
-        "train.jsonl": export.jsonl([export.chat_row(p) for p in pairs if p["split"] == "train"]),
-        "test.jsonl": export.jsonl([export.chat_row(p) for p in pairs if p["split"] == "test"]),
-        "pairs.jsonl": export.jsonl(pairs),
-        "failures.jsonl": export.jsonl(sorted(run.failures, key=lambda f: (f["item"], f["stage"]))),
-        "duplicates.jsonl": export.jsonl(run.dropped),
-        "card.json": dumps(card_json) + "\n",
-        "card.md": card_md,
-    }
-    export.write_all(cfg.out, files)
+    try:
+        run = build_dataset(cfg, args.engine, args.jobs, args.address, progress_bar)
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: what finished is kept in {os.path.join(cfg.out, 'cache')}; "
+            "run the same command again to resume",
+            file=sys.stderr,
+        )
+        return 130
     print(summary(run), file=sys.stderr)
-    n_train = card_json["counts"]["pairs"]["train"]
-    n_test = card_json["counts"]["pairs"]["test"]
+    counts = run.card["counts"]["pairs"]
     print(
-        f"wrote {cfg.out}: {n_train + n_test} pairs ({n_train} train, {n_test} test) from {items} items "
-        f"in {time.perf_counter() - start:.1f} s; the card is {os.path.join(cfg.out, 'card.md')}",
+        f"wrote {cfg.out}: {counts['train'] + counts['test']} pairs ({counts['train']} train, {counts['test']} test) "
+        f"from {run.card['kept']} items in {time.perf_counter() - start:.1f} s; "
+        f"the card is {os.path.join(cfg.out, 'card.md')}",
         file=sys.stderr,
     )
     return 1 if run.failures else 0

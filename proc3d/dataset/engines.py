@@ -3,7 +3,8 @@
 driver orders the results itself, so the engine never changes what is written.
 
 A unit is `(function, args)`; `kind` says what it needs: "cpu" units (validate, render) take a
-core each, "io" units (caption, instruct) wait on an endpoint and are limited to `limit` at once.
+core each, "io" units (caption, instruct) wait on an endpoint. Units may come in lanes, one per
+endpoint (a server per GPU node): at most `limit` units of a lane are in flight at once.
 A unit that raises (a bug, a crashed worker) yields an `Failed` for its index, and the batch goes
 on: stage functions catch what an item can cause themselves.
 """
@@ -11,6 +12,7 @@ on: stage functions catch what an item can cause themselves.
 from __future__ import annotations
 
 import os
+from collections import Counter, deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
@@ -30,9 +32,33 @@ class Engine(Protocol):
     name: str
     workers: int
 
-    def run(self, units: Sequence[Unit], kind: str, limit: int) -> Iterator[tuple[int, Any]]: ...
+    def run(
+        self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = ()
+    ) -> Iterator[tuple[int, Any]]: ...
 
     def close(self) -> None: ...
+
+
+class Lanes:
+    """Which units may start now: each lane's next ones, while fewer than `window` of that lane
+    are in flight."""
+
+    def __init__(self, count: int, lanes: Sequence[int], window: int) -> None:
+        self.lane = list(lanes) if lanes else [0] * count
+        self.queues: dict[int, deque[int]] = {}
+        for i in range(count):
+            self.queues.setdefault(self.lane[i], deque()).append(i)
+        self.busy: Counter[int] = Counter()
+        self.window = max(1, window)
+
+    def ready(self) -> Iterator[int]:
+        for lane, queue in self.queues.items():
+            while queue and self.busy[lane] < self.window:
+                self.busy[lane] += 1
+                yield queue.popleft()
+
+    def finished(self, i: int) -> None:
+        self.busy[self.lane[i]] -= 1
 
 
 def _call(fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
@@ -62,7 +88,7 @@ class LocalEngine:
         self.workers = max(1, workers)
         self._pool: ProcessPoolExecutor | None = None
 
-    def run(self, units: Sequence[Unit], kind: str, limit: int) -> Iterator[tuple[int, Any]]:
+    def run(self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = ()) -> Iterator[tuple[int, Any]]:
         if kind == "cpu" and self.workers == 1:
             for i, (fn, args) in enumerate(units):
                 try:
@@ -73,10 +99,10 @@ class LocalEngine:
         if kind == "cpu":
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(self.workers, initializer=_ignore_interrupts)
-            yield from _bounded(self._pool, units, self.workers * 2)
+            yield from _bounded(self._pool, units, Lanes(len(units), (), self.workers * 2))
         else:
-            with ThreadPoolExecutor(max(1, limit)) as threads:
-                yield from _bounded(threads, units, max(1, limit))
+            with ThreadPoolExecutor(max(1, limit) * max(1, len(set(lanes)))) as threads:
+                yield from _bounded(threads, units, Lanes(len(units), lanes, limit))
 
     def close(self) -> None:
         if self._pool is not None:
@@ -88,23 +114,20 @@ class LocalEngine:
             self._pool = None
 
 
-def _bounded(pool: Executor, units: Sequence[Unit], window: int) -> Iterator[tuple[int, Any]]:
-    """At most `window` units submitted at once: a Ctrl+C has little queued work to drop, and a
-    big batch is not pickled into the pool all at once."""
+def _bounded(pool: Executor, units: Sequence[Unit], lanes: Lanes) -> Iterator[tuple[int, Any]]:
+    """Only the units `lanes` lets start are submitted: a Ctrl+C has little queued work to drop,
+    and a big batch is not pickled into the pool all at once."""
     pending: dict[Future[Any], int] = {}
-    todo = iter(enumerate(units))
     while True:
-        while len(pending) < window:
-            nxt = next(todo, None)
-            if nxt is None:
-                break
-            i, (fn, args) = nxt
+        for i in lanes.ready():
+            fn, args = units[i]
             pending[pool.submit(_call, fn, args)] = i
         if not pending:
             return
         done, _ = wait(pending, return_when=FIRST_COMPLETED)
         for fut in done:
             i = pending.pop(fut)
+            lanes.finished(i)
             err = fut.exception()
             yield i, (Failed(_reason(err)) if err is not None else fut.result())
 
@@ -147,24 +170,21 @@ class RayEngine:
         self.workers = int(self._ray.cluster_resources().get("CPU", workers))
         self._remote: dict[tuple[Any, str], Any] = {}
 
-    def run(self, units: Sequence[Unit], kind: str, limit: int) -> Iterator[tuple[int, Any]]:
+    def run(self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = ()) -> Iterator[tuple[int, Any]]:
         ray = self._ray
-        window = self.workers * 2 if kind == "cpu" else max(1, limit)
+        order = Lanes(len(units), (), self.workers * 2) if kind == "cpu" else Lanes(len(units), lanes, limit)
         pending: dict[Any, int] = {}
-        todo = iter(enumerate(units))
         try:
             while True:
-                while len(pending) < window:
-                    nxt = next(todo, None)
-                    if nxt is None:
-                        break
-                    i, (fn, args) = nxt
+                for i in order.ready():
+                    fn, args = units[i]
                     pending[self._task(fn, kind).remote(*args)] = i
                 if not pending:
                     return
                 done, _ = ray.wait(list(pending), num_returns=1)
                 for ref in done:
                     i = pending.pop(ref)
+                    order.finished(i)
                     try:
                         yield i, ray.get(ref)
                     except Exception as err:  # RayTaskError wraps the unit's own exception

@@ -9,6 +9,7 @@ so the same command resumes.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -23,7 +24,7 @@ from proc3d.dataset.dedupe import NEAR, duplicates
 from proc3d.dataset.engines import Engine, Failed, Unit
 from proc3d.dataset.sources import Source, content_hash, find
 from proc3d.dataset.split import split
-from proc3d.dataset.store import Store, key, sha256
+from proc3d.dataset.store import Store, dumps, key, sha256
 from proc3d.llm.client import Endpoint
 
 STAGES = ("source", "validate", "render", "caption", "instruct", "export")
@@ -47,12 +48,15 @@ class Config:
     render_timeout: float = 120.0  # per program
     near: float = NEAR
     test: float = 0.1
-    caption: Endpoint | None = None
-    instruct: Endpoint | None = None
-    caption_limit: int = 4
+    # Endpoints (a server per GPU node, say): item n goes to endpoint n mod their number; none
+    # means the describer (captions) or the templates (instructions).
+    caption: list[Endpoint] = field(default_factory=list)
+    instruct: list[Endpoint] = field(default_factory=list)
+    caption_limit: int = 4  # requests in flight, per endpoint
     instruct_limit: int = 4
     caption_tokens: int = 160
     instruct_tokens: int = 160
+    local_instruct: bool = False  # the embedded tiny model writes the instructions
 
     def samples_of(self, s: Source) -> int:
         return self.samples if self.samples is not None else (4 if s.program else 1)
@@ -79,6 +83,11 @@ class Item:
     caption: str = ""
 
 
+@dataclass(frozen=True)
+class _Request:
+    id: str  # an item (a caption) or an item/level (an instruction)
+
+
 class Run:
     def __init__(self, cfg: Config, engine: Engine, progress: Callable[..., Any] | None = None) -> None:
         self.cfg = cfg
@@ -94,7 +103,10 @@ class Run:
     # -- the stages -------------------------------------------------------------------------
 
     def build(self) -> list[dict[str, Any]]:
-        items = self.source(find(self.cfg.sources))
+        """Every stage; the pairs, as written to OUT/pairs.jsonl."""
+        sources = find(self.cfg.sources)
+        self.sources_seen = len(sources)
+        items = self.source(sources)
         items = self.validate(items)
         items = self.render(items)
         items = self.captions(items)
@@ -182,76 +194,74 @@ class Run:
 
     def captions(self, items: list[Item]) -> list[Item]:
         items = [it for it in items if not self._failed(it.id)]
-        ep = self.cfg.caption
-        if ep is None:
-            st = self.stats["caption"]
-            st.done = len(items)
+        eps = self.cfg.caption
+        if not eps:
+            self.stats["caption"].done = len(items)
             return [
                 dataclasses.replace(it, caption=words.describe(it.check["facts"], it.check["size"])) for it in items
             ]
         prompts = {it.id: words.caption_prompt(it.check["facts"], self.cfg.views) for it in items}
-        keyed = {}
-        pngs: dict[str, bytes] = {}
-        for it in items:
-            png = self.store.get_bytes("render", it.png_key, ".png") or b""
-            pngs[it.id] = png
-            keyed[it.id] = key(
-                "caption", stages.VERSION, sha256(png), ep.model, prompts[it.id], self.cfg.caption_tokens
-            )
-        remote = dataclasses.replace(ep, health=None)
-        self._cached_or_run(
+        pngs = {it.id: self.store.get_bytes("render", it.png_key, ".png") or b"" for it in items}
+        tokens = self.cfg.caption_tokens
+        got = self._ask(
             "caption",
-            items,
-            keyed,
-            lambda chunk: (
-                stages.caption_unit,
-                (pngs[chunk[0].id], prompts[chunk[0].id], remote, self.cfg.caption_tokens),
-            ),
-            1,
-            lambda it, r: dataclasses.replace(it, caption=r["text"]),
-            kind="io",
-            limit=self.cfg.caption_limit,
+            eps,
+            self.cfg.caption_limit,
+            {i: key("caption", stages.VERSION, sha256(pngs[i]), eps[0].model, prompts[i], tokens) for i in prompts},
+            lambda i, ep: (stages.caption_unit, (pngs[i], prompts[i], ep, tokens)),
         )
-        return [it for it in items if it.caption]
+        return [dataclasses.replace(it, caption=got[it.id]) for it in items if it.id in got]
 
     def instruct(self, items: list[Item]) -> list[tuple[Item, str, str]]:
-        ep = self.cfg.instruct
+        eps = self.cfg.instruct
         want = [(it, lv) for it in items for lv in words.LEVELS]
-        if ep is None:
+        if not eps:
             self.stats["instruct"].done = len(want)
             return [(it, lv, words.template(lv, it.check["facts"], it.check["size"])) for it, lv in want]
         prompts = {
             f"{it.id}/{lv}": words.instruct_prompt(lv, it.check["facts"], it.check["size"], it.caption)
             for it, lv in want
         }
-        keyed = {
-            p: key("instruct", stages.VERSION, ep.model, prompt, self.cfg.instruct_tokens)
-            for p, prompt in prompts.items()
-        }
-        remote = dataclasses.replace(ep, health=None)
+        tokens = self.cfg.instruct_tokens
+        got = self._ask(
+            "instruct",
+            eps,
+            self.cfg.instruct_limit,
+            {p: key("instruct", stages.VERSION, eps[0].model, prompts[p], tokens) for p in prompts},
+            lambda p, ep: (stages.instruct_unit, (prompts[p], ep, tokens)),
+        )
+        return [(it, lv, got[f"{it.id}/{lv}"]) for it, lv in want if f"{it.id}/{lv}" in got]
+
+    def _ask(
+        self,
+        stage: str,
+        eps: list[Endpoint],
+        limit: int,
+        keyed: dict[str, str],
+        unit: Callable[[str, Endpoint], Unit],
+    ) -> dict[str, str]:
+        """One endpoint request per id (the n-th to endpoint n mod their number, at most `limit`
+        in flight on each): id -> the reply's text, for those that gave one."""
+        remote = [dataclasses.replace(ep, health=None) for ep in eps]  # a local server's health stays here
+        lane = {i: n % len(eps) for n, i in enumerate(keyed)}
         got: dict[str, str] = {}
 
-        @dataclass
-        class Pair:
-            id: str
-
-        pair_items = [Pair(p) for p in prompts]
-
-        def keep(p: Pair, r: dict[str, Any]) -> Pair:
-            got[p.id] = r["text"]
-            return p
+        def keep(r: _Request, result: dict[str, Any]) -> _Request:
+            got[r.id] = result["text"]
+            return r
 
         self._cached_or_run(
-            "instruct",
-            pair_items,
+            stage,
+            [_Request(i) for i in keyed],
             keyed,
-            lambda chunk: (stages.instruct_unit, (prompts[chunk[0].id], remote, self.cfg.instruct_tokens)),
+            lambda chunk: unit(chunk[0].id, remote[lane[chunk[0].id]]),
             1,
             keep,
             kind="io",
-            limit=self.cfg.instruct_limit,
+            limit=limit,
+            lane=lambda chunk: lane[chunk[0].id],
         )
-        return [(it, lv, got[f"{it.id}/{lv}"]) for it, lv in want if f"{it.id}/{lv}" in got]
+        return got
 
     def export(self, items: list[Item], pairs: list[tuple[Item, str, str]]) -> list[dict[str, Any]]:
         shapes = {it.shape: it.check["facts"]["category"] for it in reversed(items)}  # the first item's category
@@ -280,8 +290,27 @@ class Run:
                 }
             )
         rows.sort(key=lambda r: r["id"])
+        start = time.perf_counter()
+        self.write(rows)
         self.stats["export"].done = len(rows)
+        self.stats["export"].seconds = time.perf_counter() - start
         return rows
+
+    def write(self, pairs: list[dict[str, Any]]) -> None:
+        from proc3d.dataset import export
+
+        kept = len({p["item"] for p in pairs})
+        card_md, self.card = export.card(pairs, info(self, self.sources_seen, self.items_seen, kept))
+        files = {
+            "train.jsonl": export.jsonl([export.chat_row(p) for p in pairs if p["split"] == "train"]),
+            "test.jsonl": export.jsonl([export.chat_row(p) for p in pairs if p["split"] == "test"]),
+            "pairs.jsonl": export.jsonl(pairs),
+            "failures.jsonl": export.jsonl(sorted(self.failures, key=lambda f: (f["item"], f["stage"]))),
+            "duplicates.jsonl": export.jsonl(self.dropped),
+            "card.json": dumps(self.card) + "\n",
+            "card.md": card_md,
+        }
+        export.write_all(self.cfg.out, files)
 
     # -- the machinery ------------------------------------------------------------------------
 
@@ -296,6 +325,7 @@ class Run:
         kind: str = "cpu",
         limit: int = 0,
         ext: str = ".json",
+        lane: Callable[[list[Any]], int] | None = None,
     ) -> None:
         """Each item's result from the store, or computed (`batch` items a unit) and stored; `done`
         makes the item carry it. Items are updated in place in `items` (a list)."""
@@ -316,7 +346,8 @@ class Run:
                 items[index[it.id]] = done(it, hit)
         chunks = [todo[i : i + batch] for i in range(0, len(todo), batch)]
         units = [unit(c) for c in chunks]
-        for n, result in self.run(stage, units, [len(c) for c in chunks], kind, limit):
+        lanes = [lane(c) for c in chunks] if lane else []
+        for n, result in self.run(stage, units, [len(c) for c in chunks], kind, limit, lanes):
             chunk = chunks[n]
             results = [{"failed": result.reason}] * len(chunk) if isinstance(result, Failed) else result
             if isinstance(results, dict):
@@ -334,12 +365,14 @@ class Run:
                 st.done += 1
                 items[index[it.id]] = done(it, r)
 
-    def run(self, stage: str, units: list[Unit], sizes: list[int], kind: str, limit: int) -> Iterator[tuple[int, Any]]:
+    def run(
+        self, stage: str, units: list[Unit], sizes: list[int], kind: str, limit: int, lanes: Sequence[int] = ()
+    ) -> Iterator[tuple[int, Any]]:
         st = self.stats[stage]
         start = time.perf_counter()
         bar = self._progress(stage, sum(sizes), st.cached) if self._progress and units else None
         try:
-            for n, result in self.engine.run(units, kind, limit):
+            for n, result in self.engine.run(units, kind, limit, lanes):
                 yield n, result
                 if bar is not None:
                     bar.update(sizes[n])
@@ -357,10 +390,10 @@ class Run:
         return item in self.failed_ids
 
     def caption_source(self) -> str:
-        return f"model:{self.cfg.caption.model}" if self.cfg.caption else "describer"
+        return f"model:{self.cfg.caption[0].model}" if self.cfg.caption else "describer"
 
     def instruction_source(self) -> str:
-        return f"model:{self.cfg.instruct.model}" if self.cfg.instruct else "template"
+        return f"model:{self.cfg.instruct[0].model}" if self.cfg.instruct else "template"
 
 
 def _file_name(source: str) -> str:
@@ -375,7 +408,31 @@ def _token_counter() -> Callable[[str], int] | None:
     return token_counter()
 
 
-def info(run: Run, sources: int, items: int, kept: int, engine: str) -> dict[str, Any]:
+def build_dataset(
+    cfg: Config,
+    engine: str = "local",
+    jobs: int = 1,
+    address: str | None = None,
+    progress: Callable[[str, int, int], Any] | None = None,
+) -> Run:
+    """Build the dataset of `cfg` into cfg.out on the engine ("local" or "ray"); the Run holds the
+    stats, failures and card. For build scripts: the command is this plus its flags and summary.
+    Raises KeyboardInterrupt after stopping the engine; what finished stays in the store."""
+    from proc3d.dataset.engines import make_engine
+
+    with contextlib.ExitStack() as stack:
+        if cfg.local_instruct:
+            from proc3d.llm.local import local_server
+
+            cfg = dataclasses.replace(cfg, instruct=[stack.enter_context(local_server(quiet=True))])
+        runner = make_engine(engine, jobs, address)
+        stack.callback(runner.close)  # on Ctrl+C too: workers stopped, Ray shut down
+        run = Run(cfg, runner, progress)
+        run.build()
+    return run
+
+
+def info(run: Run, sources: int, items: int, kept: int) -> dict[str, Any]:
     c = run.cfg
     near = sum(d["measure"] == "near" for d in run.dropped)
     return {
@@ -390,12 +447,12 @@ def info(run: Run, sources: int, items: int, kept: int, engine: str) -> dict[str
         "failed_items": len({f["item"] for f in run.failures}),
         "render": f"Blender Workbench, {c.views} views of {c.size}×{c.size} px tiled" if c.render else "none",
         "captions": (
-            f"by the vision model {c.caption.model}"
+            f"by the vision model {c.caption[0].model}"
             if c.caption
             else "by the deterministic part-label describer (no vision model was used)"
         ),
         "instructions": (
-            f"by the text model {c.instruct.model}, at three levels (short, medium, long)"
+            f"by the text model {c.instruct[0].model}, at three levels (short, medium, long)"
             if c.instruct
             else "templated from the part labels and parameter values (no text model was used), "
             "at three levels (short, medium, long)"
@@ -429,10 +486,10 @@ def estimate(cfg: Config, workers: int) -> list[dict[str, Any]]:
          "seconds": (items * cfg.views * COST["render_view"] + renders * COST["render_start"]) / workers
          if cfg.render else 0.0, "tokens": 0},
         {"stage": "caption", "items": items, "calls": items if cfg.caption else 0,
-         "seconds": items * COST["caption"] / max(cfg.caption_limit, 1) if cfg.caption else 0.0,
+         "seconds": items * COST["caption"] / (cfg.caption_limit * len(cfg.caption)) if cfg.caption else 0.0,
          "tokens": items * (IMAGE_TOKENS + 80 + cfg.caption_tokens) if cfg.caption else 0},
         {"stage": "instruct", "items": pairs, "calls": pairs if cfg.instruct else 0,
-         "seconds": pairs * COST["instruct"] / max(cfg.instruct_limit, 1) if cfg.instruct else 0.0,
+         "seconds": pairs * COST["instruct"] / (cfg.instruct_limit * len(cfg.instruct)) if cfg.instruct else 0.0,
          "tokens": pairs * (220 + cfg.instruct_tokens) if cfg.instruct else 0},
     ]  # fmt: skip
     return rows
