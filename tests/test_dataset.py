@@ -6,6 +6,7 @@ had offline.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pathlib
@@ -16,6 +17,7 @@ import sys
 import time
 
 import pytest
+from conftest import default_signals
 from fake_endpoint import Server
 
 from proc3d.cli import main
@@ -283,11 +285,11 @@ def endpoint_build(
             "--size", "64", "--caption-model", "llava-fixed", "--base-url", server.url, "--model", "llama-fixed",
             "--timeout", "1", "--caption-concurrency", "2", "--instruct-concurrency", "2", *more]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES}
-    return subprocess.run(argv, capture_output=True, text=True, env=env, timeout=900)
+    return subprocess.run(argv, capture_output=True, text=True, env=env, timeout=900, preexec_fn=default_signals)
 
 
 @pytest.fixture(scope="module")
-def endpoint_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+def endpoint_runs(tmp_path_factory: pytest.TempPathFactory, blender_python: str) -> dict[str, object]:
     """The same sources built by the local engine and by a real local Ray, against one server."""
     base = tmp_path_factory.mktemp("endpoints")
     src = endpoint_source(base / "src")
@@ -346,7 +348,7 @@ def test_ray_and_local_engines_give_byte_identical_output(endpoint_runs):
     assert sum(n.endswith(".png") for n in local_files) == 7 * 2  # seven shapes' two settings each, rendered
 
 
-def test_a_rerun_reuses_every_result_and_calls_no_endpoint(endpoint_runs):
+def test_a_rerun_reuses_every_result_and_asks_only_what_failed(endpoint_runs):
     base = endpoint_runs["base"]
     out = base / "local"
     before = {n: b for n, b in files(out).items() if n.startswith("cache/")}
@@ -404,7 +406,9 @@ def test_ctrl_c_stops_cleanly_and_the_next_run_resumes(tmp_path):
             "--instruct-concurrency", "1"]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES}
     try:
-        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, preexec_fn=default_signals
+        )
         deadline = time.monotonic() + 120
         while len([s for s in server.seen if not s["vision"]]) < 4 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -425,3 +429,83 @@ def test_ctrl_c_stops_cleanly_and_the_next_run_resumes(tmp_path):
         server.stop()
     pairs = rows(out / "pairs.jsonl")
     assert len(pairs) == 4 * 2 * 3 and all(p["instruction"].startswith("Please make me a ") for p in pairs)
+
+
+def test_the_embedded_model_writes_instructions_when_asked(tmp_path, llama_python, capsys):
+    out = tmp_path / "out"
+    assert (
+        build(str(GOLDEN / "armchair.pcg"), "--out", str(out), "--no-render", "--samples", "1", "--local-instruct") == 0
+    )
+    pairs = rows(out / "pairs.jsonl")
+    assert [p["level"] for p in pairs] == ["long", "medium", "short"]
+    assert {p["instruction_source"] for p in pairs} == {"model:smollm2-135m-instruct"}
+    templated = {lv: describe.template(lv, *_facts_and_size("armchair")) for lv in describe.LEVELS}
+    assert all(p["instruction"] and p["instruction"] != templated[p["level"]] for p in pairs)
+    assert "by the text model smollm2-135m-instruct" in (out / "card.md").read_text()
+
+
+def _facts_and_size(name: str) -> tuple[dict, list[float]]:
+    [v] = validate_unit([(f"{name}.pcg", (GOLDEN / f"{name}.pcg").read_text())])
+    return v["facts"], v["size"]
+
+
+def _process_tree(marker: str) -> list[int]:
+    """Processes whose command line names `marker`, and all their descendants."""
+    parent: dict[int, int] = {}
+    marked: set[int] = set()
+    for proc in pathlib.Path("/proc").glob("[0-9]*"):
+        try:
+            stat = (proc / "stat").read_text()
+            cmdline = (proc / "cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        parent[int(proc.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+        if marker in cmdline:
+            marked.add(int(proc.name))
+    found, grew = set(marked), True
+    while grew:
+        new = {p for p, pp in parent.items() if pp in found and p not in found}
+        found |= new
+        grew = bool(new)
+    return sorted(found)
+
+
+def test_a_ray_cluster_started_by_ray_start_is_joined_by_address(tmp_path, blender_python):
+    import socket
+    import tempfile
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    temp = tempfile.mkdtemp(prefix="pr-", dir="/tmp")  # short: Ray's socket paths under it have a limit
+    ray = pathlib.Path(sys.executable).parent / "ray"
+    env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES} | {"RAY_AUTH_MODE": "token"}
+    start = [str(ray), "start", "--head", "--port", str(port), "--num-cpus", "2", "--disable-usage-stats",
+             "--include-dashboard=false", "--temp-dir", temp]  # fmt: skip
+    try:
+        up = subprocess.run(start, capture_output=True, text=True, env=env, timeout=120)
+        assert up.returncode == 0, up.stderr
+        argv = ["dataset", "build", str(GOLDEN / "armchair.pcg"), "--out", "OUT", "--samples", "2", "--size", "32"]
+        joined = subprocess.run(
+            [sys.executable, "-m", "proc3d.cli", *argv, "--engine", "ray", "--address", f"127.0.0.1:{port}"],
+            capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600,
+        )  # fmt: skip
+        assert joined.returncode == 0, joined.stderr
+    finally:
+        pids = _process_tree(temp)
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGTERM)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(pathlib.Path(f"/proc/{p}").exists() for p in pids):
+            time.sleep(0.2)
+        for pid in pids:  # gcs_server does not always heed SIGTERM
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.5)  # a killed process's last writes land before its folder goes
+        shutil.rmtree(temp, ignore_errors=True)
+    local = tmp_path / "local"
+    assert build(str(GOLDEN / "armchair.pcg"), "--out", str(local), "--samples", "2", "--size", "32") == 0
+    joined_files, local_files = files(tmp_path / "OUT"), files(local)
+    assert [n for n in local_files if local_files[n] != joined_files.get(n)] == []
+    assert rows(local / "pairs.jsonl")[0]["source"] == str(GOLDEN / "armchair.pcg")

@@ -11,6 +11,7 @@ on: stage functions catch what an item can cause themselves.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections import Counter, deque
 from collections.abc import Callable, Iterator, Sequence
@@ -142,31 +143,27 @@ class RayEngine:
 
     def __init__(self, workers: int, address: str | None) -> None:
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no phoning home, no prompt about it
-        os.environ.setdefault("RAY_DEDUP_LOGS", "0")
+        if address is None:
+            os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # a private local Ray: no token file, no warning
         from proc3d.optional import require
 
         self._ray = require("ray", "pcgc dataset build --engine ray")
         import logging
 
-        options: dict[str, Any] = {
-            "include_dashboard": False,
-            "log_to_driver": False,
-            "logging_level": logging.ERROR,
-            "configure_logging": True,
-        }
+        options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.ERROR}
         if address is None:
-            options["num_cpus"] = max(1, workers)
+            # "local", not None: a bare init would join a cluster that `ray start` left running here.
+            options |= {"address": "local", "num_cpus": max(1, workers)}
         else:
+            _reachable(address)
             options["address"] = address
         try:
-            self._ray.init(**options)
+            with _interrupts_deferred():
+                self._ray.init(**options)
+        except KeyboardInterrupt:
+            raise
         except Exception as err:  # no cluster at that address, a Ray of another version, …
-            from proc3d.diagnostics import Diagnostic, PCGError
-
-            where = f"the Ray cluster at {address}" if address else "a local Ray"
-            first = (str(err).strip().splitlines() or [type(err).__name__])[0]
-            hint = "start one with `ray start --head` (docs/dataset.md), or drop --address for a local Ray"
-            raise PCGError([Diagnostic("PCG510", f"cannot start {where}: {first}", None, hint)]) from None
+            raise _cannot_start(address, (str(err).strip().splitlines() or [type(err).__name__])[0]) from None
         self.workers = int(self._ray.cluster_resources().get("CPU", workers))
         self._remote: dict[tuple[Any, str], Any] = {}
 
@@ -202,6 +199,54 @@ class RayEngine:
 
     def close(self) -> None:
         self._ray.shutdown()
+
+
+def _cannot_start(address: str | None, why: str) -> Exception:
+    from proc3d.diagnostics import Diagnostic, PCGError
+
+    where = f"the Ray cluster at {address}" if address else "a local Ray"
+    hint = (
+        "start one with `ray start --head` (docs/dataset.md), or drop --address for a local Ray; a cluster "
+        "with token authentication (`ray start` since Ray 2.59) needs RAY_AUTH_MODE=token here too"
+    )
+    return PCGError([Diagnostic("PCG510", f"cannot start {where}: {why}", None, hint)])
+
+
+def _reachable(address: str) -> None:
+    """A cluster's port answers, checked first: Ray itself retries an address where nothing listens
+    for many minutes, deaf to Ctrl+C. ("auto" finds a cluster on this machine, or fails at once.)"""
+    import socket
+
+    if address == "auto":
+        return
+    hostport = address.removeprefix("ray://")
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        host, port = hostport, "10001" if address.startswith("ray://") else "6379"
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
+    except OSError as err:
+        raise _cannot_start(address, f"nothing answers at {host}:{port} ({err.strerror or err})") from None
+
+
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[None]:
+    """Ctrl+C held back until ray.init returns: one that lands while Ray starts its processes
+    leaves some of them running for a minute or more after the driver has gone."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit: list[int] = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: hit.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if hit:
+        raise KeyboardInterrupt
 
 
 def make_engine(name: str, workers: int, address: str | None) -> Engine:

@@ -129,7 +129,10 @@ class Run:
             else:
                 st.cached += 1
                 results[s.id] = got
-        units: list[Unit] = [(stages.source_unit, (s.path, self.cfg.samples_of(s), self.cfg.seed)) for s, _ in todo]
+        # Absolute paths: a cluster's workers do not start in the driver's folder.
+        units: list[Unit] = [
+            (stages.source_unit, (os.path.abspath(s.path), self.cfg.samples_of(s), self.cfg.seed)) for s, _ in todo
+        ]
         for i, r in self.run("source", units, [1] * len(units), "cpu", 0):
             s, k = todo[i]
             if isinstance(r, Failed):
@@ -424,7 +427,10 @@ def build_dataset(
         if cfg.local_instruct:
             from proc3d.llm.local import local_server
 
-            cfg = dataclasses.replace(cfg, instruct=[stack.enter_context(local_server(quiet=True))])
+            # One request at a time: llama-cpp-python's server cuts off an answer when another
+            # request arrives (its interrupt_requests), which would leave the first one empty.
+            local = stack.enter_context(local_server(quiet=True))
+            cfg = dataclasses.replace(cfg, instruct=[local], instruct_limit=1)
         runner = make_engine(engine, jobs, address)
         stack.callback(runner.close)  # on Ctrl+C too: workers stopped, Ray shut down
         run = Run(cfg, runner, progress)
