@@ -74,6 +74,10 @@ demo: setup llm-env
 	@echo "demo: generating a program with the embedded tiny local model (offline):"
 	$(BIN)/pcgc generate "a table with four legs" -o out/generated_table.pcg --examples 1
 	$(BIN)/pcgc check out/generated_table.pcg
+	@echo "demo: instruction-program pairs from the examples at 2 settings each (offline: describer and templates;"
+	@echo "      renders, captions by a vision model and Ray are in docs/dataset.md):"
+	$(BIN)/pcgc dataset build $(EXAMPLES) --out out/dataset --samples 2 --no-render
+	@head -c 600 out/dataset/train.jsonl; echo
 
 lint: setup
 	$(BIN)/ruff check .

@@ -46,6 +46,22 @@ class Server(http.server.ThreadingHTTPServer):
         self.server_close()
 
 
+def stream_chat(handler: http.server.BaseHTTPRequestHandler, text: str, tokens: int = 9) -> None:
+    """A chat completion of `text` as the OpenAI API streams it: one delta, the stop, the usage."""
+    chunks: list[dict[str, Any]] = [
+        {"choices": [{"index": 0, "delta": {"role": "assistant", "content": text}, "finish_reason": None}]},
+        {"choices": [{"index": 0, "delta": {}, "finish_reason": "stop"}]},
+        {"choices": [], "usage": {"prompt_tokens": 100, "completion_tokens": tokens, "total_tokens": 100 + tokens}},
+    ]
+    handler.send_response(200)
+    handler.send_header("Content-Type", "text/event-stream")
+    handler.end_headers()
+    for c in chunks:
+        c |= {"id": "x", "object": "chat.completion.chunk", "created": 0, "model": "fixed"}
+        handler.wfile.write(f"data: {json.dumps(c)}\n\n".encode())
+    handler.wfile.write(b"data: [DONE]\n\n")
+
+
 def png_size(data: bytes) -> tuple[int, int] | None:
     if data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
         return None
@@ -129,18 +145,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
         return ""
 
     def _stream(self, text: str) -> None:
-        chunks: list[dict[str, Any]] = [
-            {"choices": [{"index": 0, "delta": {"role": "assistant", "content": text}, "finish_reason": None}]},
-            {"choices": [{"index": 0, "delta": {}, "finish_reason": "stop"}]},
-            {"choices": [], "usage": {"prompt_tokens": 100, "completion_tokens": 9, "total_tokens": 109}},
-        ]
-        self.send_response(200)
-        self.send_header("Content-Type", "text/event-stream")
-        self.end_headers()
-        for c in chunks:
-            c |= {"id": "x", "object": "chat.completion.chunk", "created": 0, "model": "fixed"}
-            self.wfile.write(f"data: {json.dumps(c)}\n\n".encode())
-        self.wfile.write(b"data: [DONE]\n\n")
+        stream_chat(self, text)
 
     def _send(self, status: int, data: bytes, kind: str) -> None:
         self.send_response(status)

@@ -74,14 +74,15 @@ def furniture_source(folder: pathlib.Path, per_category: int = 5) -> pathlib.Pat
 
 
 def test_split_is_stratified_by_category_keeps_shapes_together_and_is_deterministic():
-    shapes = {f"chair_{i}": "chair" for i in range(20)} | {f"table_{i}": "table" for i in range(10)} | {"lamp": "lamp"}
+    shapes = {f"chair_{i}": "chair" for i in range(20)} | {f"table_{i}": "table" for i in range(10)}
+    shapes |= {f"one_off_{i}": f"thing_{i}" for i in range(30)}  # 30 categories of one shape each
     sides = split.split(shapes, 0.1)
     assert sides == split.split(dict(reversed(list(shapes.items()))), 0.1)  # order of the input does not count
     assert sum(sides[s] == "test" for s in shapes if s.startswith("chair")) == 2
     assert sum(sides[s] == "test" for s in shapes if s.startswith("table")) == 1
-    assert sides["lamp"] == "train"  # a category of one shape cannot be split
-    two = split.split({"a": "x", "b": "x"}, 0.1)
-    assert sorted(two.values()) == ["test", "train"]  # at least one test shape, never all
+    assert sum(sides[s] == "test" for s in shapes if s.startswith("one_off")) == 3  # pooled: a tenth of them
+    assert split.split({"lamp": "lamp"}, 0.1) == {"lamp": "train"}  # never all of a stratum
+    assert sorted(split.split({"a": "x", "b": "x"}, 0.5).values()) == ["test", "train"]
     assert split.split(shapes, 0.1, seed=1) != sides
     assert all(v == "train" for v in split.split(shapes, 0.0).values())
 

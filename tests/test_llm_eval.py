@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
+from fake_endpoint import stream_chat
 
 from proc3d.cli import main
 from proc3d.llm import evaluate
@@ -38,18 +39,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
         self.server.requests.append(msgs)
         repair = "does not compile" in msgs[-1]["content"]
         text = GOOD if repair or len(msgs) > 2 else BAD
-        chunks: list[dict[str, Any]] = [
-            {"choices": [{"index": 0, "delta": {"role": "assistant", "content": text}, "finish_reason": None}]},
-            {"choices": [{"index": 0, "delta": {}, "finish_reason": "stop"}]},
-            {"choices": [], "usage": {"prompt_tokens": 100, "completion_tokens": 7, "total_tokens": 107}},
-        ]
-        self.send_response(200)
-        self.send_header("Content-Type", "text/event-stream")
-        self.end_headers()
-        for c in chunks:
-            c |= {"id": "x", "object": "chat.completion.chunk", "created": 0, "model": "scripted"}
-            self.wfile.write(f"data: {json.dumps(c)}\n\n".encode())
-        self.wfile.write(b"data: [DONE]\n\n")
+        stream_chat(self, text, tokens=7)
 
     def log_message(self, *args: object) -> None:
         pass

@@ -114,42 +114,36 @@ class Run:
         return self.export(items, pairs)
 
     def source(self, sources: list[Source]) -> list[Item]:
-        todo: list[tuple[Source, str]] = []
-        results: dict[str, dict[str, Any]] = {}
-        st = self.stats["source"]
+        keyed: dict[str, str] = {}
+        readable: list[Source] = []
         for s in sources:
             try:
-                k = key("source", stages.VERSION, content_hash(s.path), self.cfg.samples_of(s), self.cfg.seed)
+                keyed[s.id] = key("source", stages.VERSION, content_hash(s.path), self.cfg.samples_of(s), self.cfg.seed)
+                readable.append(s)
             except OSError as err:
                 self.fail(s.id, "source", f"cannot read it: {stages.reason_of(err)}")
-                continue
-            got = self.store.get("source", k)
-            if got is None:
-                todo.append((s, k))
-            else:
-                st.cached += 1
-                results[s.id] = got
+        programs: dict[str, list[str]] = {}
+
+        def done(s: Source, r: dict[str, Any]) -> Source:
+            programs[s.id] = r["programs"]
+            return s
+
         # Absolute paths: a cluster's workers do not start in the driver's folder.
-        units: list[Unit] = [
-            (stages.source_unit, (os.path.abspath(s.path), self.cfg.samples_of(s), self.cfg.seed)) for s, _ in todo
-        ]
-        for i, r in self.run("source", units, [1] * len(units), "cpu", 0):
-            s, k = todo[i]
-            if isinstance(r, Failed):
-                r = {"failed": r.reason}
-            if "failed" not in r:
-                self.store.put("source", k, r)
-                st.done += 1
-            results[s.id] = r
-        items: list[Item] = []
-        for s in sources:
-            r = results.get(s.id)
-            if r is None:
-                continue
-            if "failed" in r:
-                self.fail(s.id, "source", r["failed"])
-                continue
-            items += [Item(f"{s.id}@{n}", s.id, s.path, text) for n, text in enumerate(r["programs"])]
+        self._cached_or_run(
+            "source",
+            readable,
+            keyed,
+            lambda chunk: (
+                stages.source_unit,
+                ([(os.path.abspath(s.path), self.cfg.samples_of(s)) for s in chunk], self.cfg.seed),
+            ),
+            8,
+            done,
+        )
+        items = [
+            Item(f"{s.id}@{n}", s.id, s.path, text) for s in sources if s.id in programs
+            for n, text in enumerate(programs[s.id])
+        ]  # fmt: skip
         self.items_seen = len(items)
         return sorted(items, key=lambda it: it.id)
 

@@ -38,9 +38,13 @@ def reason_of(err: BaseException) -> str:
     return f"{type(err).__name__}: {text}" if text else type(err).__name__
 
 
-def source_unit(path: str, samples: int, seed: int) -> dict[str, Any]:
-    """One source (a .pcg program, or anything `pcgc extract` reads) as its programs: one per
-    parameter setting, the first at the defaults."""
+def source_unit(entries: list[tuple[str, int]], seed: int) -> list[dict[str, Any]]:
+    """Each (path, samples): the source (a .pcg program, or anything `pcgc extract` reads) as its
+    programs, one per parameter setting, the first at the defaults."""
+    return [_source(path, samples, seed) for path, samples in entries]
+
+
+def _source(path: str, samples: int, seed: int) -> dict[str, Any]:
     from proc3d.diagnostics import Source
     from proc3d.driver import check_source
     from proc3d.lang.rewrite import with_defaults
