@@ -171,7 +171,11 @@ def render_each(bpy: Any, job: dict[str, Any]) -> None:
     Blender for a batch of programs, and one program's failure is its own (OUT.err beside it)."""
     for shot in job["shots"]:
         try:
-            render(bpy, {**job, "graphs": [{"graph": shot["graph"], "setting": {}}]}, shot["out"])
+            # Saved under another name, then renamed: a Blender killed mid-save leaves no PNG
+            # that looks whole.
+            part = shot["out"] + ".part.png"
+            render(bpy, {**job, "graphs": [{"graph": shot["graph"], "setting": {}}]}, part)
+            os.replace(part, shot["out"])
         except Exception:
             with open(shot["out"] + ".err", "w", encoding="utf-8") as fh:
                 fh.write(traceback.format_exc())

@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from typing import ClassVar
 
 import pytest
 from conftest import default_signals
@@ -23,6 +24,7 @@ from fake_endpoint import Server
 from proc3d.cli import main
 from proc3d.dataset import describe, sample, split
 from proc3d.dataset.dedupe import duplicates
+from proc3d.dataset.sources import find as find_sources
 from proc3d.dataset.stages import validate_unit
 from proc3d.diagnostics import Source
 from proc3d.driver import check_source
@@ -336,6 +338,8 @@ def test_vision_captions_get_the_image_model_and_prompt_and_failures_are_per_ite
     assert image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "card.md").read_text()
     assert "by the vision model llava-fixed" in md and "by the text model llama-fixed" in md
+    card = json.loads((out / "card.json").read_text())
+    assert (card["failed_items"], card["failed_pairs"]) == (1 + 5 * 2, 2)  # garbage, five shapes' captions
     assert "Traceback" not in local.stderr
 
 
@@ -351,7 +355,8 @@ def test_ray_and_local_engines_give_byte_identical_output(endpoint_runs):
 
 def test_a_rerun_reuses_every_result_and_asks_only_what_failed(endpoint_runs):
     base = endpoint_runs["base"]
-    out = base / "local"
+    out = base / "rerun"  # a copy: the other tests read the first run's folders
+    shutil.copytree(base / "local", out)
     before = {n: b for n, b in files(out).items() if n.startswith("cache/")}
     server = Server("llava-fixed", "llama-fixed", 128, {}).start()  # now nothing fails
     try:
@@ -510,3 +515,181 @@ def test_a_ray_cluster_started_by_ray_start_is_joined_by_address(tmp_path, blend
     joined_files, local_files = files(tmp_path / "OUT"), files(local)
     assert [n for n in local_files if local_files[n] != joined_files.get(n)] == []
     assert rows(local / "pairs.jsonl")[0]["source"] == str(GOLDEN / "armchair.pcg")
+
+
+def test_every_extraction_input_is_a_source_partnet_folders_and_meshes_too(tmp_path, capsys):
+    import trimesh
+
+    src = tmp_path / "src"
+    shape = src / "partnet" / "172"
+    (shape / "objs").mkdir(parents=True)
+    for name, (lo, hi) in {"seat": ((0, 0, 0.4), (0.5, 0.5, 0.45)), "leg": ((0, 0, 0), (0.05, 0.05, 0.4))}.items():
+        box = trimesh.creation.box(bounds=[lo, hi])
+        (shape / "objs" / f"{name}.obj").write_text("".join(f"v {x} {y} {z}\n" for x, y, z in box.vertices))
+    tree = [{"name": "chair", "id": 0, "children": [{"name": "chair_seat", "id": 1, "objs": ["seat"]},
+                                                    {"name": "chair_base", "id": 2, "objs": ["leg"]}]}]  # fmt: skip
+    (shape / "result_after_merging.json").write_text(json.dumps(tree))
+    scene = trimesh.Scene()
+    scene.add_geometry(trimesh.creation.box((0.1, 0.1, 0.5)), node_name="leg.001", geom_name="leg.001")
+    scene.add_geometry(trimesh.creation.box((0.6, 0.6, 0.05)), node_name="seat", geom_name="seat")
+    scene.export(str(src / "stool.glb"))
+    shutil.copy(CHAIR, src / "structurenet.json")
+    out = tmp_path / "out"
+    assert build(str(src), "--out", str(out), "--no-render") == 0
+    assert {p["shape"] for p in rows(out / "pairs.jsonl")} == {"partnet/172", "stool", "structurenet"}
+    alone = tmp_path / "alone"
+    assert build(str(shape), "--out", str(alone), "--no-render") == 0  # the shape folder itself
+    pairs = rows(alone / "pairs.jsonl")
+    assert {p["shape"] for p in pairs} == {"172"} and {p["category"] for p in pairs} == {"chair"}
+
+
+def test_programs_do_not_depend_on_where_src_lies_and_copies_are_exact_duplicates(tmp_path, capsys):
+    for folder in ("a", "b/deeper"):
+        (tmp_path / folder).mkdir(parents=True)
+        shutil.copy(CHAIR, tmp_path / folder / "chair.json")
+    shutil.copy(CHAIR, tmp_path / "a" / "chair_copy.json")
+    assert build(str(tmp_path / "a"), "--out", str(tmp_path / "out_a"), "--no-render") == 0
+    assert build(str(tmp_path / "b" / "deeper"), "--out", str(tmp_path / "out_b"), "--no-render") == 0
+    a, b = rows(tmp_path / "out_a" / "pairs.jsonl"), rows(tmp_path / "out_b" / "pairs.jsonl")
+    assert [p["program"] for p in a] == [p["program"] for p in b]  # the same program, from anywhere
+    assert str(tmp_path) not in a[0]["program"] and "from chair.json" in a[0]["program"].splitlines()[0]
+    assert rows(tmp_path / "out_a" / "duplicates.jsonl") == [
+        {"duplicate_of": "chair@0", "item": "chair_copy@0", "measure": "exact"}
+    ]
+    before = files(tmp_path / "out_a")
+    assert build(str(tmp_path / "a"), "--out", str(tmp_path / "out_a"), "--no-render") == 0
+    assert files(tmp_path / "out_a") == before  # the copy's program is its own, so a rerun is the same
+
+
+def test_an_out_folder_inside_src_is_not_read_as_sources(tmp_path, capsys):
+    src = tmp_path / "src"
+    src.mkdir()
+    shutil.copy(CHAIR, src / "chair.json")
+    for _ in range(2):
+        assert build(str(src), "--out", str(src / "ds"), "--no-render") == 0
+    assert rows(src / "ds" / "failures.jsonl") == [] and len(rows(src / "ds" / "pairs.jsonl")) == 3
+
+
+FAKE_BLENDER = """#!{python}
+# A stand-in for Blender's python that fails on purpose: it draws no picture, it writes a 1-pixel
+# PNG per program, and it dies (as a segfault would) on the program whose graph holds 0.777.
+import json, os, struct, sys, time, zlib
+job = json.load(open(sys.argv[3]))
+def chunk(kind, data):
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+png = b"\\x89PNG\\r\\n\\x1a\\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0))
+png += chunk(b"IDAT", zlib.compress(b"\\x00\\xff\\xff\\xff")) + chunk(b"IEND", b"")
+with open(os.environ["FAKE_BLENDER_LOG"], "a") as log:
+    log.write(str(len(job["shots"])) + "\\n")
+for shot in job["shots"]:
+    if "0.777" in json.dumps(shot["graph"]):
+        os._exit(139)
+    time.sleep(float(os.environ.get("FAKE_BLENDER_SECONDS", "0")))
+    open(shot["out"], "wb").write(png)
+"""
+
+
+def test_one_program_that_crashes_blender_costs_only_itself(tmp_path, monkeypatch, capsys):
+    fake = tmp_path / "fake_blender"
+    fake.write_text(FAKE_BLENDER.format(python=sys.executable))
+    fake.chmod(0o755)
+    log = tmp_path / "blender.log"
+    monkeypatch.setenv("PROC3D_BLENDER_PYTHON", str(fake))
+    monkeypatch.setenv("FAKE_BLENDER_LOG", str(log))
+    src = tmp_path / "src"
+    src.mkdir()
+    for i in range(6):
+        size = "0.777" if i == 2 else f"0.{i + 1}"
+        (src / f"box{i}.pcg").write_text(f"out cube(size=({size}, 1, 1))\n")
+    out = tmp_path / "out"
+    args = [str(src), "--out", str(out), "--samples", "1", "--render-batch", "8", "-j", "1"]
+    assert build(*args) == 1
+    failures = rows(out / "failures.jsonl")
+    assert [(f["item"], f["stage"]) for f in failures] == [("box2@0", "render")]
+    assert failures[0]["reason"].startswith("Blender stopped (139)")
+    assert len(rows(out / "pairs.jsonl")) == 5 * 3
+    assert log.read_text().split() == ["6", "3"]  # the batch, then the three after the crasher
+    log.write_text("")
+    assert build(*args) == 1
+    assert log.read_text().split() == ["1"]  # a rerun renders only the one that failed
+    log.write_text("")
+    capsys.readouterr()
+    assert build(*args, "--size", "32") == 1
+    err = capsys.readouterr().err
+    assert summary_row(err, "validate")[:2] == ["0", "6"]  # another size: only the renders again
+    assert summary_row(err, "render")[:2] == ["5", "0"]
+
+
+def test_a_local_worker_that_dies_fails_its_unit_and_the_pool_goes_on():
+    from proc3d.dataset.engines import Failed, LocalEngine
+
+    engine = LocalEngine(2)
+    try:
+        units = [(abs, (-1,)), (os._exit, (1,)), *[(abs, (-n,)) for n in range(2, 12)]]
+        results = dict(engine.run(units, "cpu", 0, serial=True))
+    finally:
+        engine.close()
+    assert isinstance(results[1], Failed) and "worker process died" in results[1].reason
+    assert [results[i] for i in range(len(units)) if i != 1] == [1, *range(2, 12)]
+
+
+def test_a_unit_that_fails_whole_is_retried_item_by_item(tmp_path):
+    from proc3d.dataset.engines import Failed
+    from proc3d.dataset.pipeline import Config, Run
+
+    class Picky:
+        """An engine on which a unit of more than one item fails, as if its worker had died."""
+
+        name, workers = "picky", 1
+        calls: ClassVar[list[int]] = []
+
+        def run(self, units, kind, limit, lanes=(), serial=False):
+            for i in range(len(units)):
+                fn, args = units[i]
+                self.calls.append(len(args[0]))
+                yield i, (Failed("worker died") if len(args[0]) > 1 else fn(*args))
+
+        def close(self):
+            pass
+
+    run = Run(Config(sources=[str(GOLDEN / "armchair.pcg")], out=str(tmp_path)), Picky())
+    items = run.validate(run.source(find_sources([str(GOLDEN / "armchair.pcg")])))
+    assert len(items) == 4 and run.failures == [] and run.stats["validate"].done == 4
+    assert Picky.calls == [1, 4, 1, 1, 1, 1]  # the source; four items at once, then one by one
+
+
+def test_ctrl_c_while_rendering_stops_workers_and_blender_and_leaves_nothing_behind(tmp_path):
+    fake = tmp_path / "fake_blender"
+    fake.write_text(FAKE_BLENDER.format(python=sys.executable))
+    fake.chmod(0o755)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    src = tmp_path / "src"
+    src.mkdir()
+    for i in range(8):
+        (src / f"box{i}.pcg").write_text(f"out cube(size=(0.{i + 1}, 1, 1))\n")
+    env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES} | {
+        "PROC3D_BLENDER_PYTHON": str(fake), "FAKE_BLENDER_LOG": str(tmp_path / "log"),
+        "FAKE_BLENDER_SECONDS": "2", "TMPDIR": str(scratch),
+    }  # fmt: skip
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "proc3d.cli", "dataset", "build", str(src), "--out", str(out), "--samples", "1",
+            "-j", "2", "--render-batch", "2"]  # fmt: skip
+    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((out / "cache" / "render").rglob("*.png")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl+C: to the whole process group
+    start = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and time.monotonic() - start < 10, err
+    assert "Traceback" not in err and "run the same command again to resume" in err
+    time.sleep(0.5)
+    assert _process_tree(str(fake)) == []  # no Blender left running
+    assert [p.name for p in scratch.iterdir()] == []  # no render folder left behind
+    rendered = len(list((out / "cache" / "render").rglob("*.png")))
+    assert 1 <= rendered < 8
+    env["FAKE_BLENDER_SECONDS"] = "0"
+    again = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert summary_row(again.stderr, "render")[:2] == [str(8 - rendered), str(rendered)]

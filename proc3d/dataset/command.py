@@ -74,6 +74,8 @@ def main(argv: Sequence[str]) -> int:
     for src in args.sources:
         if not os.path.exists(src):
             p.error(f"no such file or folder: {src}")
+        if not (os.path.isfile(src) or os.path.isdir(src)):  # a FIFO or a device would block the read
+            p.error(f"not a regular file or folder: {src}")
     checks = [
         (args.jobs >= 1, "-j must be at least 1"),
         (1 <= args.views <= 16, "--views must be 1 to 16"),
@@ -86,6 +88,8 @@ def main(argv: Sequence[str]) -> int:
         (not (args.caption_model and args.no_render), "--caption-model needs the renders: drop --no-render"),
         (args.address is None or args.engine == "ray", "--address is for --engine ray"),
         (not (args.local_instruct and args.base_url), "--local-instruct or --base-url, not both"),
+        # The embedded model listens on this machine's loopback, where a cluster's workers cannot reach it.
+        (not (args.local_instruct and args.address), "--local-instruct runs here: not with --address"),
     ]
     for ok, why in checks:
         if not ok:
@@ -98,6 +102,12 @@ def main(argv: Sequence[str]) -> int:
         return [e for e in found if e is not None]
 
     text = [] if args.local_instruct else endpoints(args.base_url, args.model, args.api_key)
+    if args.model and not text and not args.local_instruct:
+        p.error("--model names the instruction model: give its endpoint with --base-url (or PCGC_LLM_BASE_URL)")
+    from proc3d.dataset.sources import SUFFIXES, find
+
+    if not find(list(args.sources), args.out):
+        p.error(f"no sources in {', '.join(args.sources)}: {', '.join(SUFFIXES)} files or PartNet shape folders")
     vision = []
     if args.caption_model:
         vision = endpoints(

@@ -13,9 +13,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import queue
+import threading
 from collections import Counter, deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -34,7 +37,7 @@ class Engine(Protocol):
     workers: int
 
     def run(
-        self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = ()
+        self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = (), serial: bool = False
     ) -> Iterator[tuple[int, Any]]: ...
 
     def close(self) -> None: ...
@@ -53,25 +56,47 @@ class Lanes:
         self.window = max(1, window)
 
     def ready(self) -> Iterator[int]:
-        for lane, queue in self.queues.items():
-            while queue and self.busy[lane] < self.window:
+        for lane, waiting in self.queues.items():
+            while waiting and self.busy[lane] < self.window:
                 self.busy[lane] += 1
-                yield queue.popleft()
+                yield waiting.popleft()
 
     def finished(self, i: int) -> None:
         self.busy[self.lane[i]] -= 1
 
 
 def _call(fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
-    return fn(*args)
+    global _busy
+    _busy = True
+    try:
+        return fn(*args)
+    except _Stopped:
+        os._exit(143)  # the unit has unwound (its Blender killed, its folder removed): now go
+    finally:
+        _busy = False
 
 
 def _ignore_interrupts() -> None:
     # Ctrl+C reaches the whole process group: the driver stops the workers, which must not each
-    # print a traceback of their own.
+    # print a traceback of their own. The driver stops them with SIGTERM, which unwinds the work
+    # in hand (a Blender is killed, its temporary folder removed) instead of dropping it.
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _stop)
+
+
+class _Stopped(BaseException):
+    """SIGTERM in a pool's worker while it works: unwinds the unit, then the worker exits."""
+
+
+_busy = False  # in a pool's worker: whether it is inside a unit
+
+
+def _stop(signum: int, frame: object) -> None:
+    if _busy:
+        raise _Stopped
+    os._exit(143)
 
 
 def _reason(err: BaseException) -> str:
@@ -80,8 +105,8 @@ def _reason(err: BaseException) -> str:
 
 
 class LocalEngine:
-    """A process pool of `workers` for cpu units (inline when there is one worker) and a thread
-    pool of `limit` for io units."""
+    """A process pool of `workers` for cpu units (inline when there is one worker) and daemon
+    threads, `limit` per lane, for io units."""
 
     name = "local"
 
@@ -89,21 +114,33 @@ class LocalEngine:
         self.workers = max(1, workers)
         self._pool: ProcessPoolExecutor | None = None
 
-    def run(self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = ()) -> Iterator[tuple[int, Any]]:
+    def run(
+        self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = (), serial: bool = False
+    ) -> Iterator[tuple[int, Any]]:
         if kind == "cpu" and self.workers == 1:
-            for i, (fn, args) in enumerate(units):
+            for i in range(len(units)):
+                fn, args = units[i]
                 try:
                     yield i, fn(*args)
                 except Exception as err:
                     yield i, Failed(_reason(err))
             return
         if kind == "cpu":
-            if self._pool is None:
-                self._pool = ProcessPoolExecutor(self.workers, initializer=_ignore_interrupts)
-            yield from _bounded(self._pool, units, Lanes(len(units), (), self.workers * 2))
-        else:
-            with ThreadPoolExecutor(max(1, limit) * max(1, len(set(lanes)))) as threads:
-                yield from _bounded(threads, units, Lanes(len(units), lanes, limit))
+            yield from _bounded(self._cpu_pool, units, Lanes(len(units), (), 1 if serial else self.workers * 2))
+            return
+        threads = _DaemonThreads(max(1, limit) * max(1, len(set(lanes))))
+        try:
+            yield from _bounded(lambda renew: threads, units, Lanes(len(units), lanes, limit))
+        finally:
+            threads.shutdown(wait=False, cancel_futures=True)
+
+    def _cpu_pool(self, renew: bool) -> Executor:
+        """The process pool; a new one when `renew` (a worker died and broke the old one)."""
+        if renew:
+            self.close()
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(self.workers, initializer=_ignore_interrupts)
+        return self._pool
 
     def close(self) -> None:
         if self._pool is not None:
@@ -115,14 +152,64 @@ class LocalEngine:
             self._pool = None
 
 
-def _bounded(pool: Executor, units: Sequence[Unit], lanes: Lanes) -> Iterator[tuple[int, Any]]:
+class _DaemonThreads(Executor):
+    """A thread pool whose threads do not hold the process at exit. concurrent.futures joins its
+    own threads when the interpreter ends, so after Ctrl+C the run would wait out every request in
+    flight (up to --timeout, three times with retries) before it could stop."""
+
+    def __init__(self, count: int) -> None:
+        self._queue: queue.SimpleQueue[tuple[Future[Any], Callable[..., Any], tuple[Any, ...]] | None] = (
+            queue.SimpleQueue()
+        )
+        self._threads = [threading.Thread(target=self._work, daemon=True) for _ in range(count)]
+        for t in self._threads:
+            t.start()
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        fut: Future[Any] = Future()
+        self._queue.put((fut, fn, args))
+        return fut
+
+    def _work(self) -> None:
+        while (job := self._queue.get()) is not None:
+            fut, fn, args = job
+            if not fut.set_running_or_notify_cancel():
+                continue
+            try:
+                fut.set_result(fn(*args))
+            except BaseException as err:
+                fut.set_exception(err)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        if cancel_futures:
+            while True:
+                try:
+                    job = self._queue.get_nowait()
+                except queue.Empty:
+                    break
+                if job is not None:
+                    job[0].cancel()
+        for _ in self._threads:
+            self._queue.put(None)
+        if wait:
+            for t in self._threads:
+                t.join()
+
+
+def _bounded(pool: Callable[[bool], Executor], units: Sequence[Unit], lanes: Lanes) -> Iterator[tuple[int, Any]]:
     """Only the units `lanes` lets start are submitted: a Ctrl+C has little queued work to drop,
-    and a big batch is not pickled into the pool all at once."""
+    and a big batch is not pickled into the pool all at once. A process pool broken by a worker
+    that died (killed, out of memory, a crash in a native library) fails the units it held and is
+    replaced: the batch goes on."""
     pending: dict[Future[Any], int] = {}
     while True:
         for i in lanes.ready():
             fn, args = units[i]
-            pending[pool.submit(_call, fn, args)] = i
+            try:
+                fut = pool(False).submit(_call, fn, args)
+            except BrokenProcessPool:
+                fut = pool(True).submit(_call, fn, args)
+            pending[fut] = i
         if not pending:
             return
         done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -130,7 +217,10 @@ def _bounded(pool: Executor, units: Sequence[Unit], lanes: Lanes) -> Iterator[tu
             i = pending.pop(fut)
             lanes.finished(i)
             err = fut.exception()
-            yield i, (Failed(_reason(err)) if err is not None else fut.result())
+            if isinstance(err, BrokenProcessPool):
+                yield i, Failed("a worker process died (killed, out of memory, or a crash)")
+            else:
+                yield i, (Failed(_reason(err)) if err is not None else fut.result())
 
 
 class RayEngine:
@@ -167,9 +257,12 @@ class RayEngine:
         self.workers = int(self._ray.cluster_resources().get("CPU", workers))
         self._remote: dict[tuple[Any, str], Any] = {}
 
-    def run(self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = ()) -> Iterator[tuple[int, Any]]:
+    def run(
+        self, units: Sequence[Unit], kind: str, limit: int, lanes: Sequence[int] = (), serial: bool = False
+    ) -> Iterator[tuple[int, Any]]:
         ray = self._ray
-        order = Lanes(len(units), (), self.workers * 2) if kind == "cpu" else Lanes(len(units), lanes, limit)
+        window = 1 if serial else self.workers * 2
+        order = Lanes(len(units), (), window) if kind == "cpu" else Lanes(len(units), lanes, limit)
         pending: dict[Any, int] = {}
         try:
             while True:

@@ -9,13 +9,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections import Counter
 from typing import Any
 
 from proc3d.dataset.store import dumps
 from proc3d.llm.prompt import INTRO
-from proc3d.output import make_folders, write_output
+from proc3d.output import make_folders, output_file
 
 SYSTEM = INTRO  # the short system prompt: a tuned model has learned the functions themselves
 
@@ -36,9 +37,13 @@ def jsonl(rows: list[dict[str, Any]]) -> str:
 
 
 def write_all(out: str, files: dict[str, str]) -> None:
+    """Every file written to a temporary name first, then all renamed, the card last: a stop
+    midway leaves the old set or the new one, not a mix (but for the instant of the renames)."""
     make_folders(out)
-    for name, text in files.items():
-        write_output(os.path.join(out, name), text)
+    with contextlib.ExitStack() as stack:
+        for name in reversed(files):  # the stack renames in reverse: the first file entered goes last
+            with open(stack.enter_context(output_file(os.path.join(out, name))), "w", encoding="utf-8") as fh:
+                fh.write(files[name])
 
 
 def _items(n: int) -> str:
@@ -77,7 +82,8 @@ def card(pairs: list[dict[str, Any]], info: dict[str, Any]) -> tuple[str, dict[s
         "",
         f"- Sources: {info['sources']} ({info['items']} items after sampling {info['samples']}).",
         f"- Kept: {info['kept']} items; {info['duplicates']['exact']} exact and {info['duplicates']['near']} near "
-        f"duplicates dropped ({info['near_measure']}); {_items(info['failed_items'])} failed (failures.jsonl).",
+        f"duplicates dropped ({info['near_measure']}); {_items(info['failed_items'])} failed, and "
+        f"{info['failed_pairs']} instructions (failures.jsonl).",
         f"- Renders: {info['render']}.",
         f"- Captions: {info['captions']}.",
         f"- Instructions: {info['instructions']}.",
@@ -89,7 +95,8 @@ def card(pairs: list[dict[str, Any]], info: dict[str, Any]) -> tuple[str, dict[s
         "|---|---|---|",
     ]
     for c, n in counts["categories"].items():
-        md.append(f"| {c} | {n['train']} ({n['shapes_train']}) | {n['test']} ({n['shapes_test']}) |")
+        shown = c.replace("|", "\\|")  # a label from the data must not break the table
+        md.append(f"| {shown} | {n['train']} ({n['shapes_train']}) | {n['test']} ({n['shapes_test']}) |")
     md.append(f"| **all** | **{counts['pairs']['train']}** | **{counts['pairs']['test']}** |")
     md += ["", "| level | train | test |", "|---|---|---|"]
     md += [f"| {lv} | {n['train']} | {n['test']} |" for lv, n in counts["levels"].items()]

@@ -16,7 +16,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 from proc3d.dataset import describe as words
 from proc3d.dataset import stages
@@ -83,6 +83,27 @@ class Item:
     caption: str = ""
 
 
+class _Lazy(Sequence[Unit]):
+    """A sequence of units, each made when it is asked for."""
+
+    def __init__(self, make: Callable[[int], Unit], count: int) -> None:
+        self._make, self._count = make, count
+
+    def __len__(self) -> int:
+        return self._count
+
+    @overload
+    def __getitem__(self, n: int) -> Unit: ...
+    @overload
+    def __getitem__(self, n: slice) -> Sequence[Unit]: ...
+    def __getitem__(self, n: int | slice) -> Unit | Sequence[Unit]:
+        if isinstance(n, slice):
+            return [self._make(i) for i in range(self._count)[n]]
+        if not -self._count <= n < self._count:
+            raise IndexError(n)
+        return self._make(n % self._count)
+
+
 @dataclass(frozen=True)
 class _Request:
     id: str  # an item (a caption) or an item/level (an instruction)
@@ -104,10 +125,13 @@ class Run:
 
     def build(self) -> list[dict[str, Any]]:
         """Every stage; the pairs, as written to OUT/pairs.jsonl."""
-        sources = find(self.cfg.sources)
+        sources = find(self.cfg.sources, self.cfg.out)
         self.sources_seen = len(sources)
         items = self.source(sources)
         items = self.validate(items)
+        # The split is of every shape that passed validation, not of those that got through the
+        # endpoints too: one shape's failed request must not move other shapes between sides.
+        self.shapes = {it.shape: it.check["facts"]["category"] for it in reversed(items)}
         items = self.render(items)
         items = self.captions(items)
         pairs = self.instruct(items)
@@ -118,7 +142,7 @@ class Run:
         readable: list[Source] = []
         for s in sources:
             try:
-                keyed[s.id] = key("source", stages.VERSION, content_hash(s.path), self.cfg.samples_of(s), self.cfg.seed)
+                keyed[s.id] = source_key(self.cfg, s)
                 readable.append(s)
             except OSError as err:
                 self.fail(s.id, "source", f"cannot read it: {stages.reason_of(err)}")
@@ -135,7 +159,7 @@ class Run:
             keyed,
             lambda chunk: (
                 stages.source_unit,
-                ([(os.path.abspath(s.path), self.cfg.samples_of(s)) for s in chunk], self.cfg.seed),
+                ([(os.path.abspath(s.path), s.shown, self.cfg.samples_of(s)) for s in chunk], self.cfg.seed),
             ),
             8,
             done,
@@ -149,7 +173,7 @@ class Run:
 
     def validate(self, items: list[Item]) -> list[Item]:
         names = {it.id: _file_name(it.source) for it in items}
-        keyed = {it.id: key("validate", stages.VERSION, stages.POINTS, names[it.id], it.text) for it in items}
+        keyed = {it.id: validate_key(names[it.id], it.text) for it in items}
         self._cached_or_run(
             "validate",
             items,
@@ -169,7 +193,8 @@ class Run:
         if not self.cfg.render:
             return items
         c = self.cfg
-        keyed = {it.id: key("render", stages.VERSION, it.text, c.views, c.size) for it in items}
+        blender = stages.blender_release() if items else ""
+        keyed = {it.id: key("render", stages.VERSION, blender, it.text, c.views, c.size) for it in items}
 
         def done(it: Item, r: dict[str, Any]) -> Item:
             k = keyed[it.id]
@@ -198,14 +223,18 @@ class Run:
                 dataclasses.replace(it, caption=words.describe(it.check["facts"], it.check["size"])) for it in items
             ]
         prompts = {it.id: words.caption_prompt(it.check["facts"], self.cfg.views) for it in items}
-        pngs = {it.id: self.store.get_bytes("render", it.png_key, ".png") or b"" for it in items}
+        png_key = {it.id: it.png_key for it in items}
+
+        def png(i: str) -> bytes:  # read when its request is sent: 21K images do not fit in memory
+            return self.store.get_bytes("render", png_key[i], ".png") or b""
+
         tokens = self.cfg.caption_tokens
         got = self._ask(
             "caption",
             eps,
             self.cfg.caption_limit,
-            {i: key("caption", stages.VERSION, sha256(pngs[i]), eps[0].model, prompts[i], tokens) for i in prompts},
-            lambda i, ep: (stages.caption_unit, (pngs[i], prompts[i], ep, tokens)),
+            {i: key("caption", stages.VERSION, sha256(png(i)), eps[0].model, prompts[i], tokens) for i in prompts},
+            lambda i, ep: (stages.caption_unit, (png(i), prompts[i], ep, tokens)),
         )
         return [dataclasses.replace(it, caption=got[it.id]) for it in items if it.id in got]
 
@@ -261,8 +290,7 @@ class Run:
         return got
 
     def export(self, items: list[Item], pairs: list[tuple[Item, str, str]]) -> list[dict[str, Any]]:
-        shapes = {it.shape: it.check["facts"]["category"] for it in reversed(items)}  # the first item's category
-        sides = split(shapes, self.cfg.test, self.cfg.seed)
+        sides = split(self.shapes, self.cfg.test, self.cfg.seed)
         count = _token_counter()
         rows = []
         for it, level, text in pairs:
@@ -342,34 +370,63 @@ class Run:
                 st.cached += 1
                 items[index[it.id]] = done(it, hit)
         chunks = [todo[i : i + batch] for i in range(0, len(todo), batch)]
-        units = [unit(c) for c in chunks]
-        lanes = [lane(c) for c in chunks] if lane else []
-        for n, result in self.run(stage, units, [len(c) for c in chunks], kind, limit, lanes):
-            chunk = chunks[n]
-            results = [{"failed": result.reason}] * len(chunk) if isinstance(result, Failed) else result
-            if isinstance(results, dict):
-                results = [results]
-            for it, r in zip(chunk, results, strict=True):
-                if "failed" in r:
-                    self.fail(it.id, stage, r["failed"])
+        serial = False
+        while chunks:
+            retry: list[list[Any]] = []
+            for chunk, result in self._units(stage, chunks, unit, kind, limit, lane, serial):
+                if isinstance(result, Failed) and len(chunk) > 1:
+                    retry += [[it] for it in chunk]  # a unit that raised or lost its worker: one by one
                     continue
-                k = keyed[it.id]
-                if ext == ".png":
-                    self.store.put_bytes(stage, k, r["png"], ext)
-                    r = {}
-                else:
-                    self.store.put(stage, k, r)
-                st.done += 1
-                items[index[it.id]] = done(it, r)
+                results = [{"failed": result.reason}] * len(chunk) if isinstance(result, Failed) else result
+                if isinstance(results, dict):
+                    results = [results]
+                for it, r in zip(chunk, results, strict=True):
+                    if "failed" in r:
+                        self.fail(it.id, stage, r["failed"])
+                        continue
+                    k = keyed[it.id]
+                    if ext == ".png":
+                        self.store.put_bytes(stage, k, r["png"], ext)
+                        r = {}
+                    else:
+                        self.store.put(stage, k, r)
+                    st.done += 1
+                    items[index[it.id]] = done(it, r)
+            # The retried one at a time: a worker that dies again then takes no other item with it.
+            chunks, serial = retry, True
+
+    def _units(
+        self,
+        stage: str,
+        chunks: list[list[Any]],
+        unit: Callable[[list[Any]], Unit],
+        kind: str,
+        limit: int,
+        lane: Callable[[list[Any]], int] | None,
+        serial: bool,
+    ) -> Iterator[tuple[list[Any], Any]]:
+        """(chunk, its result) as the engine finishes them. A unit is made only when the engine
+        submits it: a caption unit holds its image, and 21K images do not fit in the driver."""
+        units = _Lazy(lambda n: unit(chunks[n]), len(chunks))
+        lanes = [lane(c) for c in chunks] if lane else []
+        for n, result in self.run(stage, units, [len(c) for c in chunks], kind, limit, lanes, serial):
+            yield chunks[n], result
 
     def run(
-        self, stage: str, units: list[Unit], sizes: list[int], kind: str, limit: int, lanes: Sequence[int] = ()
+        self,
+        stage: str,
+        units: Sequence[Unit],
+        sizes: list[int],
+        kind: str,
+        limit: int,
+        lanes: Sequence[int] = (),
+        serial: bool = False,
     ) -> Iterator[tuple[int, Any]]:
         st = self.stats[stage]
         start = time.perf_counter()
         bar = self._progress(stage, sum(sizes), st.cached) if self._progress and units else None
         try:
-            for n, result in self.engine.run(units, kind, limit, lanes):
+            for n, result in self.engine.run(units, kind, limit, lanes, serial):
                 yield n, result
                 if bar is not None:
                     bar.update(sizes[n])
@@ -444,7 +501,9 @@ def info(run: Run, sources: int, items: int, kept: int) -> dict[str, Any]:
         else f"{c.samples} settings per source",
         "duplicates": {"exact": len(run.dropped) - near, "near": near},
         "near_measure": f"same program up to its numbers and Chamfer under {c.near:g} of the diagonal",
-        "failed_items": len({f["item"] for f in run.failures}),
+        # Sources and items left out; a pair whose instruction failed leaves its item in.
+        "failed_items": len({f["item"] for f in run.failures if f["stage"] != "instruct"}),
+        "failed_pairs": sum(f["stage"] == "instruct" for f in run.failures),
         "render": f"Blender Workbench, {c.views} views of {c.size}×{c.size} px tiled" if c.render else "none",
         "captions": (
             f"by the vision model {c.caption[0].model}"
@@ -461,35 +520,52 @@ def info(run: Run, sources: int, items: int, kept: int) -> dict[str, Any]:
     }
 
 
+def source_key(cfg: Config, s: Source) -> str:
+    """What a source's programs depend on; OSError if it cannot be read."""
+    return key("source", stages.VERSION, content_hash(s.path), s.shown, cfg.samples_of(s), cfg.seed)
+
+
+def validate_key(name: str, text: str) -> str:
+    return key("validate", stages.VERSION, stages.POINTS, name, text)
+
+
 def estimate(cfg: Config, workers: int) -> list[dict[str, Any]]:
     """--dry-run: per stage, how many items and endpoint calls, and about how long and how many
-    tokens, without computing anything but the sources' hashes."""
+    tokens. It computes nothing but the sources' hashes, and reads what the store has of the
+    sources and their validation (the renders' keys need Blender's release, so they count as to do)."""
     store = Store(cfg.out)
-    srcs = find(cfg.sources)
-    items = 0
-    cached_sources = 0
+    srcs = find(cfg.sources, cfg.out)
+    items = cached_items = cached_sources = 0
     for s in srcs:
         try:
-            k = key("source", stages.VERSION, content_hash(s.path), cfg.samples_of(s), cfg.seed)
+            got = store.get("source", source_key(cfg, s))
         except OSError:
             continue
-        got = store.get("source", k)
         cached_sources += got is not None
-        items += len(got["programs"]) if got and "programs" in got else cfg.samples_of(s)
+        programs = got.get("programs", []) if got else []
+        items += len(programs) if got else cfg.samples_of(s)
+        cached_items += sum(store.has("validate", validate_key(_file_name(s.path), t)) for t in programs)
     pairs = items * len(words.LEVELS)
     renders = math.ceil(items / max(cfg.render_batch, 1))
+    instruct_calls = pairs if cfg.instruct or cfg.local_instruct else 0
+    if cfg.local_instruct:  # the embedded model: one request at a time, about 5 s each on 2 cores
+        instruct_s, instruct_tokens = pairs * 5.0, 0
+    else:
+        instruct_s = pairs * COST["instruct"] / (cfg.instruct_limit * len(cfg.instruct)) if cfg.instruct else 0.0
+        instruct_tokens = pairs * (220 + cfg.instruct_tokens) if cfg.instruct else 0
+    todo = items - cached_items
     rows = [
         {"stage": "source", "items": len(srcs), "cached": cached_sources, "calls": 0,
          "seconds": (len(srcs) - cached_sources) * COST["source"] / workers, "tokens": 0},
-        {"stage": "validate", "items": items, "calls": 0, "seconds": items * COST["validate"] / workers, "tokens": 0},
+        {"stage": "validate", "items": items, "cached": cached_items, "calls": 0,
+         "seconds": todo * COST["validate"] / workers, "tokens": 0},
         {"stage": "render", "items": items if cfg.render else 0, "calls": 0,
          "seconds": (items * cfg.views * COST["render_view"] + renders * COST["render_start"]) / workers
          if cfg.render else 0.0, "tokens": 0},
         {"stage": "caption", "items": items, "calls": items if cfg.caption else 0,
          "seconds": items * COST["caption"] / (cfg.caption_limit * len(cfg.caption)) if cfg.caption else 0.0,
          "tokens": items * (IMAGE_TOKENS + 80 + cfg.caption_tokens) if cfg.caption else 0},
-        {"stage": "instruct", "items": pairs, "calls": pairs if cfg.instruct else 0,
-         "seconds": pairs * COST["instruct"] / (cfg.instruct_limit * len(cfg.instruct)) if cfg.instruct else 0.0,
-         "tokens": pairs * (220 + cfg.instruct_tokens) if cfg.instruct else 0},
+        {"stage": "instruct", "items": pairs, "calls": instruct_calls, "seconds": instruct_s,
+         "tokens": instruct_tokens},
     ]  # fmt: skip
     return rows

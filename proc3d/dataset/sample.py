@@ -31,7 +31,7 @@ def _draw(p: ParamSpec, rng: random.Random) -> Value:
     if isinstance(d, bool):
         return (not d) if rng.random() < FLIP else d
     if isinstance(d, int):
-        if p.min is None or p.max is None:
+        if p.min is None or p.max is None or math.ceil(p.min) > math.floor(p.max):
             return d
         return rng.randint(math.ceil(p.min), math.floor(p.max))
     if isinstance(d, float):

@@ -21,15 +21,26 @@ class Source:
     id: str
     path: str
     program: bool  # a .pcg file (else an extraction input)
+    shown: str  # its path below SRC (a file given itself: its name), as extracted programs name it
 
 
-def find(paths: list[str]) -> list[Source]:
+def find(paths: list[str], out: str | None = None) -> list[Source]:
+    """Every source under `paths`, in order; none from inside `out` (an OUT within SRC holds the
+    store's .json files, which are no sources)."""
     found: list[Source] = []
     seen: set[str] = set()
+    skip = os.path.realpath(out) if out else None
     for arg in paths:
         root = pathlib.Path(arg)
-        for p in _walk(root) if root.is_dir() else iter([root]):
-            rel = p.relative_to(root) if root.is_dir() else pathlib.Path(p.name)
+        for p in _walk(root, skip) if root.is_dir() else iter([root]):
+            # A PartNet shape folder given itself is named by its folder, as a file by its name.
+            below = (
+                p.relative_to(root).as_posix()
+                if root.is_dir() and p != root
+                else os.path.basename(os.path.abspath(root))
+            )
+            rel = pathlib.PurePosixPath(below)
+            shown = "".join(c for c in rel.as_posix() if c.isprintable()) or "shape"
             base = (rel.with_suffix("") if p.is_file() else rel).as_posix()
             name = "".join(c for c in base if c.isprintable()) or "shape"
             ident, n = name, 1
@@ -37,20 +48,24 @@ def find(paths: list[str]) -> list[Source]:
                 n += 1
                 ident = f"{name}~{n}"
             seen.add(ident)
-            found.append(Source(ident, str(p), p.suffix == ".pcg"))
+            found.append(Source(ident, str(p), p.suffix == ".pcg", shown))
     return found
 
 
-def _walk(root: pathlib.Path) -> Iterator[pathlib.Path]:
+def _walk(root: pathlib.Path, skip: str | None) -> Iterator[pathlib.Path]:
     for dirpath, dirnames, filenames in os.walk(root):
         here = pathlib.Path(dirpath)
+        if skip is not None and os.path.realpath(here) == skip:
+            dirnames.clear()
+            continue
         if "result_after_merging.json" in filenames:
             dirnames.clear()  # a PartNet shape: its objs/ are its parts, not sources
             yield here
             continue
         dirnames.sort()
         for f in sorted(filenames):
-            if f.lower().endswith(SUFFIXES):
+            # Regular files only: a FIFO named chair.pcg would block the read forever.
+            if f.lower().endswith(SUFFIXES) and (here / f).is_file():
                 yield here / f
 
 
