@@ -90,7 +90,7 @@ def main(argv: list[str]) -> int:
         f"Assumed endpoint costs: caption {CAPTION_S:g} s, instruction {INSTRUCT_S:g} s, {IN_FLIGHT} in flight a GPU.\n"
     )
     print(f"## Projection: {PAPER_SHAPES:,} shapes, {PAPER_PAIRS:,} pairs\n")
-    print("| CPU workers | GPU servers | render + validate | captions | instructions | total (stages in turn) |")
+    print("| CPU workers | GPU servers | source, validate, render | captions | instructions | total (stages in turn) |")
     print("|---|---|---|---|---|---|")
     for cpus, gpus in ((2, 1), (16, 2), (64, 8), (256, 32)):
         cpu_h = PAPER_SHAPES * cpu_item / cpus / 3600

@@ -31,7 +31,7 @@ STAGES = ("source", "validate", "render", "caption", "instruct", "export")
 
 # Seconds per item on one core of this machine (docs/benchmarks.md, tools/bench_dataset.py), and
 # endpoint costs assumed for a 7B model served on one GPU: the basis of --dry-run's estimate.
-COST = {"source": 0.01, "validate": 0.05, "render_view": 0.3, "render_start": 3.0, "caption": 3.0, "instruct": 1.0}
+COST = {"source": 0.09, "validate": 0.08, "render_view": 0.65, "render_start": 3.0, "caption": 3.0, "instruct": 1.0}
 IMAGE_TOKENS = 576  # an image as LLaVA-1.5 sees it (24 × 24 patches); other models differ
 
 
