@@ -22,6 +22,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from proc3d.dataset.stopping import stop_now
+
 Unit = tuple[Callable[..., Any], tuple[Any, ...]]
 
 
@@ -66,37 +68,17 @@ class Lanes:
 
 
 def _call(fn: Callable[..., Any], args: tuple[Any, ...]) -> Any:
-    global _busy
-    _busy = True
-    try:
-        return fn(*args)
-    except _Stopped:
-        os._exit(143)  # the unit has unwound (its Blender killed, its folder removed): now go
-    finally:
-        _busy = False
+    return fn(*args)
 
 
 def _ignore_interrupts() -> None:
     # Ctrl+C reaches the whole process group: the driver stops the workers, which must not each
-    # print a traceback of their own. The driver stops them with SIGTERM, which unwinds the work
-    # in hand (a Blender is killed, its temporary folder removed) instead of dropping it.
+    # print a traceback of their own. The driver stops them with SIGTERM, on which a worker undoes
+    # what its unit registered (its render folder; its Blender dies with it) and exits.
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _stop)
-
-
-class _Stopped(BaseException):
-    """SIGTERM in a pool's worker while it works: unwinds the unit, then the worker exits."""
-
-
-_busy = False  # in a pool's worker: whether it is inside a unit
-
-
-def _stop(signum: int, frame: object) -> None:
-    if _busy:
-        raise _Stopped
-    os._exit(143)
+    signal.signal(signal.SIGTERM, stop_now)
 
 
 def _reason(err: BaseException) -> str:

@@ -12,6 +12,7 @@ import base64
 import json
 import os
 import pathlib
+import shutil
 import subprocess
 import tempfile
 from typing import Any
@@ -134,11 +135,13 @@ def render_unit(entries: list[tuple[str, str]], views: int, size: int, timeout: 
     crash, a timeout), the first program without its image is blamed and the rest go on in a new
     Blender, so one bad program costs only itself."""
     from proc3d.backends.blender_graph import blender_graph
+    from proc3d.dataset.stopping import on_stop
     from proc3d.diagnostics import Source
     from proc3d.driver import check_source
 
     results: list[dict[str, Any]] = [{} for _ in entries]
-    with tempfile.TemporaryDirectory(prefix="pcgc-render-") as tmp:
+    # A worker stopped mid-render removes the folder (its Blender dies with it: die_with_parent).
+    with tempfile.TemporaryDirectory(prefix="pcgc-render-") as tmp, on_stop(lambda: shutil.rmtree(tmp, True)):
         todo: list[tuple[int, dict[str, Any]]] = []
         for i, (_, text) in enumerate(entries):
             try:
