@@ -44,6 +44,8 @@ class Engine(Protocol):
 
     def close(self) -> None: ...
 
+    def abort(self) -> None: ...
+
 
 class Lanes:
     """Which units may start now: each lane's next ones, while fewer than `window` of that lane
@@ -119,14 +121,21 @@ class LocalEngine:
     def _cpu_pool(self, renew: bool) -> Executor:
         """The process pool; a new one when `renew` (a worker died and broke the old one)."""
         if renew:
-            self.close()
+            self.abort()
         if self._pool is None:
             self._pool = ProcessPoolExecutor(self.workers, initializer=_ignore_interrupts)
         return self._pool
 
     def close(self) -> None:
+        """The pool shut down, its idle workers let go: a worker killed while it holds the
+        pool's queue lock would leave the others, and the interpreter's exit, waiting forever."""
         if self._pool is not None:
-            # On Ctrl+C too: queued units are dropped and the workers stopped, not waited for.
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def abort(self) -> None:
+        if self._pool is not None:
+            # Ctrl+C: queued units are dropped and the workers stopped, not waited for.
             procs = list((getattr(self._pool, "_processes", None) or {}).values())
             self._pool.shutdown(wait=False, cancel_futures=True)
             for proc in procs:
@@ -273,6 +282,9 @@ class RayEngine:
         return self._remote[fn, kind]
 
     def close(self) -> None:
+        self._ray.shutdown()
+
+    def abort(self) -> None:
         self._ray.shutdown()
 
 

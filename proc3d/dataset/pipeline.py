@@ -485,7 +485,11 @@ def build_dataset(
         runner = make_engine(engine, jobs, address)
         stack.callback(runner.close)  # on Ctrl+C too: workers stopped, Ray shut down
         run = Run(cfg, runner, progress)
-        run.build()
+        try:
+            run.build()
+        except KeyboardInterrupt:
+            runner.abort()  # the workers stopped now, not waited for
+            raise
     return run
 
 
