@@ -30,7 +30,6 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import re
 from collections.abc import Callable
 from typing import Any
 
@@ -129,11 +128,9 @@ def pairs(programs: list[pathlib.Path], captions: dict[str, list[str]]) -> tuple
 
 
 def _category(program: Any, text: str) -> str:
-    # An extracted program's parts are titled by their label path: its first label is the category.
-    if "extracted by pcgc extract" not in text.split("\n", 1)[0]:
-        return str(program.name)
-    m = re.search(r'^in \w+ = \S+ "([^"/\n]+) / ', text, re.M)
-    return m.group(1).strip() if m else str(program.name)
+    from proc3d.dataset.describe import category  # one reading of an extracted program's category
+
+    return category(program, text)
 
 
 def write(rows: list[dict[str, Any]], out: str) -> None:
