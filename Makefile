@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha1sum pyproject.toml | cut -c1-12)
 EXAMPLES := $(sort $(wildcard examples/*.pcg))
 
-.PHONY: setup blender-env infinigen-env gltf-validator openscad llm-env chromium web web-check demo test lint typecheck docs bench fidelity gallery clean
+.PHONY: setup blender-env infinigen-env gltf-validator openscad llm-env finetune-env chromium web web-check demo test lint typecheck docs bench fidelity gallery clean
 
 setup: $(STAMP)
 
@@ -37,6 +37,10 @@ openscad:
 # The embedded local model: llama-cpp-python built from source (~20 min once on 2 cores) with SmolLM2-135M.
 llm-env:
 	@tools/llama_env.sh > /dev/null
+
+# The fine-tuning environment: torch (CPU build), transformers, peft, trl and llama.cpp's converters (~1.6 GB).
+finetune-env:
+	@tools/finetune_env.sh > /dev/null
 
 # Debian's Chromium for the editor's browser tests (apt, once), checked by a headless WebGL page.
 chromium:
@@ -86,7 +90,7 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
-test: lint typecheck web-check blender-env infinigen-env gltf-validator openscad llm-env chromium
+test: lint typecheck web-check blender-env infinigen-env gltf-validator openscad llm-env finetune-env chromium
 	$(BIN)/python -m pytest
 
 docs: setup

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 COMMANDS = (
     "check", "ir", "params", "fmt", "serve", "render", "extract", "dataset", "generate", "edit", "grammar", "eval-llm",
+    "finetune",
 )  # fmt: skip
 
 _DESCRIPTION = """\
@@ -46,6 +47,7 @@ usage:
   pcgc edit FILE "INSTRUCTION" [-o OUT.pcg]             a parametric or structural edit (LLM)
   pcgc grammar --format gbnf|lark                       the grammar for constrained decoding
   pcgc eval-llm PROMPTS... --out DIR                    compile rates, tokens, similarity (LLM)
+  pcgc finetune DATA.jsonl --out DIR                    a LoRA adapter for the local model (--lora)
 
 Run `pcgc COMMAND --help` for a command's options. Targets: `pcgc FILE --target help`.
 Docs: docs/language.md (the language), docs/nodes.md (every node), docs/errors.md (every code),
@@ -421,6 +423,12 @@ def cmd_extract(argv: Sequence[str]) -> int:
     return _guard(run)
 
 
+def cmd_finetune(argv: Sequence[str]) -> int:
+    from proc3d.finetune.command import main
+
+    return _guard(lambda: main(argv))
+
+
 def cmd_dataset(argv: Sequence[str]) -> int:
     if list(argv[:1]) == ["build"]:
         from proc3d.dataset.command import main
@@ -477,7 +485,7 @@ def _llm_flags(p: argparse.ArgumentParser) -> None:
         help="scoped: line by line under the typed grammar of the names so far; grammar: the plain grammar; "
         "none: free text, then repair (default: scoped where the server takes a grammar, else none)",
     )
-    g.add_argument("--examples", type=int, default=20, help="examples retrieved by BM25 for the prompt (default 20)")
+    g.add_argument("--examples", type=int, default=None, help="examples retrieved by BM25 (default 20; 0 with --lora)")
     g.add_argument("--repairs", type=int, default=3, help="rounds of repair from diagnostics (default 3)")
     g.add_argument(
         "--example-chars",
@@ -486,6 +494,25 @@ def _llm_flags(p: argparse.ArgumentParser) -> None:
         help="characters of examples the prompt may hold (default 14000; less where the model's window is known)",
     )
     g.add_argument("--store", action="append", default=[], metavar="JSONL", help="more examples: `pcgc dataset` output")
+    g.add_argument(
+        "--system",
+        choices=("full", "short"),
+        help="the system message: full (the language and every function, the default) or short (the language "
+        "alone, what `pcgc finetune` trains on; the default with --lora), for a tuned model at any endpoint",
+    )
+    g.add_argument(
+        "--model-file",
+        default=os.environ.get("PCGC_LLM_MODEL_FILE"),
+        metavar="GGUF",
+        help="the embedded server's model, instead of SmolLM2-135M (PCGC_LLM_MODEL_FILE)",
+    )
+    g.add_argument(
+        "--lora",
+        default=os.environ.get("PCGC_LLM_LORA"),
+        metavar="GGUF",
+        help="a LoRA adapter for the embedded server, as `pcgc finetune` writes it (PCGC_LLM_LORA); its prompt is "
+        "the short one it was trained on, without examples unless --examples is given",
+    )
 
 
 def _open_llm(
@@ -500,8 +527,10 @@ def _open_llm(
     `progress` sees the tokens as they stream (default: a counter on stderr unless `quiet`)."""
     import contextlib
 
+    from proc3d.diagnostics import Diagnostic, PCGError
+    from proc3d.llm import prompt
     from proc3d.llm.client import Client, Endpoint, stderr_progress
-    from proc3d.llm.generate import Generator
+    from proc3d.llm.generate import DEFAULT_EXAMPLES, Generator
     from proc3d.llm.local import local_server
     from proc3d.llm.store import Store
 
@@ -510,17 +539,29 @@ def _open_llm(
     @contextlib.contextmanager
     def session() -> Iterator[tuple[Generator, str]]:
         endpoint = Endpoint.from_env(args.base_url, args.model, args.api_key, args.timeout, args.server_grammar or None)
+        if endpoint is not None and (args.model_file or args.lora):
+            raise PCGError(
+                [
+                    Diagnostic(
+                        "PCG618",
+                        "--model-file and --lora are for the embedded server, and an endpoint is configured",
+                        None,
+                        "drop --base-url (PCGC_LLM_BASE_URL), or serve the adapter at that endpoint yourself",
+                    )
+                ]
+            )
         with contextlib.ExitStack() as stack:
             if endpoint is None:
-                endpoint = stack.enter_context(local_server(quiet=quiet))
+                endpoint = stack.enter_context(local_server(quiet=quiet, model_file=args.model_file, lora=args.lora))
             mode = args.decoding or ("scoped" if endpoint.grammar else "none")
             shown = progress or (None if quiet else stderr_progress("generating"))
             client = Client(endpoint, progress=shown)
             store = Store.default(args.store)
-            yield (
-                Generator(client, store, max(0, args.examples), max(0, args.repairs), max(0, args.example_chars)),
-                mode,
-            )
+            tuned = (args.system or ("short" if args.lora else "full")) == "short"
+            k = args.examples if args.examples is not None else (0 if tuned else DEFAULT_EXAMPLES)
+            system = prompt.INTRO if tuned else None  # what `pcgc finetune` trained on: the rows' system message
+            generator = Generator(client, store, max(0, k), max(0, args.repairs), max(0, args.example_chars), system)
+            yield generator, mode
 
     return session()
 
@@ -691,8 +732,13 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
     p.add_argument("--every", type=int, default=1, help="only every K-th prompt of each file (a stratified sample)")
     p.add_argument("--from", dest="first", type=int, default=1, help="start at the N-th prompt of each file (a shard)")
     p.add_argument("--no-render", action="store_true", help="skip the rendered tiles")
+    p.add_argument(
+        "--label",
+        help="the name of this run's model in the report (default: base, or tuned with --lora); one report folder "
+        "holds several, each run adding its rows",
+    )
     _llm_flags(p)
-    default_k = p.get_default("examples")  # the generator's own k, as generate and edit take it
+    from proc3d.llm.generate import DEFAULT_EXAMPLES  # the generator's own k, as generate takes it
 
     def counts(text: str) -> list[int]:
         from proc3d.llm.evaluate import example_counts
@@ -708,10 +754,10 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
         default=None,
         metavar="K[,K...]",
         help="a sweep over the number of in-context examples, e.g. 0,1,5,10,20: each count for every prompt "
-        f"and mode, with a table per count and examples.png (default: {default_k} examples, no sweep)",
+        f"and mode, with a table per count and examples.png (default: {DEFAULT_EXAMPLES}, 0 with --lora; no sweep)",
     )
     args = p.parse_args(argv)
-    sweep, args.examples = args.examples, default_k
+    sweep, args.examples = args.examples, None
 
     def run() -> int:
         import pathlib
@@ -726,14 +772,38 @@ def cmd_eval_llm(argv: Sequence[str]) -> int:
         with _open_llm(args, "eval-llm", needs=("matplotlib", "trimesh")) as (gen, mode):
             gen.client.progress = None
             modes = args.modes.split(",") if args.modes else [mode]
+            label = args.label or ("tuned" if args.lora else "base")
             summary = evaluate.run(
-                gen, prompts, modes, pathlib.Path(args.out), max(1, args.jobs), not args.no_render, sweep
+                gen,
+                prompts,
+                modes,
+                pathlib.Path(args.out),
+                max(1, args.jobs),
+                not args.no_render,
+                sweep,
+                label,
+                _training_card(args.lora),
             )
         print(evaluate.summary_markdown(summary), file=sys.stderr)
         print(f"wrote {args.out}/summary.md, results.jsonl, plots", file=sys.stderr)
         return 0
 
     return _guard(run)
+
+
+def _training_card(lora: str | None) -> dict[str, object] | None:
+    """The card `pcgc finetune` wrote beside the adapter (training.json), if there is one."""
+    import json
+    import pathlib
+
+    card = pathlib.Path(lora).parent / "training.json" if lora else None
+    if card is None or not card.is_file():
+        return None
+    try:
+        value = json.loads(card.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return value if isinstance(value, dict) else None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -759,6 +829,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "edit": cmd_edit,
         "grammar": cmd_grammar,
         "eval-llm": cmd_eval_llm,
+        "finetune": cmd_finetune,
     }
     try:
         if argv[0] in handlers:

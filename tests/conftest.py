@@ -117,6 +117,11 @@ def llama_python() -> str:
 
 
 @pytest.fixture(scope="session")
+def finetune_python() -> str:
+    return _env_python("finetune_env.sh")
+
+
+@pytest.fixture(scope="session")
 def validate(tmp_path_factory: pytest.TempPathFactory):
     """The Khronos glTF validator (npm gltf-validator): a function from files to its reports."""
     import json

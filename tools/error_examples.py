@@ -184,6 +184,51 @@ def _trigger_optional(entry: Entry) -> None:
             compile_program(chair, "gltf")
 
 
+def _trigger_finetune(entry: Entry) -> None:
+    """`pcgc finetune`'s refusals, each from the code that makes it, in a scratch folder."""
+    import json
+
+    from proc3d.finetune import command, data, train
+    from proc3d.llm import local
+
+    here = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)  # the file names shown are the relative ones below, the same on every machine
+        try:
+            turns = [{"role": "user", "content": "a cube"}, {"role": "assistant", "content": "out cube()"}]
+            good = json.dumps({"messages": turns})
+            if entry.kind == "finetune-data":
+                assert entry.example is not None
+                pathlib.Path("train.jsonl").write_text(entry.example, encoding="utf-8")
+                records = data.read("train.jsonl")
+                if records.rows:
+                    raise PCGError(records.skipped, records.source)
+                with mock.patch("sys.stderr"):  # the skipped line's warning, printed first
+                    command.main(["train.jsonl", "--out", "run"])
+            elif entry.kind == "finetune-base":
+                assert entry.example is not None
+                pathlib.Path("train.jsonl").write_text(good + "\n", encoding="utf-8")
+                command.main(["train.jsonl", "--out", "run", "--base", entry.example])
+            elif entry.kind == "finetune-event":
+                assert entry.example is not None
+                raise train.runner_error(json.loads(entry.example), train.Settings("base.gguf"))
+            elif entry.kind == "finetune-interrupt":
+                assert entry.example is not None
+                raise PCGError([train.interrupted(int(entry.example), pathlib.Path("run"))])
+            elif entry.kind == "finetune-env":
+                assert entry.example is not None
+                with mock.patch.dict(os.environ, {"PROC3D_FINETUNE_PYTHON": entry.example}):
+                    train.finetune_python()
+            elif entry.kind == "finetune-lora":
+                assert entry.example is not None
+                pathlib.Path("adapter.gguf").write_text(entry.example, encoding="utf-8")
+                bad = local.model_file_error("adapter.gguf", "--lora")
+                if bad is not None:
+                    raise bad
+        finally:
+            os.chdir(here)
+
+
 def _trigger_serve(entry: Entry) -> None:
     """The editor's refusals, each from the code that makes it."""
     from proc3d.serve.workspace import Workspace
@@ -228,6 +273,9 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
             return []
         if entry.kind.startswith("serve"):
             _trigger_serve(entry)
+            return []
+        if entry.kind.startswith("finetune"):
+            _trigger_finetune(entry)
             return []
         if entry.kind.startswith("optional"):
             _trigger_optional(entry)

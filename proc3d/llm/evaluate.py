@@ -72,9 +72,12 @@ def example_counts(text: str) -> list[int]:
     return sorted({int(x) for x in words})
 
 
-def program_path(prompt: Prompt, mode: str, examples: int, sweep: bool) -> str:
-    """Where a row's program goes, relative to the report folder (each count its own, in a sweep)."""
+def program_path(prompt: Prompt, mode: str, examples: int, sweep: bool, model: str = "base") -> str:
+    """Where a row's program goes, relative to the report folder (each count its own, in a sweep;
+    each model other than the base its own)."""
     folder = f"programs/{mode}/examples-{examples}" if sweep else f"programs/{mode}"
+    if model != "base":
+        folder = folder.replace("programs/", f"programs/{model}/", 1)
     return f"{folder}/{prompt.split}-{prompt.index:03d}.pcg"
 
 
@@ -87,6 +90,7 @@ def upgrade(row: dict[str, Any], k: int, pool: int) -> dict[str, Any]:
     if "program" not in row:
         split, index = row["key"].split("/")
         row["program"] = f"programs/{row['mode']}/{split}-{index}.pcg"
+    row.setdefault("model", "base")  # rows from before a report could hold two models
     return row
 
 
@@ -190,39 +194,44 @@ def run(
     jobs: int = 1,
     render_tiles: bool = True,
     counts: Sequence[int] | None = None,
+    model: str = "base",
+    training: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """`counts`: a sweep over the number of in-context examples, each count run for every prompt and
-    mode; None runs the generator's own number (its `examples`), with today's folders."""
+    mode; None runs the generator's own number (its `examples`), with today's folders.
+    `model` labels this run's rows: one report folder holds the rows of several models (the base with
+    in-context examples, the same model fine-tuned), each run adding its own. `training` is the
+    card of `pcgc finetune` (training.json) for the tuned model: its loss curve joins the report."""
     from proc3d.extract.dataset import token_counter
     from proc3d.llm.store import NOT_EXAMPLES
 
     make_folders(str(out))
     results_path = out / "results.jsonl"
-    done: dict[tuple[str, str, int], dict[str, Any]] = {}
+    done: dict[tuple[str, str, str, int], dict[str, Any]] = {}
     if results_path.exists():  # resume: what an earlier run finished is kept
         for line in results_path.read_text(encoding="utf-8").splitlines():
             try:
                 row = upgrade(json.loads(line), generator.n_examples, len(generator.store.examples))
             except json.JSONDecodeError:  # blank, or the row a killed run was writing: made again
                 continue
-            done[row["key"], row["mode"], row["examples"]] = row
+            done[row["model"], row["key"], row["mode"], row["examples"]] = row
     sweep = counts is not None
     ks = list(counts) if counts is not None else [generator.n_examples]
     refs = references(e for e in generator.store.examples if e.id not in NOT_EXAMPLES)
     count = token_counter()
-    todo = [(p, m, k) for k in ks for m in modes for p in prompts if (p.key, m, k) not in done]
+    todo = [(p, m, k) for k in ks for m in modes for p in prompts if (model, p.key, m, k) not in done]
     progress = Progress(len(todo))
     lock = threading.Lock()
 
     def one(item: tuple[Prompt, str, int]) -> None:
         prompt, mode, k = item
         result = generator.generate(prompt.text, mode, examples=k)
-        path = program_path(prompt, mode, k, sweep)
-        row = measure(result, prompt, refs, count, path)
+        path = program_path(prompt, mode, k, sweep, model)
+        row = {"model": model, **measure(result, prompt, refs, count, path)}
         make_folders(str((out / path).parent))
         write_output(str(out / path), result.program)
         with lock:
-            done[prompt.key, mode, k] = row
+            done[model, prompt.key, mode, k] = row
             with results_path.open("a", encoding="utf-8") as fh:
                 fh.write(json.dumps(row, sort_keys=True) + "\n")
         progress.step(result.ok)
@@ -235,9 +244,15 @@ def run(
             list(pool.map(one, todo))
     if todo and sys.stderr.isatty():
         print(file=sys.stderr)
-    rows = sorted(done.values(), key=lambda r: (r["examples"], r["mode"], r["key"]))
+    rows = sorted(done.values(), key=lambda r: (r["model"], r["examples"], r["mode"], r["key"]))
     write_output(str(results_path), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+    if training is not None:
+        write_output(str(out / f"training_{model}.json"), json.dumps(training, indent=1) + "\n")
     summary = summarize(rows, sweep)
+    summary["training"] = {
+        p.stem.removeprefix("training_"): json.loads(p.read_text(encoding="utf-8"))
+        for p in sorted(out.glob("training_*.json"))
+    }
     write_output(str(out / "summary.md"), summary_markdown(summary))
     plot(summary, rows, out)
     if render_tiles:
@@ -273,17 +288,21 @@ def summarize(rows: list[dict[str, Any]], sweep: bool = False) -> dict[str, Any]
     """The table per split (and `all`) and mode, per example count too; and in a sweep (or where the
     rows hold more than one count) the table per example count and mode, over every split."""
     sweep = sweep or len({r["examples"] for r in rows}) > 1
-    groups: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str, str, int], list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault((r["split"], r["mode"], r["examples"]), []).append(r)
-        groups.setdefault(("all", r["mode"], r["examples"]), []).append(r)
+        model = r.get("model", "base")
+        groups.setdefault((model, r["split"], r["mode"], r["examples"]), []).append(r)
+        groups.setdefault((model, "all", r["mode"], r["examples"]), []).append(r)
     table = [
-        {"split": split, "mode": mode, "examples": k, **_stats(rs)} for (split, mode, k), rs in sorted(groups.items())
+        {"model": model, "split": split, "mode": mode, "examples": k, **_stats(rs)}
+        for (model, split, mode, k), rs in sorted(groups.items())
     ]
-    by_count: dict[tuple[int, str], list[dict[str, Any]]] = {}
+    by_count: dict[tuple[str, int, str], list[dict[str, Any]]] = {}
     for r in rows:
-        by_count.setdefault((r["examples"], r["mode"]), []).append(r)
-    counts = [{"examples": k, "mode": mode, **_stats(rs)} for (k, mode), rs in sorted(by_count.items())]
+        by_count.setdefault((r.get("model", "base"), r["examples"], r["mode"]), []).append(r)
+    counts = [
+        {"model": model, "examples": k, "mode": mode, **_stats(rs)} for (model, k, mode), rs in sorted(by_count.items())
+    ]
     return {"table": table, "sweep": counts if sweep else None}
 
 
@@ -293,12 +312,12 @@ def _fitted(t: dict[str, Any]) -> str:
 
 def summary_markdown(summary: dict[str, Any]) -> str:
     head = (
-        "| split | mode | examples | prompts | compiled, first try | compiled, after repair | repair rounds "
+        "| model | split | mode | examples | prompts | compiled, first try | compiled, after repair | repair rounds "
         "| tokens (o200k) | seconds | Chamfer to nearest | examples retrieved | examples fitted (mean, min–max) |\n"
     )
-    head += "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    head += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     body = "".join(
-        f"| {t['split']} | {t['mode']} | {t['examples']} | {t['prompts']} "
+        f"| {t['model']} | {t['split']} | {t['mode']} | {t['examples']} | {t['prompts']} "
         f"| {100 * t['compiled_first']:.1f}% | {100 * t['compiled']:.1f}% "
         f"| {_fmt(t['repairs'])} | {_fmt(t['tokens_o200k'], 0)} | {_fmt(t['seconds'], 1)} | {_fmt(t['chamfer'], 3)} "
         f"| {_fmt(t['examples_retrieved'], 1)} | {_fitted(t)} |\n"
@@ -311,16 +330,26 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     )
     if summary.get("sweep"):
         text += (
-            "\n## In-context examples\n\nOne row per example count and mode, over every split (the paper's "
-            "ablation).\n\n| examples | mode | prompts | examples fitted (mean, min–max) | compiled, first try "
-            "| compiled, after repair | tokens (o200k) | server tokens | Chamfer to nearest |\n"
-            "|---|---|---|---|---|---|---|---|---|\n"
+            "\n## In-context examples\n\nOne row per model, example count and mode, over every split (the "
+            "paper's ablation).\n\n| model | examples | mode | prompts | examples fitted (mean, min–max) "
+            "| compiled, first try | compiled, after repair | tokens (o200k) | server tokens | Chamfer to nearest |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n"
         )
         text += "".join(
-            f"| {t['examples']} | {t['mode']} | {t['prompts']} | {_fitted(t)} "
+            f"| {t['model']} | {t['examples']} | {t['mode']} | {t['prompts']} | {_fitted(t)} "
             f"| {100 * t['compiled_first']:.1f}% | {100 * t['compiled']:.1f}% "
             f"| {_fmt(t['tokens_o200k'], 0)} | {_fmt(t['server_tokens'], 0)} | {_fmt(t['chamfer'], 3)} |\n"
             for t in summary["sweep"]
+        )
+    for model, card in (summary.get("training") or {}).items():
+        loss = card.get("loss") or [[0, None]]
+        held = card.get("held_out_loss") or []
+        text += (
+            f"\n## Training of `{model}`\n\n`{card.get('command', '')}`: {card['data']['records']} records, "
+            f"{card['steps']} steps in {card['seconds']} s on {card['settings']['device']}; loss {loss[0][1]} at step "
+            f"{loss[0][0]}, {loss[-1][1]} at step {loss[-1][0]}"
+            + (f"; held-out loss {held[-1][1]} ({card['data']['held_out_records']} records)" if held else "")
+            + f". The curve is loss_{model}.png.\n"
         )
     return text
 
@@ -343,7 +372,7 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
 
     table = [t for t in summary["table"] if t["split"] != "all"]
     sweep = summary.get("sweep")
-    labels = [f"{t['split']}\n{t['mode']}" + (f"\nk={t['examples']}" if sweep else "") for t in table]
+    labels = [f"{t['model']}\n{t['split']}\n{t['mode']}" + (f"\nk={t['examples']}" if sweep else "") for t in table]
     fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(table)), 4))
     xs = range(len(table))
     ax.bar([x - 0.2 for x in xs], [100 * t["compiled_first"] for t in table], 0.4, label="first try")
@@ -359,10 +388,10 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
         ("chamfer", "chamfer.png", "Chamfer to nearest reference"),
     ):
         fig, ax = plt.subplots(figsize=(6, 4))
-        for mode in sorted({r["mode"] for r in rows}):
-            xs2 = [r[field] for r in rows if r["mode"] == mode and r.get(field) is not None]
+        for model, mode in sorted({(r["model"], r["mode"]) for r in rows}):
+            xs2 = [r[field] for r in rows if (r["model"], r["mode"]) == (model, mode) and r.get(field) is not None]
             if xs2:
-                ax.hist(xs2, bins=20, alpha=0.6, label=mode)
+                ax.hist(xs2, bins=20, alpha=0.6, label=mode if model == "base" else f"{model} {mode}")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("programs")
         ax.legend()
@@ -370,14 +399,19 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
         _save(plt, fig, out / name)
     if sweep:
         plot_examples(plt, sweep, out / "examples.png")
+    from proc3d.finetune.command import plot_loss
+
+    for model, card in (summary.get("training") or {}).items():
+        plot_loss(card, out / f"loss_{model}.png")
 
 
 def plot_examples(plt: Any, sweep: list[dict[str, Any]], path: pathlib.Path) -> None:
     """The ablation: compile rate and Chamfer against the number of in-context examples, per mode."""
     fig, (rate, chamfer) = plt.subplots(1, 2, figsize=(10, 4))
     counts = sorted({t["examples"] for t in sweep})
-    for mode in sorted({t["mode"] for t in sweep}):
-        ts = [t for t in sweep if t["mode"] == mode]
+    for model, mode_name in sorted({(t["model"], t["mode"]) for t in sweep}):
+        ts = [t for t in sweep if (t["model"], t["mode"]) == (model, mode_name)]
+        mode = mode_name if model == "base" else f"{model} {mode_name}"
         ks = [t["examples"] for t in ts]
         (line,) = rate.plot(ks, [100 * t["compiled"] for t in ts], "o-", label=f"{mode}, after repair")
         first = [100 * t["compiled_first"] for t in ts]
@@ -403,17 +437,17 @@ def tiles(rows: list[dict[str, Any]], out: pathlib.Path, count: int = 12) -> Non
     from proc3d.driver import check_source
     from proc3d.render import render
 
-    top = max((r["examples"] for r in rows), default=0)
-    for mode in sorted({r["mode"] for r in rows}):
-        picked = [
-            r for r in rows if r["mode"] == mode and r["examples"] == top and r["ok"] and r.get("chamfer") is not None
-        ][:count]
+    for model, mode in sorted({(r["model"], r["mode"]) for r in rows}):
+        mine = [r for r in rows if (r["model"], r["mode"]) == (model, mode)]
+        top = max(r["examples"] for r in mine)
+        picked = [r for r in mine if r["examples"] == top and r["ok"] and r.get("chamfer") is not None][:count]
         programs = []
         for r in picked:
             path = out / r["program"]
             programs.append(check_source(Source(path.read_text(encoding="utf-8"), path.name)))
         if programs:
             try:
-                render(programs[0], str(out / f"tiles_{mode}.png"), size=(256, 256), more=tuple(programs[1:]))
+                name = f"tiles_{mode}.png" if model == "base" else f"tiles_{model}_{mode}.png"
+                render(programs[0], str(out / name), size=(256, 256), more=tuple(programs[1:]))
             except (PCGError, OSError) as err:
                 print(f"tiles for {mode} not rendered: {err}", file=sys.stderr)

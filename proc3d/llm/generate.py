@@ -125,9 +125,13 @@ class Generator:
         examples: int = DEFAULT_EXAMPLES,
         repairs: int = 3,
         example_chars: int = CONTEXT_CHARS,
+        system: str | None = None,
     ) -> None:
+        """`system`: the system message, if not the full one (prompt.system_prompt()): a model tuned by
+        `pcgc finetune` gets the short one it was trained on."""
         self.client, self.store, self.n_examples, self.max_repairs = client, store, examples, repairs
         self.example_chars = example_chars
+        self.system = system
 
     def examples_for(
         self, instruction: str, exclude: str | None = None, context: str = "", k: int | None = None
@@ -151,7 +155,7 @@ class Generator:
         window = self.client.endpoint.context
         if window is None:
             return self.example_chars
-        fixed = len(prompts.chatml(prompts.messages(request, [])))
+        fixed = len(prompts.chatml(prompts.messages(request, [], self.system)))
         return max(0, min(self.example_chars, int((window - PROGRAM_ROOM) * CHARS_PER_TOKEN) - fixed))
 
     def turn_chars(self) -> int:
@@ -168,7 +172,7 @@ class Generator:
         start = time.monotonic()
         k = self.n_examples if examples is None else max(0, examples)
         found, fitted = self.retrieve_and_fit(instruction, exclude, context, k)
-        msgs = prompts.messages(context + instruction, fitted)
+        msgs = prompts.messages(context + instruction, fitted, self.system)
         if mode == "scoped":
             result = self._scoped(instruction, msgs)
         else:

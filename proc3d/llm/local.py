@@ -87,13 +87,48 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def model_file_error(path: str, flag: str) -> PCGError | None:
+    """PCG618 unless `path` is a readable GGUF file (its first four bytes say so); checked before
+    the server starts, which would otherwise die on it with a native error."""
+    try:
+        with open(path, "rb") as f:
+            magic = f.read(4)
+    except OSError as err:
+        why = err.strerror or str(err)
+    else:
+        if magic == b"GGUF":
+            return None
+        why = "not a GGUF file"
+    return PCGError(
+        [
+            Diagnostic(
+                "PCG618",
+                f"{flag} {path}: {why}",
+                None,
+                "give the adapter.gguf that `pcgc finetune` wrote (or a model's .gguf for --model-file); "
+                "without the flag pcgc uses the embedded base model",
+            )
+        ]
+    )
+
+
 @contextlib.contextmanager
-def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: bool = False) -> Iterator[Endpoint]:
-    """Start the embedded model's server on 127.0.0.1, yield its endpoint, stop it afterwards."""
+def local_server(
+    startup_timeout: float = 180.0,
+    timeout: float = 300.0,
+    quiet: bool = False,
+    model_file: str | None = None,
+    lora: str | None = None,
+) -> Iterator[Endpoint]:
+    """Start the embedded model's server on 127.0.0.1, yield its endpoint, stop it afterwards.
+    `model_file` replaces the embedded GGUF file; `lora` applies an adapter (`pcgc finetune`)."""
+    for path, flag in ((model_file, "--model-file"), (lora, "--lora")):
+        if path is not None and (bad := model_file_error(path, flag)) is not None:
+            raise bad
     if not quiet:
-        print(NOTICE, file=sys.stderr)
+        print(NOTICE if model_file is None and lora is None else tuned_notice(model_file, lora), file=sys.stderr)
     python = llama_python()
-    model = gguf_path(python)
+    model = model_file or gguf_path(python)
     port = _free_port()
     cmd = [
         python, "-m", "llama_cpp.server",
@@ -102,6 +137,8 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
         "--n_ctx", str(CONTEXT), "--n_threads", str(max(1, os.cpu_count() or 1)),
         "--verbose", "False",
     ]  # fmt: skip
+    if lora is not None:
+        cmd += ["--lora_path", lora]
     # The server's own output goes to a log file, kept until it stops: when it crashes (a native
     # library can die on a signal), its last lines say why.
     # SIGTERM or SIGHUP to pcgc unwinds through the `finally` below (terminating()), and the server
@@ -130,6 +167,12 @@ def local_server(startup_timeout: float = 180.0, timeout: float = 300.0, quiet: 
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def tuned_notice(model_file: str | None, lora: str | None) -> str:
+    model = model_file or "the embedded SmolLM2-135M-Instruct"
+    with_lora = f" with the adapter {lora}" if lora else ""
+    return f"note: no LLM endpoint configured: pcgc is serving {model}{with_lora} offline on this machine."
 
 
 def die_with_parent() -> None:

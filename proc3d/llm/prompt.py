@@ -82,8 +82,8 @@ def system_prompt() -> str:
     return f"{INTRO}\n\nFunctions:\n{function_reference()}"
 
 
-def messages(instruction: str, examples: Sequence[Example]) -> list[Message]:
-    out: list[Message] = [{"role": "system", "content": system_prompt()}]
+def messages(instruction: str, examples: Sequence[Example], system: str | None = None) -> list[Message]:
+    out: list[Message] = [{"role": "system", "content": system_prompt() if system is None else system}]
     for e in examples:
         out.append({"role": "user", "content": e.instruction})
         out.append({"role": "assistant", "content": e.program.rstrip("\n") + "\n"})
