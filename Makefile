@@ -90,8 +90,10 @@ lint: setup
 typecheck: setup
 	$(BIN)/mypy
 
+# Two pytest workers, one per core (pytest-xdist); --dist loadfile keeps a file's tests in one
+# worker, so a module's batch fixture (one Blender process for the file's programs) runs once.
 test: lint typecheck web-check blender-env infinigen-env gltf-validator openscad llm-env finetune-env chromium
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile --durations=25
 
 docs: setup
 	$(BIN)/python tools/gen_docs.py
