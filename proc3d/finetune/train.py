@@ -136,7 +136,10 @@ def spec(settings: Settings, out: pathlib.Path, python: str, held_out: bool) -> 
 def prepare(out: pathlib.Path, settings: Settings, train: Records, held_out: Records | None, restart: bool) -> None:
     """The data folder, and the checkpoints of an earlier run: kept to resume when that run had the
     same data and settings, else cleared (with a notice)."""
-    run = {"data": train.digest, "held_out": held_out.digest if held_out else None, "settings": asdict(settings)}
+    # How long to train is not part of what a checkpoint must match: a stopped run can be finished
+    # at the step it reached (--steps N) or extended. The rest shapes the weights.
+    shaping = {k: v for k, v in asdict(settings).items() if k not in ("epochs", "max_steps", "save_steps")}
+    run = {"data": train.digest, "held_out": held_out.digest if held_out else None, "settings": shaping}
     marker = out / "checkpoints" / "run.json"
     if marker.exists() and not restart:
         try:
