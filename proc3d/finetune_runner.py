@@ -257,6 +257,8 @@ def convert(spec: dict[str, Any], folder: str) -> None:
         text=True,
     )
     if run.returncode != 0 or not os.path.isfile(part):
+        if os.path.isfile(spec["gguf"]):  # an earlier run's: it does not match the adapter just saved
+            os.unlink(spec["gguf"])
         tail = (run.stderr or run.stdout).strip().splitlines()[-6:]
         emit(event="error", kind="convert", message=" | ".join(tail) or f"exit status {run.returncode}")
         sys.exit(1)

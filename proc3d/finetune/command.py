@@ -162,7 +162,9 @@ class _Bar:
             if self.bar is None:
                 from tqdm import tqdm
 
-                self.bar = tqdm(total=event["of"], desc="train", unit="step", file=sys.stderr, dynamic_ncols=True)
+                # Opened at the first step reported (or the one resumed from): its rate counts from there.
+                bar = {"desc": "train", "unit": "step", "file": sys.stderr, "dynamic_ncols": True}
+                self.bar = tqdm(total=event["of"], initial=event["step"], **bar)
             self.bar.n = event["step"]
             self.bar.set_postfix(loss=event["loss"], refresh=False)
             self.bar.refresh()

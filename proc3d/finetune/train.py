@@ -171,12 +171,6 @@ def run(
     python = finetune_python()
     out.mkdir(parents=True, exist_ok=True)
     prepare(out, settings, train, held_out, restart)
-    for stale in ("adapter", "adapter.gguf"):  # a new run's outputs replace the old ones whole, or none
-        target = out / stale
-        if target.is_dir():
-            shutil.rmtree(target)
-        elif target.exists():
-            target.unlink()
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, dir=out) as f:
         json.dump(spec(settings, out, python, held_out is not None), f, indent=1)
         spec_path = f.name
