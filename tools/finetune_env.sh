@@ -24,6 +24,8 @@ build() {
   new_venv "$1"
   "${PIP[@]}" "torch==$TORCH_VERSION" "transformers==$TRANSFORMERS_VERSION" "peft==$PEFT_VERSION" \
     "trl==$TRL_VERSION" "accelerate==$ACCELERATE_VERSION" "datasets==$DATASETS_VERSION" "gguf==$GGUF_VERSION"
+  # Downloaded only, never built: nothing native is compiled here (the wheels above are generic
+  # builds). The llama.cpp build, portable with -DGGML_NATIVE=OFF, is tools/llama_env.sh's.
   local sdist
   sdist="$(mktemp -d)"
   "$1/bin/pip" download --quiet --disable-pip-version-check --no-deps --no-binary :all: \
