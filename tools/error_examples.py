@@ -301,7 +301,11 @@ def trigger(entry: Entry) -> tuple[list[object], Source | None]:
         if entry.kind == "dataset-ray":
             from proc3d.dataset.engines import make_engine
 
-            make_engine("ray", 1, entry.example)
+            # `auto` finds a cluster by RAY_ADDRESS or by the file `ray start` leaves in Ray's temp
+            # folder; an empty temp folder makes "no cluster runs" true here whatever else runs.
+            with tempfile.TemporaryDirectory() as tmp, mock.patch.dict(os.environ, {"RAY_TMPDIR": tmp}):
+                os.environ.pop("RAY_ADDRESS", None)
+                make_engine("ray", 1, entry.example)
         if entry.kind == "extract":
             from proc3d.extract.batch import extract_error, extract_one
 
