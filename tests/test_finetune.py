@@ -140,8 +140,8 @@ def test_a_missing_or_foreign_adapter_is_refused_before_any_server_starts(tmp_pa
     assert not (tmp_path / "x.pcg").exists()
 
 
-def test_one_report_holds_the_base_and_the_tuned_model() -> None:
-    from proc3d.llm.evaluate import summarize, summary_markdown
+def test_one_report_holds_the_base_and_the_tuned_model(tmp_path: pathlib.Path) -> None:
+    from proc3d.llm.evaluate import plot, summarize, summary_markdown
 
     def row(model: str, split: str, ok: bool) -> dict[str, object]:
         return {
@@ -161,6 +161,18 @@ def test_one_report_holds_the_base_and_the_tuned_model() -> None:
         ("tuned", "ood"): 0.0,
     }
     assert "| tuned | in_distribution | none | 0 | 1 | 100.0% |" in summary_markdown(summary)
+    # The adapter's card (training.json beside it) joins the report: a section and the loss plot.
+    card = {
+        "command": "pcgc finetune ds/train.jsonl --out run", "steps": 3, "seconds": 61.5,
+        "data": {"records": 40, "held_out_records": 4}, "settings": {"device": "cpu"},
+        "loss": [[1, 2.5], [2, 1.9], [3, 1.2]], "held_out_loss": [[3, 1.4]],
+    }  # fmt: skip
+    summary["training"] = {"tuned": card}
+    text = summary_markdown(summary)
+    assert "## Training of `tuned`" in text
+    assert "40 records, 3 steps in 61.5 s on cpu; loss 2.5 at step 1, 1.2 at step 3; held-out loss 1.4" in text
+    plot(summary, rows, tmp_path)
+    assert (tmp_path / "loss_tuned.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 # ── one real run ─────────────────────────────────────────────────────────────────────────────

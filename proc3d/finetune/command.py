@@ -65,29 +65,19 @@ def main(argv: Sequence[str]) -> int:
         if r is not None and r.skipped:
             print(PCGError(r.skipped, r.source).render(), file=sys.stderr)
     if not records.rows:
-        raise PCGError(
-            [
-                Diagnostic(
-                    "PCG613",
-                    f"{args.data} has no training record ({_lines(len(records.skipped))} skipped)",
-                    None,
-                    "build one with `pcgc dataset build PROGRAMS --out DS` and train on DS/train.jsonl",
-                )
-            ],
-            Source("", args.data),
+        raise _refused(
+            "PCG613",
+            f"{args.data} has no training record ({_lines(len(records.skipped))} skipped)",
+            "build one with `pcgc dataset build PROGRAMS --out DS` and train on DS/train.jsonl",
+            args.data,
         )
     base = args.base or _embedded_base()
     if not (pathlib.Path(base).is_file() or (pathlib.Path(base) / "config.json").is_file()):
-        raise PCGError(
-            [
-                Diagnostic(
-                    "PCG614",
-                    f"the base model {base} cannot be loaded: no such file or model folder",
-                    None,
-                    "--base takes a GGUF file or a Hugging Face model folder (with config.json)",
-                )
-            ],
-            Source("", "pcgc finetune"),
+        raise _refused(
+            "PCG614",
+            f"the base model {base} cannot be loaded: no such file or model folder",
+            "--base takes a GGUF file or a Hugging Face model folder (with config.json)",
+            "pcgc finetune",
         )
     settings = train.Settings(
         base=base,
@@ -134,10 +124,14 @@ def _read(path: str) -> data.Records:
         return data.read(path)
     except (OSError, UnicodeDecodeError) as err:
         why = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
-        raise PCGError(
-            [Diagnostic("PCG613", f"cannot read {path}: {why}", None, "give the train.jsonl of `pcgc dataset build`")],
-            Source("", path),
+        raise _refused(
+            "PCG613", f"cannot read {path}: {why}", "give the train.jsonl of `pcgc dataset build`", path
         ) from None
+
+
+def _refused(code: str, message: str, hint: str, where: str) -> PCGError:
+    """An input pcgc finetune refuses before anything runs: nothing is written."""
+    return PCGError([Diagnostic(code, message, None, hint)], Source("", where))
 
 
 def _embedded_base() -> str:

@@ -394,7 +394,8 @@ def plot(summary: dict[str, Any], rows: list[dict[str, Any]], out: pathlib.Path)
                 ax.hist(xs2, bins=20, alpha=0.6, label=mode if model == "base" else f"{model} {mode}")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("programs")
-        ax.legend()
+        if ax.get_legend_handles_labels()[0]:  # no program compiled: an empty plot, without a legend
+            ax.legend()
         fig.tight_layout()
         _save(plt, fig, out / name)
     if sweep:
