@@ -24,15 +24,11 @@ _ROOT = pathlib.Path(__file__).resolve().parent
 
 
 def blender_python() -> str:
-    """The Blender environment's python, set up on first use."""
-    script = _ROOT.parent / "tools" / "blender_env.sh"
-    env_python = os.environ.get("PROC3D_BLENDER_PYTHON")
-    if env_python:
-        return env_python
-    if not script.exists():
-        raise FileNotFoundError("set PROC3D_BLENDER_PYTHON to a python that has the bpy module")
-    out = subprocess.run([str(script)], capture_output=True, text=True, check=True)
-    return out.stdout.strip().splitlines()[-1]
+    """The Blender environment's python, set up on first use (tools/blender_env.sh); an OSError
+    (environments.Unavailable) says why it cannot be."""
+    from proc3d.environments import environment_python
+
+    return environment_python("PROC3D_BLENDER_PYTHON", "blender_env.sh")
 
 
 def render(

@@ -68,21 +68,18 @@ class Outcome:
 def finetune_python() -> str:
     """The fine-tuning environment's python, set up on first use (tools/finetune_env.sh);
     PROC3D_FINETUNE_PYTHON names another python with the same packages and a llama.cpp/ folder."""
+    from proc3d.environments import EnvironmentUnavailableError, environment_python
+
     env_python = os.environ.get("PROC3D_FINETUNE_PYTHON")
-    if env_python:
-        if not os.access(env_python, os.X_OK):
-            raise unavailable(f"PROC3D_FINETUNE_PYTHON is {env_python}, which is not an executable python")
-        return env_python
-    script = _ROOT.parent / "tools" / "finetune_env.sh"
-    if not script.exists():
-        raise unavailable("tools/finetune_env.sh is not there (pcgc runs from an installed copy)")
-    print("note: setting up the fine-tuning environment (torch, transformers, peft, trl) if needed", file=sys.stderr)
-    out = subprocess.run([str(script)], capture_output=True, text=True)
-    if out.returncode != 0:
-        lines = out.stderr.strip().splitlines() or ["tools/finetune_env.sh failed"]
-        reason = next((line for line in lines if "smoke run FAILED" in line), lines[-1])
-        raise unavailable(reason)
-    return out.stdout.strip().splitlines()[-1]
+    if env_python and not os.access(env_python, os.X_OK):
+        raise unavailable(f"PROC3D_FINETUNE_PYTHON is {env_python}, which is not an executable python")
+    if not env_python:
+        note = "note: setting up the fine-tuning environment (torch, transformers, peft, trl) if needed"
+        print(note, file=sys.stderr)
+    try:
+        return environment_python("PROC3D_FINETUNE_PYTHON", "finetune_env.sh")
+    except EnvironmentUnavailableError as err:
+        raise unavailable(str(err)) from None
 
 
 def converter(python: str) -> pathlib.Path:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import pathlib
 import signal
 import socket
 import subprocess
@@ -34,7 +33,6 @@ NOTICE = (
     "(SmolLM2-135M-Instruct, offline on this machine); expect simple shapes. "
     "Point it at a real model with one flag: --base-url URL (or PCGC_LLM_BASE_URL)."
 )
-_ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 # Run inside the llama environment. The wheel's __init__ imports the `llm` CLI, which is not installed
 # (--no-deps): build the module object from its spec without running it, and ask importlib.resources.
@@ -48,20 +46,12 @@ GGUF_LOOKUP = (
 
 def llama_python() -> str:
     """The llama environment's python, set up on first use (tools/llama_env.sh)."""
-    env_python = os.environ.get("PROC3D_LLAMA_PYTHON")
-    if env_python:
-        return env_python
-    script = _ROOT.parent / "tools" / "llama_env.sh"
-    if not script.exists():
-        raise _unavailable("tools/llama_env.sh is not there (pcgc runs from an installed copy)")
-    out = subprocess.run([str(script)], capture_output=True, text=True)
-    if out.returncode != 0:
-        lines = out.stderr.strip().splitlines() or ["tools/llama_env.sh failed"]
-        # The set-up's smoke run says why in one line ("... FAILED: the completion was killed by
-        # signal SIGSEGV ..."); otherwise the last line is pip's or cmake's reason.
-        reason = next((line for line in lines if "smoke run FAILED" in line), lines[-1])
-        raise _unavailable(reason)
-    return out.stdout.strip().splitlines()[-1]
+    from proc3d.environments import EnvironmentUnavailableError, environment_python
+
+    try:
+        return environment_python("PROC3D_LLAMA_PYTHON", "llama_env.sh")
+    except EnvironmentUnavailableError as err:
+        raise _unavailable(str(err)) from None
 
 
 def gguf_path(python: str) -> str:
