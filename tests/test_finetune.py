@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -264,14 +265,20 @@ def test_the_served_adapter_writes_pcg_more_often_than_the_base(
 
 
 def test_generate_serves_the_adapter_under_free_decoding(tuned: pathlib.Path, llama_python: str) -> None:
+    from proc3d.llm.local import gguf_path
+
     env = {**os.environ, "PROC3D_LLAMA_PYTHON": llama_python}
     out = tuned.parent / "ball.pcg"
+    # --model-file: the base from a file of the user's (here a copy of the embedded one, under another name).
+    model = tuned.parent / "my-base.gguf"
+    shutil.copyfile(gguf_path(llama_python), model)
     run = pcgc(
-        "generate", "a ball", "-o", str(out), "--lora", str(tuned / "adapter.gguf"), "--decoding", "none",
-        "--repairs", "0", env=env,
+        "generate", "a ball", "-o", str(out), "--model-file", str(model), "--lora", str(tuned / "adapter.gguf"),
+        "--decoding", "none", "--repairs", "0", env=env,
     )  # fmt: skip
     assert "Traceback" not in run.stderr
-    assert "with the adapter" in run.stderr  # the notice says which model answers
+    # The notice says which model answers.
+    assert f"serving {model} with the adapter {tuned / 'adapter.gguf'}" in run.stderr
     # A trained prompt: the tuned model writes its program back, which compiles.
     assert run.returncode == 0, run.stderr[-2000:]
     from proc3d.driver import check_source

@@ -194,3 +194,17 @@ def test_a_bad_count_is_a_usage_error(capsys, tmp_path):
     with pytest.raises(SystemExit) as stop:
         main(["eval-llm", str(tmp_path / "p.txt"), "--out", str(tmp_path / "o"), "--examples", "1,x"])
     assert stop.value.code == 2 and "argument --examples: not a list of example counts" in capsys.readouterr().err
+
+
+def test_the_short_system_prompt_goes_to_any_endpoint(server, tmp_path):
+    """--system short, for a tuned model behind --base-url: the message it was trained on
+    (prompt.INTRO, no function list) with no examples unless asked; the default is the full one."""
+    from proc3d.llm import prompt
+
+    eval_llm(server, tmp_path, "--system", "short", out="short")  # no examples by default
+    short = list(first_requests(server).values())
+    assert short and all(msgs[0]["content"] == prompt.INTRO and len(msgs) == 2 for msgs in short)
+    server.requests.clear()
+    eval_llm(server, tmp_path, "--examples", "0", out="full")
+    full = list(first_requests(server).values())
+    assert full and all(msgs[0]["content"] == prompt.system_prompt() != prompt.INTRO for msgs in full)
