@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 from conftest import ROOT, check
 
@@ -152,3 +154,17 @@ def test_model_output_is_only_compiled_never_run(tmp_path):
     )
     errors = compile_errors(extract_program(reply))
     assert "error[PCG" in errors and not marker.exists()
+
+
+def test_the_embedded_server_takes_its_threads_from_the_environment(monkeypatch):
+    from proc3d.llm.local import server_threads
+
+    monkeypatch.delenv("PCGC_LLM_THREADS", raising=False)
+    assert server_threads() == max(1, os.cpu_count() or 1)
+    monkeypatch.setenv("PCGC_LLM_THREADS", "3")
+    assert server_threads() == 3
+    for bad in ("0", "two", "-1"):
+        monkeypatch.setenv("PCGC_LLM_THREADS", bad)
+        with pytest.raises(PCGError) as err:
+            server_threads()
+        assert err.value.codes == ["PCG606"] and f"PCGC_LLM_THREADS is '{bad}'" in str(err.value)

@@ -54,6 +54,18 @@ def llama_python() -> str:
         raise _unavailable(str(err)) from None
 
 
+def server_threads() -> int:
+    """The embedded server's threads: one a core, or PCGC_LLM_THREADS. llama.cpp's threads spin
+    while they wait for each other at every step, so where the cores are busy with other work (a
+    training run, the test suite's other worker) fewer threads than cores is several times faster."""
+    named = os.environ.get("PCGC_LLM_THREADS", "").strip()
+    if not named:
+        return max(1, os.cpu_count() or 1)
+    if not named.isdigit() or int(named) < 1:
+        raise _unavailable(f"PCGC_LLM_THREADS is {named!r}, not a number of threads")
+    return int(named)
+
+
 def gguf_path(python: str) -> str:
     out = subprocess.run([python, "-c", GGUF_LOOKUP], capture_output=True, text=True)
     path = out.stdout.strip()
@@ -117,6 +129,7 @@ def local_server(
             raise bad
     if not quiet:
         print(NOTICE if model_file is None and lora is None else tuned_notice(model_file, lora), file=sys.stderr)
+    threads = server_threads()
     python = llama_python()
     model = model_file or gguf_path(python)
     port = _free_port()
@@ -124,7 +137,7 @@ def local_server(
         python, "-m", "llama_cpp.server",
         "--model", model, "--model_alias", MODEL_ALIAS,
         "--host", "127.0.0.1", "--port", str(port),
-        "--n_ctx", str(CONTEXT), "--n_threads", str(max(1, os.cpu_count() or 1)),
+        "--n_ctx", str(CONTEXT), "--n_threads", str(threads), "--n_threads_batch", str(threads),
         "--verbose", "False",
     ]  # fmt: skip
     if lora is not None:
