@@ -147,6 +147,13 @@ def train(spec: dict[str, Any], model: Any, tokenizer: Any) -> tuple[int, bool]:
                 control.should_save = True
                 control.should_training_stop = True
 
+        def on_save(self, args: Any, state: Any, control: Any, **kw: Any) -> None:
+            # The training time so far, runs before a resume included, goes with the checkpoint.
+            folder = os.path.join(args.output_dir, f"checkpoint-{state.global_step}")
+            if os.path.isdir(folder):
+                with open(os.path.join(folder, SECONDS), "w", encoding="utf-8") as f:
+                    json.dump({"seconds": round(before + time.monotonic() - started, 2)}, f)
+
     train_set = Dataset.from_list(fitting(records(spec["train"]), tokenizer, spec["max_length"], "train"))
     eval_set = None
     if spec.get("eval"):
@@ -197,10 +204,22 @@ def train(spec: dict[str, Any], model: Any, tokenizer: Any) -> tuple[int, bool]:
         callbacks=[Report()],
     )
     resume = _last_checkpoint(spec["checkpoints"])
+    before = _seconds_of(resume)
     if resume:
         emit(event="resume", checkpoint=os.path.basename(resume))
-    trainer.train(resume_from_checkpoint=resume)
+    if resume and 0 < spec["max_steps"] <= _step_of(resume):
+        # The checkpoint is at the last step already (a run stopped there and finished with
+        # --steps N): its weights are the result. trainer.train() would always take one more step.
+        from peft import set_peft_model_state_dict
+        from safetensors.torch import load_file
+        from transformers import TrainerState
+
+        set_peft_model_state_dict(trainer.model, load_file(os.path.join(resume, "adapter_model.safetensors")))
+        trainer.state = TrainerState.load_from_json(os.path.join(resume, "trainer_state.json"))
+    else:
+        trainer.train(resume_from_checkpoint=resume)
     step = int(trainer.state.global_step)
+    emit(event="seconds", seconds=round(before + time.monotonic() - started, 2))
     # The whole curve, the steps before a resume included (the checkpoint's state holds them).
     history = trainer.state.log_history
     emit(
@@ -233,6 +252,23 @@ def fitting(rows: list[dict[str, Any]], tokenizer: Any, max_length: int, which: 
     kept = [r for r in rows if tokens(r) <= max_length]
     emit(event="fit", which=which, kept=len(kept), dropped=len(rows) - len(kept), max_length=max_length)
     return kept
+
+
+SECONDS = "proc3d_seconds.json"
+
+
+def _step_of(checkpoint: str) -> int:
+    with open(os.path.join(checkpoint, "trainer_state.json"), encoding="utf-8") as f:
+        return int(json.load(f)["global_step"])
+
+
+def _seconds_of(checkpoint: str | None) -> float:
+    """The training time a checkpoint holds (0 for none, or one saved before it was recorded)."""
+    try:
+        with open(os.path.join(checkpoint or "", SECONDS), encoding="utf-8") as f:
+            return float(json.load(f)["seconds"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0.0
 
 
 def _last_checkpoint(folder: str) -> str | None:

@@ -182,18 +182,27 @@ STEPS = 12
 TRAIN_FLAGS = ["--steps", str(STEPS), "--batch", "2", "--grad-accum", "1", "--lr", "3e-3", "--max-length", "384"]
 
 
+def train_command(out: pathlib.Path) -> list[str]:
+    train, held = out.parent / "train.jsonl", out.parent / "held_out.jsonl"
+    return [
+        *PCGC, "finetune", str(train), "--held-out", str(held), "--out", str(out), *TRAIN_FLAGS, "--save-steps", "2",
+    ]  # fmt: skip
+
+
+def train_env(llama_python: str, finetune_python: str) -> dict[str, str]:
+    return {**os.environ, "PROC3D_LLAMA_PYTHON": llama_python, "PROC3D_FINETUNE_PYTHON": finetune_python}
+
+
 @pytest.fixture(scope="module")
 def tuned(tmp_path_factory: pytest.TempPathFactory, llama_python: str, finetune_python: str) -> pathlib.Path:
     """A run interrupted by Ctrl+C after its second checkpoint, then resumed to the end by the same
     command. Returns the output folder."""
     tmp = tmp_path_factory.mktemp("finetune")
-    train = write_records(tmp / "train.jsonl", PROGRAMS)
-    held = write_records(tmp / "held_out.jsonl", HELD_OUT)
+    write_records(tmp / "train.jsonl", PROGRAMS)
+    write_records(tmp / "held_out.jsonl", HELD_OUT)
     out = tmp / "run"
-    command = [
-        *PCGC, "finetune", str(train), "--held-out", str(held), "--out", str(out), *TRAIN_FLAGS, "--save-steps", "2",
-    ]  # fmt: skip
-    env = {**os.environ, "PROC3D_LLAMA_PYTHON": llama_python, "PROC3D_FINETUNE_PYTHON": finetune_python}
+    command = train_command(out)
+    env = train_env(llama_python, finetune_python)
     pipes = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE}
     first = subprocess.Popen(command, **pipes, text=True, cwd=ROOT, env=env, preexec_fn=default_signals)
     deadline = time.monotonic() + 900
@@ -284,3 +293,23 @@ def test_generate_serves_the_adapter_under_free_decoding(tuned: pathlib.Path, ll
     from proc3d.driver import check_source
 
     check_source(Source(out.read_text(encoding="utf-8"), "ball.pcg"))
+
+
+def test_a_run_at_its_last_step_is_finished_without_another(
+    tuned: pathlib.Path, llama_python: str, finetune_python: str
+) -> None:
+    """The same command once more, its last checkpoint at the last step already (as after a Ctrl+C
+    at step N and a rerun with --steps N): the adapter is written from that checkpoint, with no
+    step more, and the card's training time still counts the runs before (last in this file: it
+    writes the adapter again, with the same weights)."""
+    before = json.loads((tuned / "training.json").read_text(encoding="utf-8"))
+    env = train_env(llama_python, finetune_python)
+    again = subprocess.run(train_command(tuned), capture_output=True, text=True, cwd=ROOT, env=env, timeout=1200)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert f"resuming from checkpoint-{STEPS}" in again.stderr
+    card = json.loads((tuned / "training.json").read_text(encoding="utf-8"))
+    assert card["steps"] == STEPS and card["loss"] == before["loss"], "no step after the last"
+    recorded = json.loads((tuned / "checkpoints" / f"checkpoint-{STEPS}" / "proc3d_seconds.json").read_text())
+    # This run trained nothing: a time of its own alone would be a few seconds of set-up.
+    assert card["seconds"] >= recorded["seconds"] >= 0.8 * before["seconds"] > 0
+    assert (tuned / "adapter.gguf").read_bytes()[:4] == b"GGUF"

@@ -107,7 +107,7 @@ def main(argv: Sequence[str]) -> int:
     _write_card(out, card)
     first, last = outcome.losses[0][1] if outcome.losses else None, outcome.losses[-1][1] if outcome.losses else None
     print(
-        f"wrote {out}/adapter.gguf: {outcome.steps} steps in {outcome.seconds:.0f} s, loss {first} → {last}"
+        f"wrote {out}/adapter.gguf: {outcome.steps} steps in {card['seconds']:.0f} s of training, loss {first} → {last}"
         + (f", held-out loss {outcome.held_out[-1][1]}" if outcome.held_out else "")
         + f'\nserve it: pcgc generate "a chair" -o chair.pcg --lora {out}/adapter.gguf',
         file=sys.stderr,
@@ -197,7 +197,10 @@ def _card(
         },
         "settings": {**asdict(settings), "base": settings.base},
         "steps": outcome.steps,
-        "seconds": round(outcome.seconds, 1),
+        # The steps' time over every run that made the adapter (a stopped run and its resume), and
+        # this last run's from start to end (loading, held-out loss, conversion included).
+        "seconds": round(outcome.seconds if outcome.training_seconds is None else outcome.training_seconds, 1),
+        "run_seconds": round(outcome.seconds, 1),
         "loss": [[s, x] for s, x in outcome.losses],
         "held_out_loss": [[s, x] for s, x in outcome.held_out],
         "system_prompt": "proc3d.llm.prompt.INTRO",
@@ -216,7 +219,8 @@ def _write_card(out: pathlib.Path, card: dict[str, Any]) -> None:
         f"- base: `{card['settings']['base']}`",
         f"- data: {card['data']['records']} records from `{card['data']['path']}` ({card['data']['skipped']} skipped), "
         f"{card['data']['held_out_records']} held out",
-        f"- steps: {card['steps']} in {card['seconds']} s; LoRA rank {card['settings']['rank']}, "
+        f"- steps: {card['steps']} in {card['seconds']} s of training (the last run took {card['run_seconds']} s); "
+        f"LoRA rank {card['settings']['rank']}, "
         f"alpha {card['settings']['alpha']}, learning rate {card['settings']['learning_rate']}",
         f"- loss: {loss[0][1] if loss else '–'} at step {loss[0][0] if loss else '–'}, "
         f"{loss[-1][1] if loss else '–'} at step {loss[-1][0] if loss else '–'}",

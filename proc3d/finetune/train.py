@@ -63,6 +63,7 @@ class Outcome:
     losses: list[tuple[int, float]]
     held_out: list[tuple[int, float]]
     interrupted: bool = False
+    training_seconds: float | None = None  # the steps' time over every run that made it (resumes included)
 
 
 def finetune_python() -> str:
@@ -176,6 +177,7 @@ def run(
     evals: list[tuple[int, float]] = []
     error: dict[str, Any] | None = None
     done: dict[str, Any] | None = None
+    training: float | None = None
     interrupted: dict[str, Any] | None = None
     started = time.monotonic()
     env = {**os.environ, "TOKENIZERS_PARALLELISM": "false", "HF_HUB_OFFLINE": "1", "TRANSFORMERS_OFFLINE": "1"}
@@ -214,6 +216,8 @@ def run(
                         error = event
                     elif kind == "done":
                         done = event
+                    elif kind == "seconds":
+                        training = float(event["seconds"])
                     elif kind == "interrupted":
                         interrupted = event
                     if on_event is not None:
@@ -242,7 +246,7 @@ def run(
         raise runner_error(error, settings)
     if status != 0 or done is None:
         raise crashed(status, log_path)
-    return Outcome(int(done["steps"]), seconds, losses, evals)
+    return Outcome(int(done["steps"]), seconds, losses, evals, training_seconds=training)
 
 
 def runner_error(event: dict[str, Any], settings: Settings) -> PCGError:
