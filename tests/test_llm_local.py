@@ -9,6 +9,7 @@ library does, on SIGSEGV. What is under test is pcgc's handling of that, not lla
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -20,6 +21,7 @@ import pytest
 from conftest import ROOT
 
 from proc3d import PCGError
+from proc3d.cli import main
 from proc3d.llm.client import Client
 from proc3d.llm.local import local_server
 
@@ -48,10 +50,24 @@ FAKE_SERVER = textwrap.dedent(
             self.wfile.write(body.encode())
 
         def do_POST(self):
+            body = self.rfile.read(int(self.headers["Content-Length"])).decode()
             if os.environ.get("FAKE_HANG"):  # a completion that never ends
                 signal.pause()
-            print("ggml_cpu: AMX_INT8 = 1 | REPACK = 1", file=sys.stderr, flush=True)
-            os.kill(os.getpid(), signal.SIGSEGV)
+            if os.environ.get("FAKE_CRASH_ON", "") in body:  # by default, on every completion
+                print("ggml_cpu: AMX_INT8 = 1 | REPACK = 1", file=sys.stderr, flush=True)
+                os.kill(os.getpid(), signal.SIGSEGV)
+            # Any other request: FAKE_ANSWER, streamed as the OpenAI API streams a chat completion.
+            self.send_response(200)
+            self.send_header("Content-Type", "text/event-stream")
+            self.end_headers()
+            for chunk in (
+                {{"delta": {{"role": "assistant", "content": os.environ["FAKE_ANSWER"]}}, "finish_reason": None}},
+                {{"delta": {{}}, "finish_reason": "stop"}},
+            ):
+                event = {{"id": "x", "object": "chat.completion.chunk", "created": 0, "model": "m",
+                          "choices": [{{"index": 0, **chunk}}]}}
+                self.wfile.write(f"data: {{json.dumps(event)}}\\n\\n".encode())
+            self.wfile.write(b"data: [DONE]\\n\\n")
 
     if os.environ.get("FAKE_PID_FILE"):
         open(os.environ["FAKE_PID_FILE"], "w").write(str(os.getpid()))
@@ -107,6 +123,27 @@ def test_pcgc_generate_reports_the_crash_not_an_unreachable_server(fake_llama, t
     assert "error[PCG607]" in run.stderr and "SIGSEGV" in run.stderr
     assert "PCG600" not in run.stderr and "Traceback" not in run.stderr
     assert not out.exists()
+
+
+def test_eval_llm_records_a_prompt_that_crashes_the_server_and_goes_on(fake_llama, tmp_path, monkeypatch):
+    # One bad input among many: the server dies on the second prompt only. Its row says so and
+    # counts as not compiled; the server comes back (same port) and the third prompt compiles.
+    monkeypatch.setenv("FAKE_CRASH_ON", "crashing lamp")
+    monkeypatch.setenv("FAKE_ANSWER", "in h = 1.0 [0.5, 2]\nout cylinder(depth=h)\n")
+    for name in [n for n in os.environ if n.startswith("PCGC_LLM_")]:
+        monkeypatch.delenv(name)
+    prompts = tmp_path / "lamps.txt"
+    prompts.write_text("# lamps\na tall lamp\na crashing lamp\na short lamp\n")
+    out = tmp_path / "report"
+    argv = [str(prompts), "--out", str(out), "--no-render", "--decoding", "none", "--examples", "0", "--repairs", "0"]
+    assert main(["eval-llm", *argv]) == 0
+    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert [(r["key"], r["ok"]) for r in rows] == [("lamps/001", True), ("lamps/002", False), ("lamps/003", True)]
+    crash = rows[1]["server_crash"]
+    assert "killed by signal SIGSEGV while answering" in crash and rows[0]["server_crash"] is None
+    summary = (out / "summary.md").read_text()
+    assert "| base | all | none | 0 | 3 | 66.7% |" in summary
+    assert "crashed (PCG607) on some prompts, counted above as not compiled: base none (examples 0): 1" in summary
 
 
 def _alive(pid: int) -> bool:

@@ -268,7 +268,7 @@ class Run:
     ) -> dict[str, str]:
         """One endpoint request per id (the n-th to endpoint n mod their number, at most `limit`
         in flight on each): id -> the reply's text, for those that gave one."""
-        remote = [dataclasses.replace(ep, health=None) for ep in eps]  # a local server's health stays here
+        remote = [dataclasses.replace(ep, health=None, restart=None) for ep in eps]  # its health and restart stay here
         lane = {i: n % len(eps) for n, i in enumerate(keyed)}
         got: dict[str, str] = {}
 

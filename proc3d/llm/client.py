@@ -41,6 +41,9 @@ class Endpoint:
     # For a server pcgc started itself: says why it is gone (a crash, an exit) or None while it runs.
     # Asked whenever a request fails, so a dead server is never reported as unreachable (PCG600).
     health: Callable[[], PCGError | None] | None = field(default=None, compare=False, repr=False)
+    # For a server pcgc started itself: start it again after a crash, at the same address (a batch
+    # such as eval-llm records the prompt that crashed it and goes on).
+    restart: Callable[[], None] | None = field(default=None, compare=False, repr=False)
 
     @staticmethod
     def from_env(

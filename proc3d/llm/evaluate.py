@@ -202,6 +202,7 @@ def run(
     `model` labels this run's rows: one report folder holds the rows of several models (the base with
     in-context examples, the same model fine-tuned), each run adding its own. `training` is the
     card of `pcgc finetune` (training.json) for the tuned model: its loss curve joins the report."""
+    from proc3d.diagnostics import PCGError
     from proc3d.extract.dataset import token_counter
     from proc3d.llm.store import NOT_EXAMPLES
 
@@ -225,9 +226,21 @@ def run(
 
     def one(item: tuple[Prompt, str, int]) -> None:
         prompt, mode, k = item
-        result = generator.generate(prompt.text, mode, examples=k)
+        crash = None
+        try:
+            result = generator.generate(prompt.text, mode, examples=k)
+        except PCGError as err:
+            restart = generator.client.endpoint.restart
+            if restart is None or "PCG607" not in {d.code for d in err.diagnostics}:
+                raise
+            # The embedded server died on this prompt: the row says so (not compiled), and the
+            # batch goes on with a new server, as one bad input among many must not end it.
+            crash = err.diagnostics[0].message
+            print(f"warning: {prompt.key} ({mode}): {crash}; recorded as not compiled, restarting", file=sys.stderr)
+            result = Result(prompt.text, mode, "", False, False, examples_asked=k, diagnostics=crash)
+            restart()
         path = program_path(prompt, mode, k, sweep, model)
-        row = {"model": model, **measure(result, prompt, refs, count, path)}
+        row = {"model": model, **measure(result, prompt, refs, count, path), "server_crash": crash}
         make_folders(str((out / path).parent))
         write_output(str(out / path), result.program)
         with lock:
@@ -281,6 +294,7 @@ def _stats(rs: list[dict[str, Any]]) -> dict[str, Any]:
         "examples_fitted": mean("examples_fitted"),
         "examples_fitted_min": min(fitted),
         "examples_fitted_max": max(fitted),
+        "server_crashes": sum(1 for r in rs if r.get("server_crash")),
     }
 
 
@@ -328,6 +342,13 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         "number of in-context examples asked of BM25 retrieval; of those retrieved, the prompt holds the ones "
         "that fit its character budget (fitted).\n\n" + head + body
     )
+    crashed = [t for t in summary["table"] if t["split"] == "all" and t.get("server_crashes")]
+    if crashed:
+        text += (
+            "\nThe embedded server crashed (PCG607) on some prompts, counted above as not compiled: "
+            + ", ".join(f"{t['model']} {t['mode']} (examples {t['examples']}): {t['server_crashes']}" for t in crashed)
+            + " (the rows of results.jsonl with a `server_crash`).\n"
+        )
     if summary.get("sweep"):
         text += (
             "\n## In-context examples\n\nOne row per model, example count and mode, over every split (the "

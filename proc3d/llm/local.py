@@ -17,6 +17,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.request
 from collections.abc import Iterator
@@ -148,28 +149,55 @@ def local_server(
     # is told to die with its parent (PR_SET_PDEATHSIG) in case pcgc itself is killed outright:
     # either way no model server is left running on its own.
     with tempfile.TemporaryFile(mode="w+b", prefix="pcgc-llama-") as log, terminating():
-        proc = subprocess.Popen(
-            cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=die_with_parent
-        )
-        base = f"http://127.0.0.1:{port}/v1"
+        server = _Server(cmd, log, f"http://127.0.0.1:{port}/v1", startup_timeout)
         try:
-            _wait_ready(proc, log, base, startup_timeout)
+            server.start()
             yield Endpoint(
-                base_url=base,
+                base_url=server.base,
                 model=MODEL_ALIAS,
                 timeout=timeout,
                 grammar=True,
                 local=True,
                 context=CONTEXT,
-                health=lambda: _crashed(proc, log, "while answering"),
+                health=lambda: _crashed(server.proc, log, "while answering"),
+                restart=server.restart,
             )
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            server.stop()
+
+
+class _Server:
+    """The server's process, on one port for its whole life: a restart after a crash (llama.cpp can
+    die on one request) comes back at the same address, so the endpoint and its client stay valid."""
+
+    def __init__(self, cmd: list[str], log: IO[bytes], base: str, startup_timeout: float) -> None:
+        self.cmd, self.log, self.base, self.startup_timeout = cmd, log, base, startup_timeout
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.lock = threading.Lock()
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen(
+            self.cmd, stdout=self.log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=die_with_parent
+        )
+        _wait_ready(self.proc, self.log, self.base, self.startup_timeout)
+
+    def restart(self) -> None:
+        """Start the server again if it is gone (a second caller finds it running and returns)."""
+        with self.lock:
+            if self.proc is not None and self.proc.poll() is None:
+                return
+            self.start()
+
+    def stop(self) -> None:
+        proc = self.proc
+        if proc is None:
+            return
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def tuned_notice(model_file: str | None, lora: str | None) -> str:
@@ -203,9 +231,9 @@ def _wait_ready(proc: subprocess.Popen[bytes], log: IO[bytes], base: str, limit:
     raise _unavailable(f"its server did not start within {limit:g} s")
 
 
-def _crashed(proc: subprocess.Popen[bytes], log: IO[bytes], when: str) -> PCGError | None:
+def _crashed(proc: subprocess.Popen[bytes] | None, log: IO[bytes], when: str) -> PCGError | None:
     """PCG607 with the exit status or signal and the log's tail, if the server is gone; else None."""
-    status = proc.poll()
+    status = proc.poll() if proc is not None else None
     if status is None:
         return None
     how = f"was killed by {_signal_name(-status)}" if status < 0 else f"exited with status {status}"
