@@ -20,8 +20,8 @@ settings.load_profile("proc3d")
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 # make test runs two workers on the two cores (pytest -n 2). llama.cpp's threads spin while they
-# wait for each other, so an embedded server with a thread a core, beside the other worker's
-# Blender, is several times slower than with one (docs/benchmarks.md): each worker's servers get one.
+# wait for each other, so an embedded server with a thread a core is slower beside the other
+# worker's work than with one (8x beside a training run, docs/benchmarks.md): each worker's get one.
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ.setdefault("PCGC_LLM_THREADS", "1")
 EXAMPLES = sorted((ROOT / "examples").glob("*.pcg"))

@@ -58,7 +58,8 @@ def llama_python() -> str:
 def server_threads() -> int:
     """The embedded server's threads: one a core, or PCGC_LLM_THREADS. llama.cpp's threads spin
     while they wait for each other at every step, so where the cores are busy with other work (a
-    training run, the test suite's other worker) fewer threads than cores is several times faster."""
+    training run, the test suite's other worker) fewer threads than cores is faster: one thread
+    was 8x faster than two beside a training run (docs/benchmarks.md)."""
     named = os.environ.get("PCGC_LLM_THREADS", "").strip()
     if not named:
         return max(1, os.cpu_count() or 1)
