@@ -230,6 +230,8 @@ def test_training_lowers_the_loss_and_writes_a_card(tuned: pathlib.Path) -> None
     assert last < 0.5 * first, card["loss"]
     assert card["held_out_loss"], "the held-out records are evaluated"
     assert card["data"]["records"] == len(PROGRAMS) and card["data"]["held_out_records"] == len(HELD_OUT)
+    assert card["data"]["fitted"] == len(PROGRAMS), "every tiny record is within --max-length"
+    assert "within --max-length, trained on" in (tuned / "card.md").read_text(encoding="utf-8")
     assert card["command"].startswith("pcgc finetune ")
     assert (tuned / "loss.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (tuned / "adapter.gguf").read_bytes()[:4] == b"GGUF"

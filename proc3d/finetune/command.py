@@ -99,11 +99,12 @@ def main(argv: Sequence[str]) -> int:
         f"finetune: {len(records.rows)} records ({_lines(len(records.skipped))} skipped), {held} held out; base {base}",
         file=sys.stderr,
     )
-    outcome = train.run(settings, out, records, held_out if held_out and held_out.rows else None, args.restart, _Bar())
+    bar = _Bar()
+    outcome = train.run(settings, out, records, held_out if held_out and held_out.rows else None, args.restart, bar)
     if outcome.interrupted:
         print("\n" + train.interrupted(outcome.steps, out).render(None), file=sys.stderr)
         return 130
-    card = _card(args, argv, settings, records, held_out, outcome)
+    card = _card(args, argv, settings, records, held_out, outcome, bar.fitted.get("train"))
     _write_card(out, card)
     first, last = outcome.losses[0][1] if outcome.losses else None, outcome.losses[-1][1] if outcome.losses else None
     print(
@@ -145,6 +146,7 @@ class _Bar:
 
     def __init__(self) -> None:
         self.bar: Any = None
+        self.fitted: dict[str, int] = {}  # records within --max-length, by which set ("train", "held_out")
 
     def __call__(self, event: dict[str, Any]) -> None:
         kind = event.get("event")
@@ -164,12 +166,14 @@ class _Bar:
             self.bar.refresh()
             if event["step"] >= event["of"]:
                 self.bar.close()
-        elif kind == "fit" and event["dropped"]:
-            print(
-                f"finetune: {event['dropped']} {event['which'].replace('_', '-')} records are longer than "
-                f"--max-length {event['max_length']} tokens and are left out ({event['kept']} kept)",
-                file=sys.stderr,
-            )
+        elif kind == "fit":
+            self.fitted[event["which"]] = event["kept"]
+            if event["dropped"]:
+                print(
+                    f"finetune: {event['dropped']} {event['which'].replace('_', '-')} records are longer than "
+                    f"--max-length {event['max_length']} tokens and are left out ({event['kept']} kept)",
+                    file=sys.stderr,
+                )
         elif kind == "eval":
             print(f"finetune: held-out loss {event['loss']} at step {event['step']}", file=sys.stderr)
 
@@ -181,6 +185,7 @@ def _card(
     records: data.Records,
     held_out: data.Records | None,
     outcome: train.Outcome,
+    fitted: int | None,
 ) -> dict[str, Any]:
     from proc3d import __version__
 
@@ -190,6 +195,7 @@ def _card(
         "data": {
             "path": args.data,
             "records": len(records.rows),
+            "fitted": fitted,  # of those, the ones within --max-length: what was trained on
             "skipped": len(records.skipped),
             "digest": records.digest,
             "held_out": args.held_out,
@@ -218,7 +224,7 @@ def _write_card(out: pathlib.Path, card: dict[str, Any]) -> None:
         f"- command: `{card['command']}`",
         f"- base: `{card['settings']['base']}`",
         f"- data: {card['data']['records']} records from `{card['data']['path']}` ({card['data']['skipped']} skipped), "
-        f"{card['data']['held_out_records']} held out",
+        f"{card['data']['held_out_records']} held out" + _fitted(card["data"]),
         f"- steps: {card['steps']} in {card['seconds']} s of training (the last run took {card['run_seconds']} s); "
         f"LoRA rank {card['settings']['rank']}, "
         f"alpha {card['settings']['alpha']}, learning rate {card['settings']['learning_rate']}",
@@ -230,6 +236,11 @@ def _write_card(out: pathlib.Path, card: dict[str, Any]) -> None:
     lines += ["", "Serve it: `pcgc generate PROMPT -o OUT.pcg --lora adapter.gguf` (see docs/finetune.md).", ""]
     write_output(str(out / "card.md"), "\n".join(lines))
     plot_loss(card, out / "loss.png")
+
+
+def _fitted(data_card: dict[str, Any]) -> str:
+    fitted = data_card.get("fitted")
+    return "" if fitted is None else f"; {fitted} within --max-length, trained on"
 
 
 def plot_loss(card: dict[str, Any], path: pathlib.Path) -> bool:
@@ -250,7 +261,9 @@ def plot_loss(card: dict[str, Any], path: pathlib.Path) -> bool:
         ax.plot([s for s, _ in card["held_out_loss"]], [x for _, x in card["held_out_loss"]], "o-", label="held out")
     ax.set_xlabel("step")
     ax.set_ylabel("loss (cross-entropy on the program)")
-    ax.set_title(f"{card['data']['records']} records, {card['steps']} steps, {card['seconds']:.0f} s")
+    records, fitted = card["data"]["records"], card["data"].get("fitted")
+    within = f"{fitted} of {records} records within --max-length" if fitted is not None else f"{records} records"
+    ax.set_title(f"{within}, {card['steps']} steps, {card['seconds']:.0f} s")
     ax.legend()
     fig.tight_layout()
     with output_file(str(path), ".png") as png:
