@@ -233,3 +233,20 @@ def test_dead_alternatives_are_pruned():
     g = line_grammar(_scope({"seat": MESH}))
     assert not any(name.startswith("e-points") or name.startswith("g-atom-points") for name, _ in g.rules)
     assert Grammar.of(g.rules and dict(g.rules), g.rules[0][0]).gbnf() == g.gbnf()
+
+
+def test_a_scoped_grammar_over_many_names_does_not_crash_llama_cpp(llama_python):
+    """The line grammar once spelled `[a-z0-9_]{0,k}` inline at every node of the trie that keeps a
+    new name from being a taken one; over these five names (those of a chair the tuned model was
+    writing) llama.cpp's server died of SIGSEGV on its first token, 7 times in 80 scoped prompts of
+    the fine-tuning comparison. The remainders are shared rules now (cfg.excluding)."""
+    from proc3d.llm.client import Client
+    from proc3d.llm.local import local_server
+
+    taken = ["length_to_depth", "legs_to_height", "back_to_front", "seat_width", "seat_depth"]
+    head = "".join(f'in {n} = 0.5276 "{n}" @seat\n' for n in taken)
+    grammar = line_grammar(_scope(dict.fromkeys(taken, FLOAT))).gbnf()
+    prompt = f"<|im_start|>user\na lounge chair<|im_end|>\n<|im_start|>assistant\n{head}"
+    with local_server(quiet=True) as endpoint:
+        line = Client(endpoint).complete(prompt, 64, grammar).text
+    check_source(Source(head + line + ("" if line.startswith("out ") else "out cube()\n"), "line.pcg"))

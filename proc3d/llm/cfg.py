@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import random
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 
@@ -96,12 +96,23 @@ def words(choices: Iterable[str]) -> Expr:
     return alt(*sorted(set(choices), key=lambda w: (-len(w), w)))
 
 
-def excluding(head: str, tail: str, max_len: int, banned: Iterable[str]) -> Expr:
+def excluding(
+    head: str, tail: str, max_len: int, banned: Iterable[str], rest: Callable[[int], Expr] | None = None
+) -> Expr:
     """Identifiers `[head][tail]{0,max_len-1}` other than the banned ones (keywords, defined names).
 
     Neither dialect has negative lookahead, so this is the complement of a finite set, written as a
     walk down the trie of the banned words: at each node the identifier may stop (unless a banned word
-    ends there), continue with a character that leaves the trie, or follow a child."""
+    ends there), continue with a character that leaves the trie, or follow a child.
+
+    `rest(k)` spells `[tail]{0,k}`, the free remainder after leaving the trie; by default inline.
+    Over many banned words, name it as a rule instead: llama.cpp expands every inline `{0,k}` into
+    rules of its own, and the scoped grammars' name rule (hundreds of them) crashed its server."""
+    if rest is None:
+
+        def rest(k: int) -> Expr:
+            return rep(Chars(tail), 0, k)
+
     trie: dict[str, object] = {}
     for w in banned:
         if w and len(w) <= max_len and _fits(w, head, tail):
@@ -118,10 +129,9 @@ def excluding(head: str, tail: str, max_len: int, banned: Iterable[str]) -> Expr
         if depth > 0 and "$" not in node:
             choices.append(Lit(""))
         if depth < max_len:
-            rest = rep(Chars(tail), 0, max_len - depth - 1)
             outside = _minus(klass, children)
             if outside is not None:
-                choices.append(seq(Chars(outside), rest))
+                choices.append(seq(Chars(outside), rest(max_len - depth - 1)))
             for ch in children:
                 below = walk(node[ch], depth + 1)  # type: ignore[arg-type]
                 if below is not None:

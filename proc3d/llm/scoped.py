@@ -16,7 +16,7 @@ what the examples in the prompt look like.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
 from proc3d.ir import table
@@ -301,13 +301,19 @@ class _Builder:
 
     def new_name(self) -> Ref:
         banned = RESERVED | frozenset(self.scope.types) | self.scope.taken
-        return self.rule("new-name", excluding("a-z", "a-z0-9_", MAX_NEW_NAME, banned))
+        return self.rule(
+            "new-name", excluding("a-z", "a-z0-9_", MAX_NEW_NAME, banned, self._rest("new-name", "a-z0-9_"))
+        )
+
+    def _rest(self, of: str, chars: str) -> Callable[[int], Expr]:
+        """`[chars]{0,k}` as one shared rule a length (see cfg.excluding)."""
+        return lambda k: rep(Chars(chars), 0, k) if k <= 0 else self.rule(f"{of}-rest-{k}", rep(Chars(chars), 0, k))
 
     def param_line(self) -> Expr:
         d = rep(Chars("0-9"), 1, 4)
         flt, integer = seq(d, ".", d), d
         label = seq(' "', rep(Chars("A-Za-z0-9 ,.'()\\-"), 1, MAX_LABEL), '"')
-        group = seq(" @", self.rule("group", excluding("a-z", "a-z", 12, KEYWORDS)))
+        group = seq(" @", self.rule("group", excluding("a-z", "a-z", 12, KEYWORDS, self._rest("group", "a-z"))))
         tail = seq(opt(label), opt(group), "\n")
         if self.strict:
             value = alt(flt, integer)
