@@ -53,6 +53,10 @@ FAKE_SERVER = textwrap.dedent(
             body = self.rfile.read(int(self.headers["Content-Length"])).decode()
             if os.environ.get("FAKE_HANG"):  # a completion that never ends
                 signal.pause()
+            once = os.environ.get("FAKE_CRASH_ONCE_ON")  # a crash that does not come back
+            if once and once in body and not os.path.exists(os.environ["FAKE_CRASH_MARK"]):
+                open(os.environ["FAKE_CRASH_MARK"], "w").close()
+                os.kill(os.getpid(), signal.SIGSEGV)
             if os.environ.get("FAKE_CRASH_ON", "") in body:  # by default, on every completion
                 print("ggml_cpu: AMX_INT8 = 1 | REPACK = 1", file=sys.stderr, flush=True)
                 os.kill(os.getpid(), signal.SIGSEGV)
@@ -125,25 +129,36 @@ def test_pcgc_generate_reports_the_crash_not_an_unreachable_server(fake_llama, t
     assert not out.exists()
 
 
-def test_eval_llm_records_a_prompt_that_crashes_the_server_and_goes_on(fake_llama, tmp_path, monkeypatch):
-    # One bad input among many: the server dies on the second prompt only. Its row says so and
-    # counts as not compiled; the server comes back (same port) and the third prompt compiles.
+def test_eval_llm_asks_again_after_a_crash_and_records_a_prompt_that_crashes_twice(fake_llama, tmp_path, monkeypatch):
+    # One bad input among many: the server dies on the second prompt each time it is asked, and on
+    # the third once. The second's row says so and counts as not compiled; the third is asked again
+    # of a new server (same port) and compiles, as does the fourth.
     monkeypatch.setenv("FAKE_CRASH_ON", "crashing lamp")
+    monkeypatch.setenv("FAKE_CRASH_ONCE_ON", "flaky lamp")
+    monkeypatch.setenv("FAKE_CRASH_MARK", str(tmp_path / "crashed-once"))
     monkeypatch.setenv("FAKE_ANSWER", "in h = 1.0 [0.5, 2]\nout cylinder(depth=h)\n")
     for name in [n for n in os.environ if n.startswith("PCGC_LLM_")]:
         monkeypatch.delenv(name)
     prompts = tmp_path / "lamps.txt"
-    prompts.write_text("# lamps\na tall lamp\na crashing lamp\na short lamp\n")
+    prompts.write_text("# lamps\na tall lamp\na crashing lamp\na flaky lamp\na short lamp\n")
     out = tmp_path / "report"
     argv = [str(prompts), "--out", str(out), "--no-render", "--decoding", "none", "--examples", "0", "--repairs", "0"]
     assert main(["eval-llm", *argv]) == 0
-    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
-    assert [(r["key"], r["ok"]) for r in rows] == [("lamps/001", True), ("lamps/002", False), ("lamps/003", True)]
-    crash = rows[1]["server_crash"]
-    assert "killed by signal SIGSEGV while answering" in crash and rows[0]["server_crash"] is None
+    rows = {r["key"]: r for r in map(json.loads, (out / "results.jsonl").read_text().splitlines())}
+    assert [rows[f"lamps/00{i}"]["ok"] for i in range(1, 5)] == [True, False, True, True]
+    lost, retried = rows["lamps/002"], rows["lamps/003"]
+    assert "killed by signal SIGSEGV while answering" in lost["server_crash"] and len(lost["server_crashes"]) == 2
+    assert "server log: ggml_cpu: AMX_INT8" in lost["server_crash"], "the server's last lines go with the row"
+    assert retried["server_crash"] is None and len(retried["server_crashes"]) == 1
+    assert rows["lamps/001"]["server_crashes"] == []
     summary = (out / "summary.md").read_text()
-    assert "| base | all | none | 0 | 3 | 66.7% |" in summary
-    assert "crashed (PCG607) on some prompts, counted above as not compiled: base none (examples 0): 1" in summary
+    assert "| base | all | none | 0 | 4 | 75.0% |" in summary
+    assert "base none (examples 0): 1 answered the second time, 1 not" in summary
+    # A rerun asks the lost prompt again, and only it (its crash was the server's, not an answer).
+    monkeypatch.setenv("FAKE_CRASH_ON", "no prompt says this")
+    assert main(["eval-llm", *argv]) == 0
+    summary = (out / "summary.md").read_text()
+    assert "| base | all | none | 0 | 4 | 100.0% |" in summary
 
 
 def _alive(pid: int) -> bool:

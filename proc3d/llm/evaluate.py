@@ -215,6 +215,8 @@ def run(
                 row = upgrade(json.loads(line), generator.n_examples, len(generator.store.examples))
             except json.JSONDecodeError:  # blank, or the row a killed run was writing: made again
                 continue
+            if row.get("server_crash"):  # lost to the server, not the model's answer: asked again
+                continue
             done[row["model"], row["key"], row["mode"], row["examples"]] = row
     sweep = counts is not None
     ks = list(counts) if counts is not None else [generator.n_examples]
@@ -226,21 +228,39 @@ def run(
 
     def one(item: tuple[Prompt, str, int]) -> None:
         prompt, mode, k = item
-        crash = None
-        try:
-            result = generator.generate(prompt.text, mode, examples=k)
-        except PCGError as err:
-            restart = generator.client.endpoint.restart
-            if restart is None or "PCG607" not in {d.code for d in err.diagnostics}:
-                raise
-            # The embedded server died on this prompt: the row says so (not compiled), and the
-            # batch goes on with a new server, as one bad input among many must not end it.
-            crash = err.diagnostics[0].message
-            print(f"warning: {prompt.key} ({mode}): {crash}; recorded as not compiled, restarting", file=sys.stderr)
-            result = Result(prompt.text, mode, "", False, False, examples_asked=k, diagnostics=crash)
-            restart()
+        crashes: list[str] = []
+        while True:
+            try:
+                result = generator.generate(prompt.text, mode, examples=k)
+                break
+            except PCGError as err:
+                restart = generator.client.endpoint.restart
+                if restart is None or "PCG607" not in {d.code for d in err.diagnostics}:
+                    raise
+                # The embedded server died on this prompt: a new server on the same port gets it once
+                # more, in case the crash was chance. A second crash is the request's (as all 7 in
+                # the fine-tuning comparison were, from one grammar rule: docs/benchmarks.md): the
+                # row says so, not compiled, and the batch goes on, one bad input among many.
+                crash = err.diagnostics[0]
+                crashes.append("\n".join([crash.message, *crash.notes]))
+                again = len(crashes) < 2
+                print(
+                    f"warning: {prompt.key} ({mode}): {crash.message}; "
+                    + ("restarting it and asking again" if again else "again: recorded as not compiled, restarting it"),
+                    file=sys.stderr,
+                )
+                restart()
+                if not again:
+                    result = Result(prompt.text, mode, "", False, False, examples_asked=k, diagnostics=crashes[-1])
+                    break
+        lost = crashes[-1] if len(crashes) == 2 else None
         path = program_path(prompt, mode, k, sweep, model)
-        row = {"model": model, **measure(result, prompt, refs, count, path), "server_crash": crash}
+        row = {
+            "model": model,
+            **measure(result, prompt, refs, count, path),
+            "server_crash": lost,
+            "server_crashes": crashes,
+        }
         make_folders(str((out / path).parent))
         write_output(str(out / path), result.program)
         with lock:
@@ -294,7 +314,8 @@ def _stats(rs: list[dict[str, Any]]) -> dict[str, Any]:
         "examples_fitted": mean("examples_fitted"),
         "examples_fitted_min": min(fitted),
         "examples_fitted_max": max(fitted),
-        "server_crashes": sum(1 for r in rs if r.get("server_crash")),
+        "server_crashes": sum(1 for r in rs if r.get("server_crash")),  # rows lost: it crashed twice
+        "server_retried": sum(1 for r in rs if r.get("server_crashes") and not r.get("server_crash")),
     }
 
 
@@ -342,12 +363,19 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         "number of in-context examples asked of BM25 retrieval; of those retrieved, the prompt holds the ones "
         "that fit its character budget (fitted).\n\n" + head + body
     )
-    crashed = [t for t in summary["table"] if t["split"] == "all" and t.get("server_crashes")]
+    crashed = [
+        t for t in summary["table"] if t["split"] == "all" and (t.get("server_crashes") or t.get("server_retried"))
+    ]
     if crashed:
         text += (
-            "\nThe embedded server crashed (PCG607) on some prompts, counted above as not compiled: "
-            + ", ".join(f"{t['model']} {t['mode']} (examples {t['examples']}): {t['server_crashes']}" for t in crashed)
-            + " (the rows of results.jsonl with a `server_crash`).\n"
+            "\nThe embedded server crashed (PCG607) on some prompts; each was asked again of a new server, and "
+            "one that crashed it twice is counted above as not compiled: "
+            + ", ".join(
+                f"{t['model']} {t['mode']} (examples {t['examples']}): {t.get('server_retried', 0)} answered the "
+                f"second time, {t['server_crashes']} not"
+                for t in crashed
+            )
+            + " (the rows of results.jsonl with `server_crashes`; a rerun asks the lost ones again).\n"
         )
     if summary.get("sweep"):
         text += (

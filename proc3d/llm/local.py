@@ -160,7 +160,7 @@ def local_server(
                 grammar=True,
                 local=True,
                 context=CONTEXT,
-                health=lambda: _crashed(server.proc, log, "while answering"),
+                health=lambda: _crashed(server.proc, log, "while answering", settle=SETTLE_SECONDS),
                 restart=server.restart,
             )
         finally:
@@ -232,9 +232,20 @@ def _wait_ready(proc: subprocess.Popen[bytes], log: IO[bytes], base: str, limit:
     raise _unavailable(f"its server did not start within {limit:g} s")
 
 
-def _crashed(proc: subprocess.Popen[bytes] | None, log: IO[bytes], when: str) -> PCGError | None:
-    """PCG607 with the exit status or signal and the log's tail, if the server is gone; else None."""
+# A server killed mid-answer closes its socket before its exit can be waited for: the client sees
+# the answer broken off (PCG608) a moment before the process is gone. Seen in eval-llm batches.
+SETTLE_SECONDS = 3.0
+
+
+def _crashed(proc: subprocess.Popen[bytes] | None, log: IO[bytes], when: str, settle: float = 0.0) -> PCGError | None:
+    """PCG607 with the exit status or signal and the log's tail, if the server is gone; else None.
+    `settle`: after a failed request, how long to wait for a dying server's exit."""
     status = proc.poll() if proc is not None else None
+    if status is None and proc is not None and settle > 0:
+        try:
+            status = proc.wait(timeout=settle)
+        except subprocess.TimeoutExpired:
+            status = None
     if status is None:
         return None
     how = f"was killed by {_signal_name(-status)}" if status < 0 else f"exited with status {status}"
