@@ -252,8 +252,11 @@ def _polygons(v: F64, tris: I64) -> Mesh:
         u /= max(float(np.linalg.norm(u)), 1e-30)
         w = np.cross(nrm, u)
         ang = [math.atan2(float((p - centre) @ w), float((p - centre) @ u)) for p in pts]
-        ring = [idx[k] for k in np.argsort(ang)]  # counter-clockwise seen from outside
-        faces.append(_corners_only(v, ring))
+        ring = _corners_only(v, [idx[k] for k in np.argsort(ang)])  # counter-clockwise seen from outside
+        # Which corner comes first rests on atan2 near ±pi, which differs in the last bit between
+        # CPUs: start every ring at its lowest vertex, so the output is the same on every machine.
+        first = ring.index(min(ring))
+        faces.append(ring[first:] + ring[:first])
     sizes = np.array([len(f) for f in faces], dtype=np.int64)
     used = np.unique(np.concatenate([np.array(f) for f in faces]))
     remap = np.full(len(v), -1, dtype=np.int64)
