@@ -477,6 +477,7 @@ def _process_tree(marker: str) -> list[int]:
 
 
 def test_a_ray_cluster_started_by_ray_start_is_joined_by_address(tmp_path, blender_python):
+    import secrets
     import socket
     import tempfile
 
@@ -485,7 +486,10 @@ def test_a_ray_cluster_started_by_ray_start_is_joined_by_address(tmp_path, blend
         port = s.getsockname()[1]
     temp = tempfile.mkdtemp(prefix="pr-", dir="/tmp")  # short: Ray's socket paths under it have a limit
     ray = pathlib.Path(sys.executable).parent / "ray"
-    env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES} | {"RAY_AUTH_MODE": "token"}
+    # `ray start` with token authentication wants the token to exist (a fresh machine has no
+    # ~/.ray/auth_token): one of the kind Ray generates (secrets.token_hex(32)), for this test only.
+    token = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+    env = {k: v for k, v in os.environ.items() if k not in ENV_NAMES} | token
     start = [str(ray), "start", "--head", "--port", str(port), "--num-cpus", "2", "--disable-usage-stats",
              "--include-dashboard=false", "--temp-dir", temp]  # fmt: skip
     try:
