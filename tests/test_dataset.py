@@ -679,7 +679,12 @@ def test_ctrl_c_while_rendering_stops_workers_and_blender_and_leaves_nothing_beh
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "proc3d.cli", "dataset", "build", str(src), "--out", str(out), "--samples", "1",
             "-j", "2", "--render-batch", "2"]  # fmt: skip
-    proc = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    # As from a terminal: SIGINT at its default. An xdist worker may ignore it, and Python started
+    # with SIGINT ignored keeps ignoring it (no KeyboardInterrupt), as under nohup.
+    proc = subprocess.Popen(
+        argv, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     deadline = time.monotonic() + 120
     while not list((out / "cache" / "render").rglob("*.png")) and time.monotonic() < deadline:
         time.sleep(0.1)
